@@ -1,0 +1,148 @@
+"""One gear-train instance: parameters, inputs, state and outputs, with no FMI in sight.
+
+The slave is a thin mapping of FMI calls onto this class; benchmarks and tests drive it
+directly. All numbers live in four flat float64 arrays (layout.py), so a state is one array
+copy and serializes as versioned JSON data.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import layout as L
+from . import variables as V
+from .constants import derive_constants
+from .equilibrium import static_state
+from .integrator import advance, status_message
+from .outputs import fill_outputs
+from .statistics import reset_statistics
+
+STATE_FORMAT = "crossgeartrain-state"
+
+
+class ModelError(ValueError):
+    """A refused parameter, input or call, with a message naming what and why."""
+
+
+class GearTrain:
+    """The cross-connected double helical gear train of SPEC §2 as a steppable model."""
+
+    def __init__(self, parameters: dict | None = None, inputs: dict | None = None):
+        self.P = np.array([v.start for v in V.of(V.PARAMETER)], dtype=np.float64)
+        self.U = np.array([float(v.start) for v in V.of(V.INPUT)], dtype=np.float64)
+        self.C = np.zeros(L.N_C)
+        self.S = np.zeros(L.N_S)
+        self.O = np.zeros(V.N_OUTPUTS)
+        self.initialized = False
+        self._outputs_valid = False
+        for name, value in (parameters or {}).items():
+            self.set_parameter(name, value)
+        for name, value in (inputs or {}).items():
+            self.set_input(name, value)
+
+    # ---- values by FMU name ----
+    def set_parameter(self, name: str, value) -> None:
+        var = _variable(name, V.PARAMETER)
+        if self.initialized:
+            raise ModelError(f"{name} is a fixed parameter: it can only be set before "
+                             "initialization")
+        _check(var, value)
+        self.P[var.slot] = float(value)
+
+    def set_input(self, name: str, value) -> None:
+        var = _variable(name, V.INPUT)
+        _check(var, value)
+        self.U[var.slot] = float(value)
+        self._outputs_valid = False
+
+    def value(self, name: str) -> float:
+        var = V.BY_NAME.get(name)
+        if var is None:
+            raise ModelError(f"no FMU variable named {name!r}")
+        if var.causality == V.PARAMETER:
+            return float(self.P[var.slot])
+        if var.causality == V.INPUT:
+            return float(self.U[var.slot])
+        return float(self.outputs()[var.slot])
+
+    # ---- life cycle ----
+    def initialize(self, start_time: float = 0.0) -> None:
+        """Derive constants and start from static equilibrium under the present inputs."""
+        try:
+            self.C = derive_constants(self.P)
+        except ValueError as exc:
+            raise ModelError(str(exc)) from None
+        self.S = np.zeros(L.N_S)
+        self.S[L.S_T] = start_time
+        y, modes = static_state(self.C, self.U, self.P[L.P_W_START])
+        self.S[L.S_Y:L.S_Y + L.N_Y] = y
+        self.S[L.S_MODE:L.S_MODE + L.N_MESH] = modes
+        self.S[L.S_PHASE] = 0.0
+        reset_statistics(self.S, self.C)
+        self.initialized = True
+        self._outputs_valid = False
+
+    def reset_statistics(self) -> None:
+        reset_statistics(self.S, self.C)
+        self._outputs_valid = False
+
+    def do_step(self, t: float, h: float) -> tuple[bool, str]:
+        """Advance from t (the model's own time) by h. Returns (ok, message)."""
+        if not self.initialized:
+            return False, "do_step before initialization"
+        now = self.S[L.S_T]
+        if not (h > 0.0 and math.isfinite(h)):
+            return False, f"communication step size must be positive and finite, got {h!r}"
+        if abs(t - now) > 1e-9 * max(1.0, abs(now)) + 1e-3 * h:
+            return False, f"step starts at t = {t!r} but the model is at t = {now!r}"
+        if self.U[L.U_RESET] != 0.0:
+            reset_statistics(self.S, self.C)
+        status = advance(self.S, self.C, self.U, t + h)
+        self._outputs_valid = False
+        if status != 0:
+            return False, status_message(status, self.S)
+        return True, ""
+
+    def outputs(self) -> np.ndarray:
+        """All outputs by slot, recomputed only when state or inputs changed."""
+        if not self._outputs_valid:
+            fill_outputs(self.S, self.C, self.U, self.O)
+            self._outputs_valid = True
+        return self.O
+
+    # ---- state: one array, versioned data ----
+    def get_state(self) -> dict:
+        return {"format": STATE_FORMAT, "version": L.STATE_VERSION,
+                "initialized": self.initialized, "P": self.P.tolist(), "U": self.U.tolist(),
+                "C": self.C.tolist(), "S": self.S.tolist()}
+
+    def set_state(self, state: dict) -> None:
+        if state.get("format") != STATE_FORMAT or state.get("version") != L.STATE_VERSION:
+            raise ModelError(f"not a CrossGearTrain state of version {L.STATE_VERSION}: "
+                             f"format={state.get('format')!r} version={state.get('version')!r}")
+        for key, n in (("P", V.N_PARAMETERS), ("U", V.N_INPUTS), ("C", L.N_C), ("S", L.N_S)):
+            if len(state[key]) != n:
+                raise ModelError(f"state field {key} has {len(state[key])} values, expected {n}")
+        self.P = np.array(state["P"], dtype=np.float64)
+        self.U = np.array(state["U"], dtype=np.float64)
+        self.C = np.array(state["C"], dtype=np.float64)
+        self.S = np.array(state["S"], dtype=np.float64)
+        self.initialized = bool(state["initialized"])
+        self._outputs_valid = False
+
+
+def _variable(name: str, causality: str) -> V.Variable:
+    var = V.BY_NAME.get(name)
+    if var is None:
+        raise ModelError(f"no FMU variable named {name!r}")
+    if var.causality != causality:
+        raise ModelError(f"{name} is an {var.causality}, not an {causality}")
+    return var
+
+
+def _check(var: V.Variable, value) -> None:
+    try:
+        var.check(value)
+    except ValueError as exc:
+        raise ModelError(str(exc)) from None

@@ -1,0 +1,243 @@
+"""The one table of the FMU's public variables (SPEC §5).
+
+Every consumer reads this table: the slave registers exactly these variables, the exporter
+writes their units, ranges and descriptions into modelDescription.xml, and the model-file
+loader validates parameter values against the same ranges. Each variable names the slot it
+occupies in one of the core's three flat arrays (parameters, inputs, outputs), so the
+numerical core indexes plain float64 arrays and never sees a name.
+
+Pure standard library: importable without numba or numpy.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Optional, Tuple
+
+PARAMETER = "parameter"
+INPUT = "input"
+OUTPUT = "output"
+
+RPM = 2.0 * math.pi / 60.0
+DEG = math.pi / 180.0
+
+
+@dataclass(frozen=True)
+class Variable:
+    """One scalar FMU variable and where the core keeps its value."""
+
+    name: str                      # FMU name, structured: "k_mean[1]"
+    type: str                      # "Real" | "Integer" | "Boolean"
+    causality: str                 # parameter | input | output
+    variability: str               # fixed | discrete | continuous
+    slot: int                      # index into the core array of its causality
+    description: str
+    unit: Optional[str] = None     # a key of UNITS, None for dimensionless
+    display_unit: Optional[str] = None
+    start: Optional[float] = None  # parameters and inputs only
+    min: Optional[float] = None
+    max: Optional[float] = None
+    depends_on: Tuple[str, ...] = ()  # inputs with direct feedthrough (outputs only)
+
+    @property
+    def base_name(self) -> str:
+        return self.name.split("[", 1)[0]
+
+    def check(self, value) -> None:
+        """Raise ValueError naming this variable if `value` is not allowed."""
+        if self.type == "Boolean":
+            if not isinstance(value, (bool, int)) or value not in (0, 1, True, False):
+                raise ValueError(f"{self.name}: expected a Boolean, got {value!r}")
+            return
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{self.name}: expected a number, got {value!r}")
+        if self.type == "Integer" and int(value) != value:
+            raise ValueError(f"{self.name}: expected an integer, got {value!r}")
+        if not math.isfinite(value):
+            raise ValueError(f"{self.name}: expected a finite number, got {value!r}")
+        lo = -math.inf if self.min is None else self.min
+        hi = math.inf if self.max is None else self.max
+        if not lo <= value <= hi:
+            unit = f" {self.unit}" if self.unit else ""
+            raise ValueError(
+                f"{self.name} = {value!r}{unit} is out of range: allowed [{lo:g}, {hi:g}]{unit}")
+
+
+# Units (FMI 2 UnitDefinitions): name -> (SI base-unit exponents, display units {name: factor}).
+# A display unit's factor converts a value in the unit to the display unit: display = value*factor.
+UNITS = {
+    "m": ({"m": 1}, {"mm": 1000.0}),
+    "m/s": ({"m": 1, "s": -1}, {}),
+    "rad": ({"rad": 1}, {"deg": 1.0 / DEG}),
+    "rad/s": ({"rad": 1, "s": -1}, {"rpm": 1.0 / RPM}),
+    "s": ({"s": 1}, {}),
+    "Hz": ({"s": -1}, {}),
+    "N": ({"kg": 1, "m": 1, "s": -2}, {}),
+    "N.m": ({"kg": 1, "m": 2, "s": -2}, {}),
+    "N/m": ({"kg": 1, "s": -2}, {}),
+    "kg.m2": ({"kg": 1, "m": 2}, {}),
+    "W": ({"kg": 1, "m": 2, "s": -3}, {}),
+}
+
+MESHES = (1, 2, 3, 4)
+COUPLINGS = (1, 2, 3)
+HARMONICS = (1, 2, 3, 4, 5)
+RELATIVE = (1, 2, 3, 4, 5, 6, 7)       # delta_1..4 meshes, delta_5..7 twists
+MODES = (0, 1, 2, 3, 4, 5)
+
+_MESH_PAIR = {1: "a1-b1", 2: "a2-b2", 3: "b1-c1", 4: "b2-c2"}
+_COUPLING_PAIR = {1: "a1-a2", 2: "b1-b2", 3: "c1-c2"}
+_RELATIVE_WHAT = {**{i: f"mesh {i} ({_MESH_PAIR[i]}) along the line of action" for i in MESHES},
+                  **{4 + j: f"twist {j} ({_COUPLING_PAIR[j]})" for j in COUPLINGS}}
+
+
+def _build():
+    table = []
+    count = {PARAMETER: 0, INPUT: 0, OUTPUT: 0}
+
+    def add(name, type_, causality, description, **kw):
+        variability = kw.pop("variability", None)
+        if variability is None:
+            if causality == PARAMETER:
+                variability = "fixed"
+            else:
+                variability = "continuous" if type_ == "Real" else "discrete"
+        table.append(Variable(name, type_, causality, variability, count[causality],
+                              description, **kw))
+        count[causality] += 1
+
+    def param(name, description, start, lo, hi, unit=None, type_="Real", **kw):
+        add(name, type_, PARAMETER, description, unit=unit, start=start, min=lo, max=hi, **kw)
+
+    # --- parameters (SPEC §3 baseline as start values) ---
+    for g in "abc":
+        param(f"z_{g}", f"number of teeth of gear {g}", 55, 5, 500, type_="Integer")
+    param("beta", "helix angle", 15 * DEG, 0.0, 45 * DEG, unit="rad", display_unit="deg")
+    for g in "abc":
+        param(f"r_{g}", f"base radius of gear {g}", 0.1, 1e-3, 5.0, unit="m")
+    for half in ("a1", "a2", "b1", "b2", "c1", "c2"):
+        param(f"J_{half}", f"mass moment of inertia of gear half {half}", 0.09, 1e-6, 1e4,
+              unit="kg.m2")
+    for i in MESHES:
+        param(f"k_mean[{i}]", f"mean mesh stiffness of mesh {i} ({_MESH_PAIR[i]})", 5e8, 1e5,
+              1e11, unit="N/m")
+    for j in HARMONICS:
+        param(f"kappa[{j}]", f"stiffness variation coefficient of harmonic {j} of the mesh "
+              "frequency (the sum over harmonics must stay below 1)", 0.2 if j == 1 else 0.0,
+              0.0, 0.95)
+    for j in HARMONICS:
+        param(f"psi[{j}]", f"phase of stiffness harmonic {j}", 0.0, -2 * math.pi, 2 * math.pi,
+              unit="rad", display_unit="deg")
+    for i in MESHES:
+        param(f"phi0[{i}]", f"initial mesh phase of mesh {i}", 0.0, -2 * math.pi, 2 * math.pi,
+              unit="rad", display_unit="deg")
+    for j in COUPLINGS:
+        param(f"k_twist[{j}]", f"torsional stiffness of coupling {j} ({_COUPLING_PAIR[j]}), "
+              "on the base circle", 1e8, 1e4, 1e12, unit="N/m")
+    for i in MESHES:
+        param(f"b[{i}]", f"half backlash of mesh {i} along the line of action", 5e-5, 0.0, 1e-3,
+              unit="m")
+    param("zeta_mesh", "mesh damping ratio", 0.02, 0.0, 1.0)
+    param("zeta_twist", "damping ratio of the torsional couplings", 0.02, 0.0, 1.0)
+    param("mesh_phase_source", "mesh phase: 0 = prescribed by the f_mesh input (the paper), "
+          "1 = from the pinion's rotation (drivetrain co-simulation)", 1, 0, 1, type_="Integer")
+    param("w_in_start", "initial speed of the input shaft", 600 * RPM, -1e4, 1e4, unit="rad/s",
+          display_unit="rpm")
+    param("rtol", "relative tolerance of the adaptive integrator", 1e-8, 1e-13, 1e-3)
+    param("atol", "absolute tolerance of the integrator on relative displacements (rates use "
+          "atol times the first mesh natural frequency)", 1e-12, 1e-18, 1e-6, unit="m")
+
+    # --- inputs ---
+    add("tau_in", "Real", INPUT, "input torque on pinion half b2 (positive drives)",
+        unit="N.m", start=100.0, min=-1e6, max=1e6)
+    add("tau_load1", "Real", INPUT, "load torque on output shaft 1 at a1 (positive resists)",
+        unit="N.m", start=50.0, min=-1e6, max=1e6)
+    add("tau_load2", "Real", INPUT, "load torque on output shaft 2 at c1 (positive resists)",
+        unit="N.m", start=50.0, min=-1e6, max=1e6)
+    add("f_mesh", "Real", INPUT, "mesh frequency, used when mesh_phase_source = 0",
+        unit="Hz", start=550.0, min=0.0, max=1e5)
+    add("stats_reset", "Boolean", INPUT, "when true at the start of a step, the statistics "
+        "restart there", start=False)
+
+    # --- outputs at communication points ---
+    def out(name, description, unit=None, type_="Real", **kw):
+        add(name, type_, OUTPUT, description, unit=unit, **kw)
+
+    out("w_in", "speed of the input shaft (b2)", "rad/s", display_unit="rpm")
+    out("w_out1", "speed of output shaft 1 (a1)", "rad/s", display_unit="rpm")
+    out("w_out2", "speed of output shaft 2 (c1)", "rad/s", display_unit="rpm")
+    out("phi_in", "angle of the input shaft (b2)", "rad", display_unit="deg")
+    out("phi_out1", "angle of output shaft 1 (a1)", "rad", display_unit="deg")
+    out("phi_out2", "angle of output shaft 2 (c1)", "rad", display_unit="deg")
+    for i in MESHES:
+        out(f"F_mesh[{i}]", f"normal force of mesh {i} ({_MESH_PAIR[i]}), elastic plus damping",
+            "N")
+    for i in RELATIVE:
+        out(f"u[{i}]", f"relative displacement of {_RELATIVE_WHAT[i]}", "m")
+    for i in RELATIVE:
+        out(f"v[{i}]", f"rate of the relative displacement of {_RELATIVE_WHAT[i]}", "m/s")
+    for i in MESHES:
+        out(f"k_mesh[{i}]", f"instantaneous stiffness of mesh {i}", "N/m")
+    for i in MESHES:
+        out(f"contact[{i}]", f"contact state of mesh {i}: 1 drive flank, 0 separated, "
+            "-1 back flank", type_="Integer")
+    out("mode", "power-flow mode from the contact states: 0 none in contact, 1 one mesh, "
+        "2 two meshes on one side, 3 one mesh on each side, 4 three, 5 all four",
+        type_="Integer")
+    for i in MESHES:
+        out(f"P_mesh[{i}]", f"power through mesh {i}: tangential mesh force times the "
+            "base-circle speed of its pinion half", "W")
+    out("P_in", "input power tau_in*w_in", "W", depends_on=("tau_in",))
+    out("P_out1", "output power tau_load1*w_out1", "W", depends_on=("tau_load1",))
+    out("P_out2", "output power tau_load2*w_out2", "W", depends_on=("tau_load2",))
+
+    # --- statistics since the last reset, integrated over every internal step ---
+    out("stat_time", "length of the statistics window", "s")
+    for i in RELATIVE:
+        out(f"rms_u[{i}]", f"RMS (mean included) of u[{i}] over the window", "m")
+    for i in RELATIVE:
+        out(f"mean_u[{i}]", f"mean of u[{i}] over the window", "m")
+    for i in MESHES:
+        out(f"F_max[{i}]", f"largest normal force of mesh {i} over the window", "N")
+    for i in MESHES:
+        out(f"Kd[{i}]", f"dynamic load factor of mesh {i}: F_max over the equal-share static "
+            "force tau_in/(4 r_b cos(beta)), tau_in averaged over the window")
+    for i in MESHES:
+        out(f"sep_frac[{i}]", f"share of the window with mesh {i} separated (|u| <= b)")
+    for i in MESHES:
+        out(f"back_frac[{i}]", f"share of the window with mesh {i} on the back flank (u < -b)")
+    for i in MESHES:
+        out(f"impacts[{i}]", f"contact onsets of mesh {i} in the window", type_="Integer")
+    for m in MODES:
+        out(f"mode_frac[{m}]", f"share of the window spent in power-flow mode {m}")
+    out("P_mean_in", "mean input power over the window", "W")
+    out("P_mean_out1", "mean power of output shaft 1 over the window", "W")
+    out("P_mean_out2", "mean power of output shaft 2 over the window", "W")
+    return tuple(table), dict(count)
+
+
+VARIABLES, _COUNT = _build()
+N_PARAMETERS = _COUNT[PARAMETER]
+N_INPUTS = _COUNT[INPUT]
+N_OUTPUTS = _COUNT[OUTPUT]
+BY_NAME = {v.name: v for v in VARIABLES}
+
+
+def of(causality: str):
+    return tuple(v for v in VARIABLES if v.causality == causality)
+
+
+def slot(name: str) -> int:
+    """Slot of a variable in its causality's array; KeyError names the unknown variable."""
+    try:
+        return BY_NAME[name].slot
+    except KeyError:
+        raise KeyError(f"no FMU variable named {name!r}") from None
+
+
+def default_parameters() -> dict:
+    return {v.name: v.start for v in of(PARAMETER)}
+
+
+def default_inputs() -> dict:
+    return {v.name: v.start for v in of(INPUT)}
