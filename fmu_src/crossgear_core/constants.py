@@ -1,0 +1,58 @@
+"""Constants derived once from the parameters: equivalent masses, damping, pitch, tolerances.
+
+Cross-parameter rules that no single range can express are checked here, with messages that
+name the parameters involved.
+"""
+import math
+
+import numpy as np
+
+from . import layout as L
+
+# Halves of each mesh and coupling (indices into u = [a1, a2, b1, b2, c1, c2]).
+MESH_HALVES = ((L.A1, L.B1), (L.A2, L.B2), (L.B1, L.C1), (L.B2, L.C2))
+TWIST_HALVES = ((L.A1, L.A2), (L.B1, L.B2), (L.C1, L.C2))
+
+
+def _reduced_mass(m, pair):
+    x, y = pair
+    return m[x] * m[y] / (m[x] + m[y])
+
+
+def derive_constants(P: np.ndarray) -> np.ndarray:
+    """C array (layout.py) from the parameter array P; ValueError on inconsistent values."""
+    kappa = P[list(L.P_KAPPA)]
+    if kappa.sum() >= 1.0:
+        raise ValueError(f"kappa[1..5] sum to {kappa.sum():g}: the mesh stiffness "
+                         "k_mean*(1 + sum kappa_j cos(...)) would reach zero; allowed sum < 1")
+    r = (P[L.P_R_A], P[L.P_R_B], P[L.P_R_C])
+    radius_of_half = (r[0], r[0], r[1], r[1], r[2], r[2])
+    C = np.zeros(L.N_C)
+    m = np.array([P[j] / radius_of_half[x] ** 2 for x, j in enumerate(L.P_J)])
+    C[L.C_MASS:L.C_MASS + 6] = m
+    C[L.C_COSB] = math.cos(P[L.P_BETA])
+    zeta_m, zeta_t = P[L.P_ZETA_MESH], P[L.P_ZETA_TWIST]
+    for i, pair in enumerate(MESH_HALVES):
+        k = P[L.P_K_MEAN[i]]
+        C[L.C_K + i] = k
+        C[L.C_CM + i] = 2.0 * zeta_m * math.sqrt(k * _reduced_mass(m, pair))
+        C[L.C_B + i] = P[L.P_B[i]]
+        C[L.C_PHI0 + i] = P[L.P_PHI0[i]]
+    for j, pair in enumerate(TWIST_HALVES):
+        k = P[L.P_K_TWIST[j]]
+        C[L.C_KU + j] = k
+        C[L.C_CU + j] = 2.0 * zeta_t * math.sqrt(k * _reduced_mass(m, pair))
+    C[L.C_KAPPA:L.C_KAPPA + 5] = kappa
+    C[L.C_PSI:L.C_PSI + 5] = P[list(L.P_PSI)]
+    nonzero = np.nonzero(kappa)[0]
+    C[L.C_N_HARM] = 0 if len(nonzero) == 0 else nonzero[-1] + 1
+    C[L.C_RA], C[L.C_RB], C[L.C_RC] = r
+    C[L.C_ZB] = P[L.P_Z_B]
+    C[L.C_SOURCE] = P[L.P_SOURCE]
+    C[L.C_PITCH] = 2.0 * math.pi * r[1] / P[L.P_Z_B]
+    w_n = math.sqrt(C[L.C_K] / _reduced_mass(m, MESH_HALVES[0]))
+    C[L.C_W_N] = w_n
+    C[L.C_RTOL] = P[L.P_RTOL]
+    C[L.C_ATOL] = P[L.P_ATOL]
+    C[L.C_ATOL_V] = P[L.P_ATOL] * w_n
+    return C

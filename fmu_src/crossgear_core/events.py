@@ -1,0 +1,88 @@
+"""Location of contact-boundary events |delta_i| = b_i on a step's dense output.
+
+Each held contact state watches the boundaries it can leave through. A watched boundary is
+written as an indicator g = sigma*(delta - target) that is >= 0 while the state holds and
+< 0 once it has been left; an event is the first theta in (0, 1] where g turns negative. The
+indicator is sampled at the step's midpoint as well as its end, so a short excursion inside
+one step (a grazing contact) is still seen, and the root is returned on the far side of the
+boundary, so the new state is consistent with the position and the same crossing cannot fire
+again (Reference-FMUs' "state just off the surface").
+"""
+from numba import njit
+
+from .layout import C_B, C_COSB
+from .physics import PINION_HALF
+
+NO_EVENT = 2.0
+GEAR_HALF = (0, 1, 4, 5)          # the other half of each mesh: a1, a2, c1, c2
+ROOT_TIME_TOL = 1e-13             # s; far below any mesh period (>= 1e-5 s)
+MAX_ROOT_ITER = 100
+
+
+@njit(cache=True)
+def mesh_delta(y0, Q, h, theta, C, i):
+    """delta_i on the dense output at theta (only the two coordinates it needs)."""
+    x, z = GEAR_HALF[i], PINION_HALF[i]
+    ux = y0[x] + h * theta * (Q[x, 0] + theta * (Q[x, 1] + theta * (Q[x, 2] + theta * Q[x, 3])))
+    uz = y0[z] + h * theta * (Q[z, 0] + theta * (Q[z, 1] + theta * (Q[z, 2] + theta * Q[z, 3])))
+    return (ux + uz) * C[C_COSB]
+
+
+@njit(cache=True)
+def indicator(y0, Q, h, theta, C, i, sigma, target):
+    return sigma * (mesh_delta(y0, Q, h, theta, C, i) - target)
+
+
+@njit(cache=True)
+def first_exit(y0, Q, h, C, i, sigma, target):
+    """First theta in [0, 1] at which the indicator turns negative, or NO_EVENT."""
+    g0 = indicator(y0, Q, h, 0.0, C, i, sigma, target)
+    if g0 < 0.0:
+        return 0.0                # left already (round-off at the last switch): switch now
+    g_mid = indicator(y0, Q, h, 0.5, C, i, sigma, target)
+    if g_mid < 0.0:
+        return _root(y0, Q, h, C, i, sigma, target, 0.0, g0, 0.5, g_mid)
+    g1 = indicator(y0, Q, h, 1.0, C, i, sigma, target)
+    if g1 < 0.0:
+        return _root(y0, Q, h, C, i, sigma, target, 0.5, g_mid, 1.0, g1)
+    return NO_EVENT
+
+
+@njit(cache=True)
+def _root(y0, Q, h, C, i, sigma, target, ta, ga, tb, gb):
+    """Illinois regula falsi on [ta, tb] with ga >= 0 > gb; returns the far-side end."""
+    side = 0
+    tol = ROOT_TIME_TOL / h
+    for _ in range(MAX_ROOT_ITER):
+        if tb - ta <= tol:
+            break
+        tc = tb - gb * (tb - ta) / (gb - ga)
+        if not ta < tc < tb:
+            tc = 0.5 * (ta + tb)
+        gc = indicator(y0, Q, h, tc, C, i, sigma, target)
+        if gc < 0.0:
+            tb, gb = tc, gc
+            if side == -1:
+                ga *= 0.5
+            side = -1
+        else:
+            ta, ga = tc, gc
+            if side == 1:
+                gb *= 0.5
+            side = 1
+    return tb
+
+
+@njit(cache=True)
+def mesh_event(y0, Q, h, C, i, s_i):
+    """(theta, new contact state) of mesh i's first event in the step, theta = NO_EVENT if none."""
+    b = C[C_B + i]
+    if s_i == 1:                                    # drive flank: leaves when delta < b
+        return first_exit(y0, Q, h, C, i, 1.0, b), 0
+    if s_i == -1:                                   # back flank: leaves when delta > -b
+        return first_exit(y0, Q, h, C, i, -1.0, -b), 0
+    up = first_exit(y0, Q, h, C, i, -1.0, b)        # separated: delta > b -> drive flank
+    down = first_exit(y0, Q, h, C, i, 1.0, -b)      # delta < -b -> back flank
+    if up <= down:
+        return up, 1
+    return down, -1

@@ -1,0 +1,178 @@
+"""advance(): the compiled adaptive integration of one communication step.
+
+Dormand-Prince 5(4) with error control (rk.py), contact-boundary events located on the dense
+output and landed on by a shortened step (events.py), statistics over every accepted step
+(statistics.py). All state lives in S, so the controller's next step size, the contact
+states and the statistics carry over between calls: how the time is cut into communication
+steps changes the result only within the tolerance.
+
+Result codes (one enumeration, turned into messages at the Python boundary).
+"""
+import numpy as np
+from numba import njit
+
+from .events import NO_EVENT, ROOT_TIME_TOL, mesh_event
+from .layout import (C_PITCH, C_W_N, N_Y, S_H, S_MODE, S_N_EVENTS, S_N_REJECT, S_N_RHS,
+                     S_N_STEPS, S_PHASE, S_PITCHES, S_ST_IMP, S_T, S_Y)
+from .physics import TWO_PI, rhs
+from .rk import ERROR_EXPONENT, dense_coefficients, error_norm, prescribed_rate, rk_step
+from .statistics import accumulate
+
+OK = 0
+STEP_TOO_SMALL = 1
+NOT_FINITE = 2
+TOO_MANY_STEPS = 3
+BAD_INPUT = 4
+
+SAFETY = 0.9
+MIN_FACTOR = 0.2
+MAX_FACTOR = 10.0
+MAX_STEPS_PER_CALL = 50_000_000
+FIRST_STEP_PERIODS = 1e-3      # first step, in periods of the first mesh natural frequency
+RIGID_MODE = (1.0, 1.0, -1.0, -1.0, 1.0, 1.0)
+
+_MESSAGES = {
+    STEP_TOO_SMALL: "the integrator's step size fell below round-off at t = {t:.9g} s "
+                    "(tolerances too tight, or the state diverged)",
+    NOT_FINITE: "the state became non-finite at t = {t:.9g} s",
+    TOO_MANY_STEPS: "more than 5e7 internal steps in one communication step at t = {t:.9g} s",
+    BAD_INPUT: "an input is not finite at t = {t:.9g} s",
+}
+
+
+def status_message(status: int, S) -> str:
+    return _MESSAGES.get(status, "integrator status {status}").format(t=S[S_T], status=status)
+
+
+@njit(cache=True)
+def _rebase(y, S, pitch):
+    """Keep u bounded: shift the rigid-body mode by whole pinion pitches.
+
+    Deflections are unchanged (the mode deflects nothing) and so are the mesh phases in
+    rotation mode (z_b * theta_b moves by whole turns); S_PITCHES keeps the count so the
+    absolute shaft angles are restored in the outputs.
+    """
+    while y[3] > pitch or y[3] < -pitch:
+        sign = 1.0 if y[3] > pitch else -1.0
+        for x in range(6):
+            y[x] += sign * RIGID_MODE[x] * pitch
+        S[S_PITCHES] += sign
+
+
+@njit(cache=True)
+def advance(S, C, U, t_end):
+    """Integrate the state S from S[S_T] to t_end under inputs U. Returns a result code."""
+    for n in range(4):
+        if not np.isfinite(U[n]):
+            return BAD_INPUT
+    t = S[S_T]
+    y = S[S_Y:S_Y + N_Y].copy()
+    s = np.empty(4, dtype=np.int64)
+    for i in range(4):
+        s[i] = int(S[S_MODE + i])
+    phase = S[S_PHASE]
+    w_phase = prescribed_rate(C, U)
+    pitch = C[C_PITCH]
+
+    K = np.empty((7, N_Y))
+    Q = np.empty((N_Y, 4))
+    y_new = np.empty(N_Y)
+    y_stage = np.empty(N_Y)
+    e = np.empty(N_Y)
+    buf = np.empty(N_Y)
+    d, dd, F, k = np.empty(7), np.empty(7), np.empty(4), np.empty(4)
+    d1, dd1, de, dde = np.empty(7), np.empty(7), np.empty(7), np.empty(7)
+    theta_mesh = np.empty(4)
+    next_state = np.empty(4, dtype=np.int64)
+
+    h = S[S_H]
+    if h <= 0.0:
+        h = FIRST_STEP_PERIODS * TWO_PI / C[C_W_N]
+    rhs(y, s, C, U, phase, K[0], d, dd, F, k)
+    n_rhs = 1
+    status = OK
+    steps = 0
+    while t < t_end:
+        remaining = t_end - t
+        if remaining <= 4e-16 * max(abs(t_end), 1.0):
+            break                                   # t_end reached up to round-off
+        steps += 1
+        if steps > MAX_STEPS_PER_CALL:
+            status = TOO_MANY_STEPS
+            break
+        truncated = h >= remaining
+        h_try = remaining if truncated else h
+        if h_try <= 1e-15 * max(abs(t), 1.0):
+            status = STEP_TOO_SMALL
+            break
+        rk_step(y, s, C, U, phase, w_phase, h_try, K, y_new, y_stage, d, dd, F, k)
+        n_rhs += 6
+        err = error_norm(y, y_new, K, h_try, C, e, d, dd, d1, dd1, de, dde)
+        if not np.isfinite(err):
+            status = NOT_FINITE
+            break
+        if err > 1.0:
+            h = h_try * max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+            S[S_N_REJECT] += 1.0
+            continue
+        factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+        h_next = h_try * factor
+        if truncated:
+            h_next = max(h_next, h)                 # a step cut short by t_end is no verdict
+
+        dense_coefficients(K, Q)
+        theta_event = NO_EVENT
+        for i in range(4):
+            theta_mesh[i], next_state[i] = mesh_event(y, Q, h_try, C, i, s[i])
+            theta_event = min(theta_event, theta_mesh[i])
+        if theta_event == NO_EVENT:
+            accumulate(S, C, U, y, y_new, Q, h_try, s, phase, w_phase, buf, d, dd, F, k)
+            h_taken = h_try
+            y[:] = y_new
+            K[0, :] = K[6, :]                       # first same as last
+        else:
+            h_taken = theta_event * h_try
+            if h_taken > 0.0:                       # land on the boundary with a fresh step
+                rk_step(y, s, C, U, phase, w_phase, h_taken, K, y_new, y_stage, d, dd, F, k)
+                n_rhs += 6
+                dense_coefficients(K, Q)
+                accumulate(S, C, U, y, y_new, Q, h_taken, s, phase, w_phase, buf, d, dd, F,
+                           k)
+                y[:] = y_new
+            _switch_contacts(S, C, y, s, theta_mesh, next_state,
+                             theta_event + ROOT_TIME_TOL / h_try)
+            S[S_N_EVENTS] += 1.0
+        t = t_end if (truncated and theta_event == NO_EVENT) else t + h_taken
+        phase = (phase + w_phase * h_taken) % TWO_PI
+        _rebase(y, S, pitch)
+        if theta_event != NO_EVENT:
+            rhs(y, s, C, U, phase, K[0], d, dd, F, k)   # the force law changed: no FSAL
+            n_rhs += 1
+        h = h_next
+        S[S_N_STEPS] += 1.0
+
+    S[S_T] = t
+    S[S_Y:S_Y + N_Y] = y
+    for i in range(4):
+        S[S_MODE + i] = s[i]
+    S[S_PHASE] = phase
+    S[S_H] = h
+    S[S_N_RHS] += n_rhs
+    return status
+
+
+@njit(cache=True)
+def _switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit):
+    """Switch the meshes whose boundary lies at the event, and any other mesh that the
+    landing step shows on the far side of its boundary (two boundaries met at one instant).
+    """
+    no_step = np.zeros((N_Y, 4))
+    for i in range(4):
+        new_state = next_state[i]
+        if theta_mesh[i] > theta_limit:
+            theta_i, new_state = mesh_event(y, no_step, 1.0, C, i, s[i])
+            if theta_i != 0.0:
+                continue
+        if s[i] == 0:
+            S[S_ST_IMP + i] += 1.0                  # contact onset
+        s[i] = new_state

@@ -1,0 +1,89 @@
+"""fill_outputs(): every SPEC §5 output from the state, by the slots of variables.py.
+
+Port sign convention (SPEC §5): each shaft's positive sense is the one it turns in when a
+positive input torque drives the train: w_in = theta_dot_b2, w_out1 = -theta_dot_a1,
+w_out2 = -theta_dot_c1.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from .layout import (C_COSB, C_PITCH, C_RA, C_RB, C_RC, O_BACK, O_CONTACT, O_F_MAX, O_F_MESH,
+                     O_IMPACTS, O_K_MESH, O_KD, O_MEAN_U, O_MODE, O_MODE_FRAC, O_P_IN,
+                     O_P_MEAN_IN, O_P_MEAN_OUT1, O_P_MEAN_OUT2, O_P_MESH, O_P_OUT1, O_P_OUT2,
+                     O_PHI_IN, O_PHI_OUT1, O_PHI_OUT2, O_RMS_U, O_SEP, O_STAT_TIME, O_U, O_V,
+                     O_W_IN, O_W_OUT1, O_W_OUT2, S_MODE, S_PHASE, S_PITCHES, S_ST_BACK,
+                     S_ST_D1, S_ST_D2, S_ST_FMAX, S_ST_IMP, S_ST_MODE, S_ST_REF, S_ST_SEP,
+                     S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_Y, U_TAU_IN,
+                     U_TAU_L1, U_TAU_L2)
+from .physics import PINION_HALF, mesh_forces, power_flow_mode
+
+
+@njit(cache=True)
+def fill_outputs(S, C, U, O):
+    y = S[S_Y:S_Y + 12]
+    s = np.empty(4, dtype=np.int64)
+    for i in range(4):
+        s[i] = int(S[S_MODE + i])
+    d, dd, F, k = np.empty(7), np.empty(7), np.empty(4), np.empty(4)
+    mesh_forces(y, s, C, S[S_PHASE], d, dd, F, k)
+    r_a, r_b, r_c = C[C_RA], C[C_RB], C[C_RC]
+    turned = S[S_PITCHES] * C[C_PITCH]     # rigid-body displacement removed by rebasing
+
+    O[O_W_IN] = y[9] / r_b
+    O[O_W_OUT1] = -y[6] / r_a
+    O[O_W_OUT2] = -y[10] / r_c
+    O[O_PHI_IN] = (y[3] + turned) / r_b
+    O[O_PHI_OUT1] = -(y[0] - turned) / r_a
+    O[O_PHI_OUT2] = -(y[4] - turned) / r_c
+    for i in range(4):
+        O[O_F_MESH + i] = F[i]
+        O[O_K_MESH + i] = k[i]
+        O[O_CONTACT + i] = s[i]
+        O[O_P_MESH + i] = F[i] * C[C_COSB] * y[6 + PINION_HALF[i]]
+    for i in range(7):
+        O[O_U + i] = d[i]
+        O[O_V + i] = dd[i]
+    O[O_MODE] = power_flow_mode(s)
+    O[O_P_IN] = U[U_TAU_IN] * O[O_W_IN]
+    O[O_P_OUT1] = U[U_TAU_L1] * O[O_W_OUT1]
+    O[O_P_OUT2] = U[U_TAU_L2] * O[O_W_OUT2]
+    _fill_statistics(S, C, U, O, d, F)
+
+
+@njit(cache=True)
+def _fill_statistics(S, C, U, O, d, F):
+    """Window statistics; an empty window reports the present instant."""
+    T = S[S_ST_TIME]
+    O[O_STAT_TIME] = T
+    for i in range(7):
+        if T > 0.0:
+            ref = S[S_ST_REF + i]
+            m1 = S[S_ST_D1 + i] / T
+            m2 = S[S_ST_D2 + i] / T
+            O[O_MEAN_U + i] = ref + m1
+            O[O_RMS_U + i] = math.sqrt(max(0.0, m2 + 2.0 * ref * m1 + ref * ref))
+        else:
+            O[O_MEAN_U + i] = d[i]
+            O[O_RMS_U + i] = abs(d[i])
+    tau_mean = S[S_ST_TAU] / T if T > 0.0 else U[U_TAU_IN]
+    f_nom = tau_mean / (4.0 * C[C_RB] * C[C_COSB])
+    for i in range(4):
+        O[O_F_MAX + i] = S[S_ST_FMAX + i]
+        O[O_KD + i] = S[S_ST_FMAX + i] / f_nom if f_nom != 0.0 else 0.0
+        O[O_SEP + i] = S[S_ST_SEP + i] / T if T > 0.0 else (1.0 if S[S_MODE + i] == 0.0 else 0.0)
+        O[O_BACK + i] = S[S_ST_BACK + i] / T if T > 0.0 else (1.0 if S[S_MODE + i] == -1.0 else 0.0)
+        O[O_IMPACTS + i] = S[S_ST_IMP + i]
+    for m in range(6):
+        O[O_MODE_FRAC + m] = S[S_ST_MODE + m] / T if T > 0.0 else 0.0
+    if T > 0.0:
+        O[O_P_MEAN_IN] = S[S_ST_W_IN] / T
+        O[O_P_MEAN_OUT1] = S[S_ST_W_OUT1] / T
+        O[O_P_MEAN_OUT2] = S[S_ST_W_OUT2] / T
+    else:
+        O[O_P_MEAN_IN] = O[O_P_IN]
+        O[O_P_MEAN_OUT1] = O[O_P_OUT1]
+        O[O_P_MEAN_OUT2] = O[O_P_OUT2]
+    if T == 0.0:
+        O[O_MODE_FRAC + int(O[O_MODE])] = 1.0

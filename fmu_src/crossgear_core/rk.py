@@ -1,0 +1,112 @@
+"""Dormand-Prince 5(4) step with its 4th-order continuous extension, and the error norm.
+
+Coefficients as in Dormand & Prince (1980) and Shampine's dense output (the tables scipy's
+RK45 uses). A step fills a preallocated stage array K (7 x 12); the last stage is f at the
+new point (FSAL) and is reused as the next step's first stage while the contact state and
+inputs stay the same.
+"""
+import math
+
+import numpy as np
+from numba import njit
+
+from .layout import C_ATOL, C_ATOL_V, C_PITCH, C_RTOL, C_SOURCE, N_Y, U_F_MESH
+from .physics import TWO_PI, relative, rhs
+
+N_STAGES = 6
+RK_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
+RK_A = np.array([
+    [0.0, 0.0, 0.0, 0.0, 0.0],
+    [1 / 5, 0.0, 0.0, 0.0, 0.0],
+    [3 / 40, 9 / 40, 0.0, 0.0, 0.0],
+    [44 / 45, -56 / 15, 32 / 9, 0.0, 0.0],
+    [19372 / 6561, -25360 / 2187, 64448 / 6561, -212 / 729, 0.0],
+    [9017 / 3168, -355 / 33, 46732 / 5247, 49 / 176, -5103 / 18656]])
+RK_B = np.array([35 / 384, 0.0, 500 / 1113, 125 / 192, -2187 / 6784, 11 / 84])
+RK_E = np.array([-71 / 57600, 0.0, 71 / 16695, -71 / 1920, 17253 / 339200, -22 / 525, 1 / 40])
+RK_P = np.array([
+    [1.0, -8048581381 / 2820520608, 8663915743 / 2820520608, -12715105075 / 11282082432],
+    [0.0, 0.0, 0.0, 0.0],
+    [0.0, 131558114200 / 32700410799, -68118460800 / 10900136933,
+     87487479700 / 32700410799],
+    [0.0, -1754552775 / 470086768, 14199869525 / 1410260304, -10690763975 / 1880347072],
+    [0.0, 127303824393 / 49829197408, -318862633887 / 49829197408,
+     701980252875 / 199316789632],
+    [0.0, -282668133 / 205662961, 2019193451 / 616988883, -1453857185 / 822651844],
+    [0.0, 40617522 / 29380423, -110615467 / 29380423, 69997945 / 29380423]])
+ERROR_EXPONENT = -1.0 / 5.0
+
+
+@njit(cache=True)
+def rk_step(y, s, C, U, phase0, w_phase, h, K, y_new, y_stage, d, dd, F, k):
+    """One Dormand-Prince step from y (K[0] = f(y) on entry); y_new and K[1..6] filled.
+
+    phase0 and w_phase give the prescribed base phase at stage times (phase0 + w*c*h).
+    """
+    for stage in range(1, N_STAGES):
+        for n in range(N_Y):
+            acc = 0.0
+            for j in range(stage):
+                acc += RK_A[stage, j] * K[j, n]
+            y_stage[n] = y[n] + h * acc
+        rhs(y_stage, s, C, U, phase0 + w_phase * RK_C[stage] * h, K[stage], d, dd, F, k)
+    for n in range(N_Y):
+        acc = 0.0
+        for j in range(N_STAGES):
+            acc += RK_B[j] * K[j, n]
+        y_new[n] = y[n] + h * acc
+    rhs(y_new, s, C, U, phase0 + w_phase * h, K[N_STAGES], d, dd, F, k)
+
+
+@njit(cache=True)
+def error_norm(y, y_new, K, h, C, e, d0, dd0, d1, dd1, de, dde):
+    """RMS norm of the embedded error estimate, scaled by atol + rtol*|.|.
+
+    Measured on what the physics cares about: the seven relative displacements and their
+    rates, and the rigid-body position and speed of b2. Absolute positions u grow with the
+    rotation; scaling errors by rtol*|u| would let the deflections (1e-5 m) drown.
+    """
+    for n in range(N_Y):
+        acc = 0.0
+        for j in range(N_STAGES + 1):
+            acc += RK_E[j] * K[j, n]
+        e[n] = h * acc
+    relative(y, C, d0, dd0)
+    relative(y_new, C, d1, dd1)
+    relative(e, C, de, dde)
+    rtol, atol, atol_v = C[C_RTOL], C[C_ATOL], C[C_ATOL_V]
+    total = 0.0
+    for i in range(7):
+        sc = atol + rtol * max(abs(d0[i]), abs(d1[i]))
+        total += (de[i] / sc) ** 2
+        sc = atol_v + rtol * max(abs(dd0[i]), abs(dd1[i]))
+        total += (dde[i] / sc) ** 2
+    sc = atol + rtol * C[C_PITCH]
+    total += (e[3] / sc) ** 2
+    sc = atol_v + rtol * max(abs(y[9]), abs(y_new[9]))
+    total += (e[9] / sc) ** 2
+    return math.sqrt(total / 16.0)
+
+
+@njit(cache=True)
+def dense_coefficients(K, Q):
+    """Q (12 x 4) with y(t + theta*h) = y + h * sum_k Q[:, k] theta^(k+1)."""
+    for n in range(N_Y):
+        for m in range(4):
+            acc = 0.0
+            for j in range(N_STAGES + 1):
+                acc += K[j, n] * RK_P[j, m]
+            Q[n, m] = acc
+
+
+@njit(cache=True)
+def dense_eval(y, Q, h, theta, out):
+    for n in range(N_Y):
+        out[n] = y[n] + h * theta * (Q[n, 0] + theta * (Q[n, 1] + theta * (
+            Q[n, 2] + theta * Q[n, 3])))
+
+
+@njit(cache=True)
+def prescribed_rate(C, U):
+    """2*pi*f_mesh: the base phase rate in prescribed mode (0 in rotation mode)."""
+    return TWO_PI * U[U_F_MESH] if C[C_SOURCE] == 0.0 else 0.0
