@@ -320,6 +320,8 @@ def _protocol(table: Any, base: Optional[Mapping[str, Value]], source: str) -> P
     if not values["f_max"] > values["f_min"]:
         raise ModelFileError(f"{source}: protocol.f_max = {values['f_max']:g} Hz must exceed "
                              f"f_min = {values['f_min']:g} Hz")
+    if not isinstance(table.get("set", {}), dict):
+        raise ModelFileError(f"{source}: protocol.set: expected a table of FMU values")
     overrides = expand(table.get("set", {}), base=base, source=f"{source}: protocol.set")
     return Protocol(**values, overrides=overrides)
 
