@@ -137,7 +137,8 @@ def load_core(source_dir: str | Path, cache_root: Optional[str | Path] = None,
 
     Returns the package module (named crossgear_core_<hash>). Same content in one process
     returns the module already imported. `report`, if given, receives one line saying where
-    the core was loaded from, and a warning line if the cache root was not writable. The module
+    the core was loaded from (on every call), and a warning line if the cache root was not
+    writable. The module
     carries __core_hash__, __core_dir__ and __core_cache_persistent__ for inspection.
     """
     source_dir = Path(source_dir)
@@ -149,6 +150,8 @@ def load_core(source_dir: str | Path, cache_root: Optional[str | Path] = None,
     with _LOCK:
         module = sys.modules.get(name)
         if module is not None:
+            say(f"core {digest} loaded from {getattr(module, '__core_dir__', '?')} "
+                "(already imported in this process)")
             return module
         root = Path(cache_root).expanduser() if cache_root is not None else default_cache_root()
         persistent = _writable_root(root)

@@ -1,25 +1,30 @@
 """Location of contact-boundary events |delta_i| = b_i on a step's dense output.
 
 Each held contact state watches the boundaries it can leave through. A watched boundary is
-written as an indicator g = sigma*(delta - target) that is >= 0 while the state holds and
-< 0 once it has been left; an event is the first theta in (0, 1] where g turns negative. The
-indicator is sampled at the step's midpoint as well as its end, so a short excursion inside
-one step (a grazing contact) is still seen, and the root is returned on the far side of the
-boundary, so the new state is consistent with the position and the same crossing cannot fire
-again (Reference-FMUs' "state just off the surface").
+written as an indicator g = sigma*(delta - target) + eps that is >= 0 while the state holds
+and < 0 once it has been left; an event is the first theta in (0, 1] where g turns negative.
+The indicator is sampled at the step's midpoint as well as its end, so a short excursion
+inside one step (a grazing contact) is still seen, and the root is returned on the far side.
+
+eps is a hysteresis (Reference-FMUs' "state just off the surface"): the step that lands on
+an event and the dense output it was located on differ by the local error, so the landing
+point can fall a hair short of the boundary. Without eps the new state would see itself
+already left and switch back, and the pair would chatter. eps = 10*(atol + rtol*b) moves a
+boundary by ~1e-11 m against b ~ 5e-5 m: far inside the tolerance.
 """
 from numba import njit
 
-from .layout import C_B, C_COSB
+from .layout import C_ATOL, C_B, C_COSB, C_RTOL
 from .physics import PINION_HALF
 
 NO_EVENT = 2.0
 GEAR_HALF = (0, 1, 4, 5)          # the other half of each mesh: a1, a2, c1, c2
 ROOT_TIME_TOL = 1e-13             # s; far below any mesh period (>= 1e-5 s)
 MAX_ROOT_ITER = 100
+HYSTERESIS = 10.0
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mesh_delta(y0, Q, h, theta, C, i):
     """delta_i on the dense output at theta (only the two coordinates it needs)."""
     x, z = GEAR_HALF[i], PINION_HALF[i]
@@ -28,12 +33,17 @@ def mesh_delta(y0, Q, h, theta, C, i):
     return (ux + uz) * C[C_COSB]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def indicator(y0, Q, h, theta, C, i, sigma, target):
-    return sigma * (mesh_delta(y0, Q, h, theta, C, i) - target)
+    return sigma * (mesh_delta(y0, Q, h, theta, C, i) - target) + hysteresis(C, i)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def hysteresis(C, i):
+    return HYSTERESIS * (C[C_ATOL] + C[C_RTOL] * C[C_B + i])
+
+
+@njit(cache=True, inline="always")
 def first_exit(y0, Q, h, C, i, sigma, target):
     """First theta in [0, 1] at which the indicator turns negative, or NO_EVENT."""
     g0 = indicator(y0, Q, h, 0.0, C, i, sigma, target)
@@ -73,7 +83,7 @@ def _root(y0, Q, h, C, i, sigma, target, ta, ga, tb, gb):
     return tb
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mesh_event(y0, Q, h, C, i, s_i):
     """(theta, new contact state) of mesh i's first event in the step, theta = NO_EVENT if none."""
     b = C[C_B + i]

@@ -14,9 +14,9 @@ from numba import njit
 from .events import NO_EVENT, ROOT_TIME_TOL, mesh_event
 from .layout import (C_PITCH, C_W_N, N_Y, S_H, S_MODE, S_N_EVENTS, S_N_REJECT, S_N_RHS,
                      S_N_STEPS, S_PHASE, S_PITCHES, S_ST_IMP, S_T, S_Y)
-from .physics import TWO_PI, rhs
+from .physics import TWO_PI, rhs, scratch
 from .rk import ERROR_EXPONENT, dense_coefficients, error_norm, prescribed_rate, rk_step
-from .statistics import accumulate
+from .statistics import accumulate, force_rates
 
 OK = 0
 STEP_TOO_SMALL = 1
@@ -80,15 +80,19 @@ def advance(S, C, U, t_end):
     y_stage = np.empty(N_Y)
     e = np.empty(N_Y)
     buf = np.empty(N_Y)
-    d, dd, F, k = np.empty(7), np.empty(7), np.empty(4), np.empty(4)
-    d1, dd1, de, dde = np.empty(7), np.empty(7), np.empty(7), np.empty(7)
+    w = scratch()
+    d0, dd0, d1, dd1, de, dde = (np.empty(7), np.empty(7), np.empty(7), np.empty(7),
+                                 np.empty(7), np.empty(7))
     theta_mesh = np.empty(4)
+    F0, dF0, F1, dF1 = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
+    coef, vcoef = np.empty((5, 7)), np.empty((5, 7))
     next_state = np.empty(4, dtype=np.int64)
 
     h = S[S_H]
     if h <= 0.0:
         h = FIRST_STEP_PERIODS * TWO_PI / C[C_W_N]
-    rhs(y, s, C, U, phase, K[0], d, dd, F, k)
+    rhs(y, s, C, U, phase, K[0], w)
+    force_rates(y, K[0], s, C, U, w, F0, dF0, d0, dd0)
     n_rhs = 1
     status = OK
     steps = 0
@@ -105,9 +109,10 @@ def advance(S, C, U, t_end):
         if h_try <= 1e-15 * max(abs(t), 1.0):
             status = STEP_TOO_SMALL
             break
-        rk_step(y, s, C, U, phase, w_phase, h_try, K, y_new, y_stage, d, dd, F, k)
+        rk_step(y, s, C, U, phase, w_phase, h_try, K, y_new, y_stage, w)
+        force_rates(y_new, K[6], s, C, U, w, F1, dF1, d0, dd0)
         n_rhs += 6
-        err = error_norm(y, y_new, K, h_try, C, e, d, dd, d1, dd1, de, dde)
+        err = error_norm(y, y_new, K, h_try, C, e, d0, dd0, d1, dd1, de, dde)
         if not np.isfinite(err):
             status = NOT_FINITE
             break
@@ -126,18 +131,22 @@ def advance(S, C, U, t_end):
             theta_mesh[i], next_state[i] = mesh_event(y, Q, h_try, C, i, s[i])
             theta_event = min(theta_event, theta_mesh[i])
         if theta_event == NO_EVENT:
-            accumulate(S, C, U, y, y_new, Q, h_try, s, phase, w_phase, buf, d, dd, F, k)
+            accumulate(S, C, U, y, Q, h_try, s, phase, w_phase, F0, dF0, F1, dF1, coef, vcoef,
+                       buf, d0, dd0, w)
             h_taken = h_try
             y[:] = y_new
             K[0, :] = K[6, :]                       # first same as last
+            F0[:] = F1
+            dF0[:] = dF1
         else:
             h_taken = theta_event * h_try
             if h_taken > 0.0:                       # land on the boundary with a fresh step
-                rk_step(y, s, C, U, phase, w_phase, h_taken, K, y_new, y_stage, d, dd, F, k)
+                rk_step(y, s, C, U, phase, w_phase, h_taken, K, y_new, y_stage, w)
+                force_rates(y_new, K[6], s, C, U, w, F1, dF1, d0, dd0)
                 n_rhs += 6
                 dense_coefficients(K, Q)
-                accumulate(S, C, U, y, y_new, Q, h_taken, s, phase, w_phase, buf, d, dd, F,
-                           k)
+                accumulate(S, C, U, y, Q, h_taken, s, phase, w_phase, F0, dF0, F1, dF1,
+                           coef, vcoef, buf, d0, dd0, w)
                 y[:] = y_new
             _switch_contacts(S, C, y, s, theta_mesh, next_state,
                              theta_event + ROOT_TIME_TOL / h_try)
@@ -146,7 +155,8 @@ def advance(S, C, U, t_end):
         phase = (phase + w_phase * h_taken) % TWO_PI
         _rebase(y, S, pitch)
         if theta_event != NO_EVENT:
-            rhs(y, s, C, U, phase, K[0], d, dd, F, k)   # the force law changed: no FSAL
+            rhs(y, s, C, U, phase, K[0], w)   # the force law changed: no FSAL
+            force_rates(y, K[0], s, C, U, w, F0, dF0, d0, dd0)
             n_rhs += 1
         h = h_next
         S[S_N_STEPS] += 1.0

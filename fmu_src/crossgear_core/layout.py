@@ -68,7 +68,12 @@ C_ATOL = 46
 C_ATOL_V = 47
 C_N_HARM = 48               # harmonics up to the last nonzero kappa
 C_W_N = 49                  # omega_n = sqrt(k_mean1/m_e1)
-N_C = 50
+C_INV_MASS = 50             # 6: 1/m, the right-hand side multiplies
+C_COS_PSI = 56              # 5: cos(psi_j), sin(psi_j) and cos/sin(phi0_i) let the
+C_SIN_PSI = 61              # 5  harmonics come from one sine and cosine per pinion half
+C_COS_PHI0 = 66             # 4  (angle addition and the Chebyshev recurrence)
+C_SIN_PHI0 = 70             # 4
+N_C = 74
 
 # ---- state S ----
 S_T = 0

@@ -17,7 +17,7 @@ from .layout import (C_COSB, C_PITCH, C_RA, C_RB, C_RC, O_BACK, O_CONTACT, O_F_M
                      S_ST_D1, S_ST_D2, S_ST_FMAX, S_ST_IMP, S_ST_MODE, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_Y, U_TAU_IN,
                      U_TAU_L1, U_TAU_L2)
-from .physics import PINION_HALF, mesh_forces, power_flow_mode
+from .physics import PINION_HALF, mesh_forces, power_flow_mode, scratch
 
 
 @njit(cache=True)
@@ -26,8 +26,9 @@ def fill_outputs(S, C, U, O):
     s = np.empty(4, dtype=np.int64)
     for i in range(4):
         s[i] = int(S[S_MODE + i])
-    d, dd, F, k = np.empty(7), np.empty(7), np.empty(4), np.empty(4)
-    mesh_forces(y, s, C, S[S_PHASE], d, dd, F, k)
+    w = scratch()
+    mesh_forces(y, s, C, S[S_PHASE], w)
+    d, dd, F, k = w[0], w[1], w[2], w[3]
     r_a, r_b, r_c = C[C_RA], C[C_RB], C[C_RC]
     turned = S[S_PITCHES] * C[C_PITCH]     # rigid-body displacement removed by rebasing
 

@@ -9,11 +9,12 @@ evaluated on the held contact state.
 """
 import math
 
+import numpy as np
 from numba import njit
 
-from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COSB, C_CM, C_CU, C_K, C_KAPPA, C_KU,
-                     C_MASS, C_N_HARM, C_PHI0, C_PSI, C_RA, C_RB, C_RC, C_SOURCE, C_ZB,
-                     U_F_MESH, U_TAU_IN, U_TAU_L1, U_TAU_L2)
+from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COS_PHI0, C_COS_PSI, C_COSB, C_CM, C_CU,
+                     C_INV_MASS, C_K, C_KAPPA, C_KU, C_N_HARM, C_RA, C_RB, C_RC, C_SIN_PHI0,
+                     C_SIN_PSI, C_SOURCE, C_ZB, U_F_MESH, U_TAU_IN, U_TAU_L1, U_TAU_L2)
 
 TWO_PI = 2.0 * math.pi
 
@@ -21,7 +22,7 @@ TWO_PI = 2.0 * math.pi
 PINION_HALF = (B1, B2, B1, B2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def relative(y, C, d, dd):
     """delta_1..7 into d and their rates into dd (SPEC §2)."""
     cb = C[C_COSB]
@@ -41,20 +42,20 @@ def relative(y, C, d, dd):
     dd[6] = y[6 + C1] - y[6 + C2]
 
 
-@njit(cache=True)
-def mesh_phase(y, C, i, base_phase):
-    """Mesh phase phi_i: prescribed base phase, or z_b * (pinion half angle) in rotation mode.
+@njit(cache=True, inline="always")
+def pinion_phases(y, C, base_phase):
+    """Mesh phase of the pinion halves b1, b2 before each mesh's own phi0_i.
 
-    In rotation mode u is rebased by whole pinion pitches (integrator), which changes
-    z_b*theta_b by whole turns of 2*pi and so leaves every harmonic unchanged.
+    Prescribed: the base phase integrated from f_mesh. Rotation: z_b * theta_b. In rotation
+    mode u is rebased by whole pinion pitches (integrator), which moves z_b*theta_b by whole
+    turns of 2*pi and so leaves every harmonic unchanged.
     """
     if C[C_SOURCE] == 0.0:
-        return base_phase + C[C_PHI0 + i]
-    half = B1 if i == 0 or i == 2 else B2
-    return C[C_ZB] * y[half] / C[C_RB] + C[C_PHI0 + i]
+        return base_phase, base_phase
+    return C[C_ZB] * y[B1] / C[C_RB], C[C_ZB] * y[B2] / C[C_RB]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def mesh_phase_rate(y, C, U):
     """d(phi)/dt of the pinion halves (b1, b2): prescribed 2*pi*f_mesh or z_b*omega_b."""
     if C[C_SOURCE] == 0.0:
@@ -63,25 +64,23 @@ def mesh_phase_rate(y, C, U):
     return C[C_ZB] * y[6 + B1] / C[C_RB], C[C_ZB] * y[6 + B2] / C[C_RB]
 
 
-@njit(cache=True)
-def mesh_stiffness(C, i, phi):
-    """k_i = k_mean_i * (1 + sum_j kappa_j cos(j*phi + psi_j))."""
+@njit(cache=True, inline="always")
+def mesh_stiffness(C, i, cos_phi, sin_phi):
+    """k_i = k_mean_i*(1 + sum_j kappa_j cos(j*phi + psi_j)) and dk_i/dphi, from cos/sin of
+    phi; the harmonics j*phi come from the recurrence, not from more sines."""
     total = 1.0
+    slope = 0.0
+    cj, sj = cos_phi, sin_phi
     for j in range(int(C[C_N_HARM])):
-        total += C[C_KAPPA + j] * math.cos((j + 1) * phi + C[C_PSI + j])
-    return C[C_K + i] * total
+        kappa = C[C_KAPPA + j]
+        cp, sp = C[C_COS_PSI + j], C[C_SIN_PSI + j]
+        total += kappa * (cj * cp - sj * sp)
+        slope -= (j + 1) * kappa * (sj * cp + cj * sp)
+        cj, sj = cj * cos_phi - sj * sin_phi, sj * cos_phi + cj * sin_phi
+    return C[C_K + i] * total, C[C_K + i] * slope
 
 
-@njit(cache=True)
-def mesh_stiffness_slope(C, i, phi):
-    """dk_i/dphi, for the work of the time-varying stiffness."""
-    total = 0.0
-    for j in range(int(C[C_N_HARM])):
-        total -= (j + 1) * C[C_KAPPA + j] * math.sin((j + 1) * phi + C[C_PSI + j])
-    return C[C_K + i] * total
-
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def backlash(delta, s, b):
     """Dead-zone deflection on the held contact state s."""
     if s == 0:
@@ -89,19 +88,33 @@ def backlash(delta, s, b):
     return delta - s * b
 
 
-@njit(cache=True)
-def mesh_forces(y, s, C, base_phase, d, dd, F, k):
-    """Normal mesh forces F_i = k_i f(delta_i) + c_i d(delta_i)/dt; fills d, dd, F, k."""
+@njit(cache=True, inline="always")
+def mesh_forces(y, s, C, base_phase, w):
+    """Normal mesh forces F_i = k_i f(delta_i) + c_i d(delta_i)/dt.
+
+    Fills the scratch tuple w = (d, dd, F, k, k_slope): relative displacements and rates,
+    mesh forces, stiffnesses and dk/dphi.
+    """
+    d, dd, F, k, k_slope = w
     relative(y, C, d, dd)
+    phase_b1, phase_b2 = pinion_phases(y, C, base_phase)
+    c1, s1 = math.cos(phase_b1), math.sin(phase_b1)
+    if phase_b2 == phase_b1:
+        c2, s2 = c1, s1
+    else:
+        c2, s2 = math.cos(phase_b2), math.sin(phase_b2)
     for i in range(4):
-        k[i] = mesh_stiffness(C, i, mesh_phase(y, C, i, base_phase))
+        cb, sb = (c1, s1) if i == 0 or i == 2 else (c2, s2)
+        c0, s0 = C[C_COS_PHI0 + i], C[C_SIN_PHI0 + i]
+        k[i], k_slope[i] = mesh_stiffness(C, i, cb * c0 - sb * s0, sb * c0 + cb * s0)
         F[i] = k[i] * backlash(d[i], s[i], C[C_B + i]) + C[C_CM + i] * dd[i]
 
 
-@njit(cache=True)
-def rhs(y, s, C, U, base_phase, dy, d, dd, F, k):
-    """dy/dt of SPEC §2 into dy. d, dd, F, k are scratch arrays (filled as a by-product)."""
-    mesh_forces(y, s, C, base_phase, d, dd, F, k)
+@njit(cache=True, inline="always")
+def rhs(y, s, C, U, base_phase, dy, w):
+    """dy/dt of SPEC §2 into dy; the scratch tuple w is filled as a by-product."""
+    mesh_forces(y, s, C, base_phase, w)
+    d, dd, F = w[0], w[1], w[2]
     cb = C[C_COSB]
     g1 = C[C_KU] * d[4] + C[C_CU] * dd[4]
     g2 = C[C_KU + 1] * d[5] + C[C_CU + 1] * dd[5]
@@ -111,15 +124,15 @@ def rhs(y, s, C, U, base_phase, dy, d, dd, F, k):
     q_c1 = U[U_TAU_L2] / C[C_RC]
     for x in range(6):
         dy[x] = y[6 + x]
-    dy[6 + A1] = (q_a1 - F[0] * cb - g1) / C[C_MASS + A1]
-    dy[6 + A2] = (-F[1] * cb + g1) / C[C_MASS + A2]
-    dy[6 + B1] = (-(F[0] + F[2]) * cb - g2) / C[C_MASS + B1]
-    dy[6 + B2] = (q_b2 - (F[1] + F[3]) * cb + g2) / C[C_MASS + B2]
-    dy[6 + C1] = (q_c1 - F[2] * cb - g3) / C[C_MASS + C1]
-    dy[6 + C2] = (-F[3] * cb + g3) / C[C_MASS + C2]
+    dy[6 + A1] = (q_a1 - F[0] * cb - g1) * C[C_INV_MASS + A1]
+    dy[6 + A2] = (g1 - F[1] * cb) * C[C_INV_MASS + A2]
+    dy[6 + B1] = (-(F[0] + F[2]) * cb - g2) * C[C_INV_MASS + B1]
+    dy[6 + B2] = (q_b2 - (F[1] + F[3]) * cb + g2) * C[C_INV_MASS + B2]
+    dy[6 + C1] = (q_c1 - F[2] * cb - g3) * C[C_INV_MASS + C1]
+    dy[6 + C2] = (g3 - F[3] * cb) * C[C_INV_MASS + C2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def power_flow_mode(s):
     """SPEC §7 mode from the contact states (a mesh is in contact on either flank)."""
     side_a = (s[0] != 0) + (s[1] != 0)
@@ -137,18 +150,6 @@ def power_flow_mode(s):
 
 
 @njit(cache=True)
-def dissipation_and_parametric_power(y, s, C, U, base_phase, d, dd, k):
-    """Damping power and 1/2*sum(dk_i/dt * f_i^2) at one state (energy bookkeeping)."""
-    relative(y, C, d, dd)
-    w1, w2 = mesh_phase_rate(y, C, U)
-    damp = 0.0
-    param = 0.0
-    for i in range(4):
-        damp += C[C_CM + i] * dd[i] * dd[i]
-        phi = mesh_phase(y, C, i, base_phase)
-        f = backlash(d[i], s[i], C[C_B + i])
-        rate = w1 if i == 0 or i == 2 else w2
-        param += 0.5 * mesh_stiffness_slope(C, i, phi) * rate * f * f
-    for j in range(3):
-        damp += C[C_CU + j] * dd[4 + j] * dd[4 + j]
-    return damp, param
+def scratch():
+    """The work arrays of one force evaluation: (d, dd, F, k, k_slope)."""
+    return (np.empty(7), np.empty(7), np.empty(4), np.empty(4), np.empty(4))

@@ -37,28 +37,32 @@ RK_P = np.array([
 ERROR_EXPONENT = -1.0 / 5.0
 
 
-@njit(cache=True)
-def rk_step(y, s, C, U, phase0, w_phase, h, K, y_new, y_stage, d, dd, F, k):
+@njit(cache=True, inline="always")
+def rk_step(y, s, C, U, phase0, w_phase, h, K, y_new, y_stage, w):
     """One Dormand-Prince step from y (K[0] = f(y) on entry); y_new and K[1..6] filled.
 
     phase0 and w_phase give the prescribed base phase at stage times (phase0 + w*c*h).
+    Loops run over the state components innermost: independent operations that vectorize,
+    rather than one dependent chain of multiply-adds per component.
     """
     for stage in range(1, N_STAGES):
-        for n in range(N_Y):
-            acc = 0.0
-            for j in range(stage):
-                acc += RK_A[stage, j] * K[j, n]
-            y_stage[n] = y[n] + h * acc
-        rhs(y_stage, s, C, U, phase0 + w_phase * RK_C[stage] * h, K[stage], d, dd, F, k)
-    for n in range(N_Y):
-        acc = 0.0
-        for j in range(N_STAGES):
-            acc += RK_B[j] * K[j, n]
-        y_new[n] = y[n] + h * acc
-    rhs(y_new, s, C, U, phase0 + w_phase * h, K[N_STAGES], d, dd, F, k)
+        y_stage[:] = y
+        for j in range(stage):
+            a = h * RK_A[stage, j]
+            if a != 0.0:
+                for n in range(N_Y):
+                    y_stage[n] += a * K[j, n]
+        rhs(y_stage, s, C, U, phase0 + w_phase * RK_C[stage] * h, K[stage], w)
+    y_new[:] = y
+    for j in range(N_STAGES):
+        b = h * RK_B[j]
+        if b != 0.0:
+            for n in range(N_Y):
+                y_new[n] += b * K[j, n]
+    rhs(y_new, s, C, U, phase0 + w_phase * h, K[N_STAGES], w)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def error_norm(y, y_new, K, h, C, e, d0, dd0, d1, dd1, de, dde):
     """RMS norm of the embedded error estimate, scaled by atol + rtol*|.|.
 
@@ -66,11 +70,12 @@ def error_norm(y, y_new, K, h, C, e, d0, dd0, d1, dd1, de, dde):
     rates, and the rigid-body position and speed of b2. Absolute positions u grow with the
     rotation; scaling errors by rtol*|u| would let the deflections (1e-5 m) drown.
     """
-    for n in range(N_Y):
-        acc = 0.0
-        for j in range(N_STAGES + 1):
-            acc += RK_E[j] * K[j, n]
-        e[n] = h * acc
+    e[:] = 0.0
+    for j in range(N_STAGES + 1):
+        c = h * RK_E[j]
+        if c != 0.0:
+            for n in range(N_Y):
+                e[n] += c * K[j, n]
     relative(y, C, d0, dd0)
     relative(y_new, C, d1, dd1)
     relative(e, C, de, dde)
@@ -88,25 +93,26 @@ def error_norm(y, y_new, K, h, C, e, d0, dd0, d1, dd1, de, dde):
     return math.sqrt(total / 16.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def dense_coefficients(K, Q):
     """Q (12 x 4) with y(t + theta*h) = y + h * sum_k Q[:, k] theta^(k+1)."""
-    for n in range(N_Y):
+    Q[:, :] = 0.0
+    for j in range(N_STAGES + 1):
         for m in range(4):
-            acc = 0.0
-            for j in range(N_STAGES + 1):
-                acc += K[j, n] * RK_P[j, m]
-            Q[n, m] = acc
+            p = RK_P[j, m]
+            if p != 0.0:
+                for n in range(N_Y):
+                    Q[n, m] += p * K[j, n]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def dense_eval(y, Q, h, theta, out):
     for n in range(N_Y):
         out[n] = y[n] + h * theta * (Q[n, 0] + theta * (Q[n, 1] + theta * (
             Q[n, 2] + theta * Q[n, 3])))
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def prescribed_rate(C, U):
     """2*pi*f_mesh: the base phase rate in prescribed mode (0 in rotation mode)."""
     return TWO_PI * U[U_F_MESH] if C[C_SOURCE] == 0.0 else 0.0

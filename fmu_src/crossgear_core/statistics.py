@@ -1,29 +1,35 @@
 """SPEC §5 statistics, integrated over every accepted internal step.
 
-Integrals use 3-point Gauss-Legendre quadrature on the step's dense output (exact for
-polynomials of degree 5, so its error stays below the integrator's own). The contact state
-is constant within a step (events end steps), so the time shares are exact sums of step
-lengths. Moments of delta are accumulated about its value at the window start, which keeps
-the standard deviation free of cancellation when it is small against the mean (the mean is
-~ b plus the static deflection). F_max is refined by golden-section search on the dense
-output whenever a step's samples beat the running maximum.
+The contact state is constant within a step (events end steps), so the time shares are exact
+sums of step lengths. The moments of delta, the shaft powers and the damping loss are
+polynomials in time on a step's dense output and are integrated in closed form; the work of
+the time-varying stiffness (not a polynomial) uses 2-point Gauss-Legendre quadrature, whose
+error (h^4) stays below the integrator's own. Moments are taken about delta at the window
+start, which keeps the standard deviation free of cancellation when it is small against the
+mean (the mean is ~ b plus the static deflection).
+
+F_max: the force and its rate are known at both ends of every step (by-products of the
+Runge-Kutta stages); a cubic Hermite fit finds an interior peak, and only a peak that could
+beat the running maximum is measured on the dense output (parabolic refinement), so the
+maximum is located to far below the tolerance at a cost of a few force evaluations per
+vibration cycle.
 """
 import math
 
 import numpy as np
 from numba import njit
 
-from .layout import (C_RA, C_RB, C_RC, S_ST_BACK, S_ST_D1, S_ST_D2, S_ST_DAMP, S_ST_FMAX,
-                     S_ST_MODE, S_ST_PARAM, S_ST_REF, S_ST_SEP, S_ST_TAU, S_ST_TIME,
-                     S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_MODE, S_PHASE, S_Y, U_TAU_IN,
-                     U_TAU_L1, U_TAU_L2)
-from .physics import dissipation_and_parametric_power, mesh_forces, power_flow_mode
+from .layout import (C_B, C_CM, C_CU, C_RA, C_RB, C_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
+                     S_ST_DAMP, S_ST_FMAX, S_ST_MODE, S_ST_PARAM, S_ST_REF, S_ST_SEP,
+                     S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_MODE, S_PHASE,
+                     S_Y, U_TAU_IN, U_TAU_L1, U_TAU_L2)
+from .physics import (backlash, mesh_forces, mesh_phase_rate, power_flow_mode, relative,
+                      scratch)
 from .rk import dense_eval
 
-GAUSS_THETA = np.array([0.5 - math.sqrt(15.0) / 10.0, 0.5, 0.5 + math.sqrt(15.0) / 10.0])
-GAUSS_WEIGHT = np.array([5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0])
-GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-GOLDEN_ITER = 40                  # bracket shrinks to 1e-8 of a step
+GAUSS2_THETA = np.array([0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0)])
+PEAK_PROBE = 0.02                 # half-spacing (in steps) of the parabolic peak refinement
+N_COEF = 5                        # dense output: degree-4 polynomial in theta
 
 
 @njit(cache=True)
@@ -35,45 +41,106 @@ def reset_statistics(S, C):
     s = np.empty(4, dtype=np.int64)
     for i in range(4):
         s[i] = int(S[S_MODE + i])
-    d, dd, F, k = np.empty(7), np.empty(7), np.empty(4), np.empty(4)
-    mesh_forces(y, s, C, S[S_PHASE], d, dd, F, k)
+    w = scratch()
+    mesh_forces(y, s, C, S[S_PHASE], w)
+    d, F = w[0], w[2]
     for i in range(7):
         S[S_ST_REF + i] = d[i]
     for i in range(4):
         S[S_ST_FMAX + i] = F[i]
 
 
-@njit(cache=True)
-def accumulate(S, C, U, y0, y1, Q, h, s, phase0, w_phase, buf, d, dd, F, k):
-    """Add the step [t, t+h] (state y0 -> y1, dense Q, contact state s) to the window."""
-    tau_in, tau_1, tau_2 = U[U_TAU_IN], U[U_TAU_L1], U[U_TAU_L2]
-    r_a, r_b, r_c = C[C_RA], C[C_RB], C[C_RC]
-    for g in range(3):
-        theta = GAUSS_THETA[g]
-        wh = GAUSS_WEIGHT[g] * h
-        dense_eval(y0, Q, h, theta, buf)
-        phase = phase0 + w_phase * theta * h
-        mesh_forces(buf, s, C, phase, d, dd, F, k)
-        for i in range(7):
-            x = d[i] - S[S_ST_REF + i]
-            S[S_ST_D1 + i] += wh * x
-            S[S_ST_D2 + i] += wh * x * x
-        S[S_ST_W_IN] += wh * tau_in * buf[9] / r_b
-        S[S_ST_W_OUT1] -= wh * tau_1 * buf[6] / r_a
-        S[S_ST_W_OUT2] -= wh * tau_2 * buf[10] / r_c
-        damp, param = dissipation_and_parametric_power(buf, s, C, U, phase, d, dd, k)
-        S[S_ST_DAMP] += wh * damp
-        S[S_ST_PARAM] += wh * param
-        for i in range(4):
-            if F[i] > S[S_ST_FMAX + i]:
-                S[S_ST_FMAX + i] = _refined_peak(C, y0, Q, h, s, phase0, w_phase, i, theta,
-                                                 buf, d, dd, F, k)
-    mesh_forces(y1, s, C, phase0 + w_phase * h, d, dd, F, k)
+@njit(cache=True, inline="always")
+def force_rates(y, dy, s, C, U, w, F_out, rate_out, d_rate, d_acc):
+    """Mesh forces and their time derivatives at y, from an rhs evaluation there.
+
+    w holds that evaluation's by-products and dy = f(y). dF/dt = dk/dt f + k df/dt + c d2(delta)/dt2.
+    """
+    d, F, k, k_slope = w[0], w[2], w[3], w[4]
+    relative(dy, C, d_rate, d_acc)
+    w1, w2 = mesh_phase_rate(y, C, U)
     for i in range(4):
-        if F[i] > S[S_ST_FMAX + i]:
-            S[S_ST_FMAX + i] = F[i]
+        phase_rate = w1 if i == 0 or i == 2 else w2
+        f = backlash(d[i], s[i], C[C_B + i])
+        df = d_rate[i] if s[i] != 0 else 0.0
+        F_out[i] = F[i]
+        rate_out[i] = k_slope[i] * phase_rate * f + k[i] * df + C[C_CM + i] * d_acc[i]
+
+
+@njit(cache=True, inline="always")
+def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, d, dd):
+    """Closed-form integrals of the delta moments, shaft powers and damping over the step."""
+    relative(y0, C, d, dd)
+    for i in range(7):
+        coef[0, i] = d[i] - S[S_ST_REF + i]
+        vcoef[0, i] = dd[i]
+    for m in range(4):
+        relative(Q[:, m], C, d, dd)
+        for i in range(7):
+            coef[m + 1, i] = h * d[i]
+            vcoef[m + 1, i] = h * dd[i]
+    damp = 0.0
+    for i in range(7):
+        first = 0.0
+        second = 0.0
+        rate_sq = 0.0
+        for m in range(N_COEF):
+            first += coef[m, i] / (m + 1)
+            for n in range(N_COEF):
+                second += coef[m, i] * coef[n, i] / (m + n + 1)
+                rate_sq += vcoef[m, i] * vcoef[n, i] / (m + n + 1)
+        S[S_ST_D1 + i] += h * first
+        S[S_ST_D2 + i] += h * second
+        damping = C[C_CM + i] if i < 4 else C[C_CU + i - 4]
+        damp += damping * rate_sq
+    S[S_ST_DAMP] += h * damp
+    S[S_ST_W_IN] += h * U[U_TAU_IN] / C[C_RB] * _mean_of(y0, Q, h, 9)
+    S[S_ST_W_OUT1] -= h * U[U_TAU_L1] / C[C_RA] * _mean_of(y0, Q, h, 6)
+    S[S_ST_W_OUT2] -= h * U[U_TAU_L2] / C[C_RC] * _mean_of(y0, Q, h, 10)
+
+
+@njit(cache=True, inline="always")
+def _mean_of(y0, Q, h, n):
+    """Mean over the step of component n of the dense output."""
+    return y0[n] + h * (Q[n, 0] / 2.0 + Q[n, 1] / 3.0 + Q[n, 2] / 4.0 + Q[n, 3] / 5.0)
+
+
+@njit(cache=True, inline="always")
+def _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, w):
+    """Integral of 1/2 sum_i dk_i/dt f_i^2 over the step (2-point Gauss-Legendre)."""
+    total = 0.0
+    for g in range(2):
+        theta = GAUSS2_THETA[g]
+        dense_eval(y0, Q, h, theta, buf)
+        mesh_forces(buf, s, C, phase0 + w_phase * theta * h, w)
+        d, k_slope = w[0], w[4]
+        w1, w2 = mesh_phase_rate(buf, C, U)
+        for i in range(4):
+            f = backlash(d[i], s[i], C[C_B + i])
+            total += 0.25 * k_slope[i] * (w1 if i == 0 or i == 2 else w2) * f * f
+    S[S_ST_PARAM] += h * total
+
+
+@njit(cache=True, inline="always")
+def accumulate(S, C, U, y0, Q, h, s, phase0, w_phase, F0, dF0, F1, dF1, coef, vcoef, buf,
+               d, dd, w):
+    """Add the step [t, t+h] (state y0, dense Q, contact state s) to the window.
+
+    F0, dF0 and F1, dF1: mesh forces and their rates at the two ends of the step.
+    """
+    _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, d, dd)
+    _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, w)
+    for i in range(4):
+        theta = _hermite_peak(F0[i], h * dF0[i], F1[i], h * dF1[i])
+        if theta > 0.0:
+            peak = _hermite_value(F0[i], h * dF0[i], F1[i], h * dF1[i], theta)
+            if peak > S[S_ST_FMAX + i] - 1e-6 * abs(peak):
+                S[S_ST_FMAX + i] = max(S[S_ST_FMAX + i], _refined_peak(
+                    C, y0, Q, h, s, phase0, w_phase, i, theta, buf, w))
+        if F1[i] > S[S_ST_FMAX + i]:
+            S[S_ST_FMAX + i] = F1[i]
     S[S_ST_TIME] += h
-    S[S_ST_TAU] += h * tau_in
+    S[S_ST_TAU] += h * U[U_TAU_IN]
     for i in range(4):
         if s[i] == 0:
             S[S_ST_SEP + i] += h
@@ -82,36 +149,56 @@ def accumulate(S, C, U, y0, y1, Q, h, s, phase0, w_phase, buf, d, dd, F, k):
     S[S_ST_MODE + power_flow_mode(s)] += h
 
 
-@njit(cache=True)
-def _force_at(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, d, dd, F, k):
+@njit(cache=True, inline="always")
+def _hermite_value(f0, g0, f1, g1, t):
+    """Cubic Hermite interpolant on [0, 1] (g = h * df/dt)."""
+    t2 = t * t
+    t3 = t2 * t
+    return ((2 * t3 - 3 * t2 + 1) * f0 + (t3 - 2 * t2 + t) * g0 + (-2 * t3 + 3 * t2) * f1
+            + (t3 - t2) * g1)
+
+
+@njit(cache=True, inline="always")
+def _hermite_peak(f0, g0, f1, g1):
+    """theta of an interior maximum of the Hermite cubic, or -1 if it rises or falls
+    throughout (then the maximum is at an end, which the caller checks)."""
+    if not (g0 > 0.0 and g1 < 0.0):
+        return -1.0
+    # p'(t) = a t^2 + b t + c
+    a = 6 * f0 + 3 * g0 - 6 * f1 + 3 * g1
+    b = -6 * f0 - 4 * g0 + 6 * f1 - 2 * g1
+    c = g0
+    if abs(a) < 1e-300:
+        return min(max(-c / b, 0.0), 1.0) if b != 0.0 else 0.5
+    disc = max(b * b - 4 * a * c, 0.0)
+    root = math.sqrt(disc)
+    for t in ((-b - root) / (2 * a), (-b + root) / (2 * a)):
+        if 0.0 <= t <= 1.0 and 2 * a * t + b <= 0.0:
+            return t
+    return 0.5
+
+
+@njit(cache=True, inline="always")
+def _force_at(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, w):
     dense_eval(y0, Q, h, theta, buf)
-    mesh_forces(buf, s, C, phase0 + w_phase * theta * h, d, dd, F, k)
-    return F[i]
+    mesh_forces(buf, s, C, phase0 + w_phase * theta * h, w)
+    return w[2][i]
 
 
 @njit(cache=True)
-def _refined_peak(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, d, dd, F, k):
-    """Largest F_i on the step near the sample theta: golden section over its neighbours."""
-    lo = 0.0
-    hi = 1.0
-    for g in range(3):
-        if GAUSS_THETA[g] < theta:
-            lo = GAUSS_THETA[g]
-        elif GAUSS_THETA[g] > theta and hi == 1.0:
-            hi = GAUSS_THETA[g]
-    best = _force_at(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, d, dd, F, k)
-    a, b = lo, hi
-    x1 = b - GOLDEN * (b - a)
-    x2 = a + GOLDEN * (b - a)
-    f1 = _force_at(C, y0, Q, h, s, phase0, w_phase, i, x1, buf, d, dd, F, k)
-    f2 = _force_at(C, y0, Q, h, s, phase0, w_phase, i, x2, buf, d, dd, F, k)
-    for _ in range(GOLDEN_ITER):
-        if f1 < f2:
-            a, x1, f1 = x1, x2, f2
-            x2 = a + GOLDEN * (b - a)
-            f2 = _force_at(C, y0, Q, h, s, phase0, w_phase, i, x2, buf, d, dd, F, k)
-        else:
-            b, x2, f2 = x2, x1, f1
-            x1 = b - GOLDEN * (b - a)
-            f1 = _force_at(C, y0, Q, h, s, phase0, w_phase, i, x1, buf, d, dd, F, k)
-    return max(best, f1, f2)
+def _refined_peak(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, w):
+    """Peak of F_i on the dense output near theta: a parabola through three probes, then
+    its vertex measured too."""
+    lo = max(theta - PEAK_PROBE, 0.0)
+    hi = min(theta + PEAK_PROBE, 1.0)
+    mid = 0.5 * (lo + hi)
+    f_lo = _force_at(C, y0, Q, h, s, phase0, w_phase, i, lo, buf, w)
+    f_mid = _force_at(C, y0, Q, h, s, phase0, w_phase, i, mid, buf, w)
+    f_hi = _force_at(C, y0, Q, h, s, phase0, w_phase, i, hi, buf, w)
+    best = max(f_lo, f_mid, f_hi)
+    curvature = f_lo - 2.0 * f_mid + f_hi
+    if curvature < 0.0:
+        vertex = mid + 0.5 * (hi - lo) * 0.5 * (f_lo - f_hi) / curvature
+        if 0.0 <= vertex <= 1.0:
+            best = max(best, _force_at(C, y0, Q, h, s, phase0, w_phase, i, vertex, buf, w))
+    return best

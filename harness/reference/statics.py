@@ -5,6 +5,7 @@ import numpy as np
 
 from .parameters import B_C, N_MESH, resolve_inputs, resolve_params
 from .reduced import ReducedModel, reduce
+from .segment import position_contact
 
 
 def _static_deflection(model: ReducedModel) -> np.ndarray:
@@ -34,19 +35,37 @@ def modal_frequencies(params: dict | None = None) -> np.ndarray:
 
 
 def static_contact(model: ReducedModel) -> np.ndarray:
-    """Flank of each mesh at static equilibrium: +1 drive, -1 back (zero force counts as drive)."""
+    """Flank of each mesh from the zero-backlash forces: +1 drive, -1 back (zero: drive)."""
     force = (model.stiffness * (model.E @ _static_deflection(model)))[:N_MESH]
     return np.where(force < 0.0, -1, 1)
 
 
-def static_state(model: ReducedModel) -> tuple[np.ndarray, np.ndarray]:
-    """(x, contact): normalised static coordinates with the meshes pressed on their flanks.
+MAX_CONTACT_ITERATIONS = 16
 
-    E^T diag(k) (E q - s) = Q_red with s_i = sigma_i b_i for the meshes, 0 for the twists.
-    With unequal backlashes the shift moves the twist springs too, so it is solved, not added.
+
+def static_state(model: ReducedModel) -> tuple[np.ndarray, np.ndarray]:
+    """(x, contact): normalised static equilibrium coordinates and its contact set.
+
+    E^T diag(k a) (E q - s) = Q_red, a_i = 1 for the meshes in contact (and the twists),
+    s_i = sigma_i b_i. With unequal backlashes s is not a compatible displacement, so pressing
+    all meshes on their flanks twists the halves: the shift is solved, not added, and a mesh
+    whose solution lands inside its backlash is taken out of contact and the set solved again.
     """
     contact = static_contact(model)
-    shift = np.zeros(7)
-    shift[:N_MESH] = contact * model.backlash_norm * B_C
-    q = np.linalg.solve(model.K, model.load + model.E.T @ (model.stiffness * shift))
-    return q / B_C, contact
+    b = model.backlash_norm * B_C
+    for _ in range(MAX_CONTACT_ITERATIONS):
+        active = np.concatenate([contact != 0, np.ones(3, bool)])
+        k = model.stiffness * active
+        shift = np.concatenate([contact * b, np.zeros(3)])
+        try:
+            q = np.linalg.solve(model.E.T @ (k[:, None] * model.E),
+                                model.load + model.E.T @ (k * shift))
+        except np.linalg.LinAlgError:
+            break
+        delta = (model.E @ q)[:N_MESH]
+        new = np.array([position_contact(d, bi) for d, bi in zip(delta, b)])
+        if np.array_equal(new, contact):
+            return q / B_C, contact
+        contact = new
+    raise ValueError("no static equilibrium found for these torques and backlashes (contact set"
+                     f" does not settle, last {tuple(contact)}); pass an explicit state0")

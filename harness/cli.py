@@ -1,0 +1,187 @@
+"""The `crossgear` command line: export the FMU, run it; colleagues add sweep/study/verify/...
+
+Subcommands come from the COMMANDS table: a Command names the subcommand, its help line, a
+function adding its arguments to an argparse parser, and a function run(args) -> exit code.
+Add one by appending to COMMANDS (or calling register()) in this file.
+
+Errors a user can cause (a bad model file, an unknown variable, a value out of range, an FMU
+that fails) are printed as one line on stderr with exit code 2; --traceback shows the
+traceback instead.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Callable, Optional, Sequence
+
+RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
+
+
+class UsageError(ValueError):
+    """A command-line value that cannot be used; the message says which and why."""
+
+
+@dataclass(frozen=True)
+class Command:
+    name: str
+    help: str
+    configure: Callable[[argparse.ArgumentParser], None]
+    run: Callable[[argparse.Namespace], int]
+
+
+COMMANDS: list[Command] = []
+
+
+def register(command: Command) -> Command:
+    if any(c.name == command.name for c in COMMANDS):
+        raise ValueError(f"subcommand {command.name!r} is registered twice")
+    COMMANDS.append(command)
+    return command
+
+
+# ---- export -----------------------------------------------------------------------------
+
+def _configure_export(p: argparse.ArgumentParser) -> None:
+    p.add_argument("model", metavar="MODEL_TOML", help="model file, e.g. models/baseline.toml")
+    p.add_argument("-o", "--out", metavar="DIR", default="out",
+                   help="output directory (default: out)")
+    p.add_argument("--require", metavar="DIST", action="append", default=[],
+                   help="an extra requirement written into the FMU's requirements.txt")
+
+
+def _run_export(args: argparse.Namespace) -> int:
+    # build tooling: the one use of fmu_src from the CLI (the harness never imports it)
+    from fmu_src.exporter import export
+    started = time.perf_counter()
+    path = export(args.model, args.out, extra_requirements=args.require)
+    print(f"{path}  ({path.stat().st_size / 1e6:.2f} MB, {time.perf_counter() - started:.1f} s)")
+    return 0
+
+
+# ---- run --------------------------------------------------------------------------------
+
+SUMMARY_SPEEDS = ("w_in", "w_out1", "w_out2")
+SUMMARY_FORCES = tuple(f"F_mesh[{i}]" for i in range(1, 5))
+SUMMARY_KD = tuple(f"Kd[{i}]" for i in range(1, 5))
+
+
+def _configure_run(p: argparse.ArgumentParser) -> None:
+    p.add_argument("fmu", metavar="FMU", help="the CrossGearTrain.fmu to simulate")
+    p.add_argument("--stop-time", metavar="S", type=float, default=None,
+                   help="stop time in s (default: the FMU's default experiment)")
+    p.add_argument("--step", metavar="H", type=float, default=None,
+                   help="communication step in s (default: the FMU's default experiment)")
+    p.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                   help="a parameter or input start value in SI units (repeatable)")
+
+
+def parse_assignments(items: Sequence[str], md) -> dict:
+    """NAME=VALUE strings -> {name: value} typed and range-checked by the model description."""
+    from harness import fmu
+    variables = fmu.variables_by_name(md)
+    values = {}
+    for item in items:
+        name, sep, text = item.partition("=")
+        name, text = name.strip(), text.strip()
+        if not sep or not name or not text:
+            raise UsageError(f"--set {item!r}: expected NAME=VALUE")
+        var = fmu.lookup(variables, name)
+        if not fmu.settable(var):
+            raise UsageError(f"--set {name}: is an {var.causality}; only parameters and inputs "
+                             "can be set")
+        values[name] = fmu.check_value(var, text)
+    return values
+
+
+def _run_run(args: argparse.Namespace) -> int:
+    import fmpy
+    from harness import fmu
+    path = Path(args.fmu)
+    if not path.is_file():
+        raise UsageError(f"{path}: no such FMU file")
+    md = fmu.model_description(path)
+    start_values = parse_assignments(args.set, md)
+    experiment = md.defaultExperiment
+    start = float(experiment.startTime) if experiment and experiment.startTime else 0.0
+    stop = args.stop_time if args.stop_time is not None else (
+        float(experiment.stopTime) if experiment and experiment.stopTime else start + 1.0)
+    step = args.step if args.step is not None else (
+        float(experiment.stepSize) if experiment and experiment.stepSize else None)
+    if step is not None and not step > 0:
+        raise UsageError(f"--step {step:g}: must be positive")
+    if not stop > start:
+        raise UsageError(f"--stop-time {stop:g}: must be after the start time {start:g} s")
+    names = SUMMARY_SPEEDS + SUMMARY_FORCES + SUMMARY_KD
+    logged: list = []
+
+    def logger(component, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        logged.append((status, text))
+        if status >= fmu.WARNING:
+            print(f"[{fmu.STATUS[min(status, len(fmu.STATUS) - 1)]}] {text}", file=sys.stderr)
+
+    started = time.perf_counter()
+    try:
+        result = fmpy.simulate_fmu(str(path), validate=True, start_time=start, stop_time=stop,
+                                   step_size=step, output_interval=step,
+                                   start_values=start_values, output=list(names),
+                                   debug_logging=True, logger=logger, model_description=md)
+    except Exception as exc:
+        problems = [t for s, t in logged if s >= fmu.WARNING]
+        detail = f" (FMU: {problems[-1].splitlines()[-1]})" if problems else ""
+        raise RuntimeError(f"{path}: simulation failed: {exc}{detail}") from None
+    wall = time.perf_counter() - started
+    final = result[-1]
+    steps = len(result) - 1
+    print(f"{path.name}: t = {start:g} .. {float(final['time']):g} s, {steps} steps of "
+          f"{step if step is not None else 'default'} s, wall time {wall:.2f} s")
+    print("speeds [rpm]:  " + "  ".join(f"{n} {final[n] * RPM_PER_RAD_S:.3f}"
+                                        for n in SUMMARY_SPEEDS))
+    print("mesh forces [N]:  " + "  ".join(f"{n} {final[n]:.2f}" for n in SUMMARY_FORCES))
+    print("Kd:  " + "  ".join(f"{n} {final[n]:.4f}" for n in SUMMARY_KD))
+    return 0
+
+
+register(Command("export", "build CrossGearTrain.fmu from a model file", _configure_export,
+                 _run_export))
+register(Command("run", "simulate an FMU with fmpy and print a short summary", _configure_run,
+                 _run_run))
+
+
+# ---- entry point ------------------------------------------------------------------------
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="crossgear", description="CrossGearTrain: build, run and study the gear-train FMU")
+    parser.add_argument("--traceback", action="store_true",
+                        help="show the full traceback of an error")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for command in COMMANDS:
+        p = sub.add_parser(command.name, help=command.help, description=command.help)
+        command.configure(p)
+        p.set_defaults(_run=command.run)
+    return parser
+
+
+def main(argv: Optional[Sequence[str]] = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except KeyboardInterrupt:
+        print("crossgear: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:
+        if args.traceback:
+            raise
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        print(f"crossgear {args.command}: error: {text}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
