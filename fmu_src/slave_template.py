@@ -107,7 +107,7 @@ class CrossGearTrain(Fmi2Slave):
             if not os.environ.get(ENV_BUILDING):
                 raise RuntimeError(f"{text} (install them in the Python that runs the FMU)")
             print(f"CrossGearTrain build: warning: {text}", file=sys.stderr, flush=True)
-        core = loader.load_core(resources / CORE_DIR, report=self._log_info)
+        core = loader.load_core(resources / CORE_DIR)
         model = importlib.import_module(f"{core.__name__}.model")
         variables = importlib.import_module(f"{core.__name__}.variables")
         self.ModelError = model.ModelError

@@ -14,6 +14,8 @@ boundary by ~1e-11 m against b ~ 5e-5 m: far inside the tolerance.
 """
 from numba import njit
 
+from ._jit import CACHE
+
 from .layout import C_ATOL, C_B, C_COSB, C_RTOL
 from .physics import PINION_HALF
 
@@ -24,7 +26,7 @@ MAX_ROOT_ITER = 100
 HYSTERESIS = 10.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def mesh_delta(y0, Q, h, theta, C, i):
     """delta_i on the dense output at theta (only the two coordinates it needs)."""
     x, z = GEAR_HALF[i], PINION_HALF[i]
@@ -33,17 +35,17 @@ def mesh_delta(y0, Q, h, theta, C, i):
     return (ux + uz) * C[C_COSB]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def indicator(y0, Q, h, theta, C, i, sigma, target):
     return sigma * (mesh_delta(y0, Q, h, theta, C, i) - target) + hysteresis(C, i)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def hysteresis(C, i):
     return HYSTERESIS * (C[C_ATOL] + C[C_RTOL] * C[C_B + i])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def first_exit(y0, Q, h, C, i, sigma, target):
     """First theta in [0, 1] at which the indicator turns negative, or NO_EVENT."""
     g0 = indicator(y0, Q, h, 0.0, C, i, sigma, target)
@@ -58,7 +60,7 @@ def first_exit(y0, Q, h, C, i, sigma, target):
     return NO_EVENT
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _root(y0, Q, h, C, i, sigma, target, ta, ga, tb, gb):
     """Illinois regula falsi on [ta, tb] with ga >= 0 > gb; returns the far-side end."""
     side = 0
@@ -83,7 +85,7 @@ def _root(y0, Q, h, C, i, sigma, target, ta, ga, tb, gb):
     return tb
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def mesh_event(y0, Q, h, C, i, s_i):
     """(theta, new contact state) of mesh i's first event in the step, theta = NO_EVENT if none."""
     b = C[C_B + i]

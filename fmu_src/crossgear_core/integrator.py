@@ -11,6 +11,8 @@ Result codes (one enumeration, turned into messages at the Python boundary).
 import numpy as np
 from numba import njit
 
+from ._jit import CACHE
+
 from .events import NO_EVENT, ROOT_TIME_TOL, mesh_event
 from .layout import (C_PITCH, C_W_N, N_Y, S_H, S_MODE, S_N_EVENTS, S_N_REJECT, S_N_RHS,
                      S_N_STEPS, S_PHASE, S_PITCHES, S_ST_IMP, S_T, S_Y)
@@ -44,7 +46,7 @@ def status_message(status: int, S) -> str:
     return _MESSAGES.get(status, "integrator status {status}").format(t=S[S_T], status=status)
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _rebase(y, S, pitch):
     """Keep u bounded: shift the rigid-body mode by whole pinion pitches.
 
@@ -59,7 +61,7 @@ def _rebase(y, S, pitch):
         S[S_PITCHES] += sign
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def advance(S, C, U, t_end):
     """Integrate the state S from S[S_T] to t_end under inputs U. Returns a result code."""
     for n in range(4):
@@ -171,7 +173,7 @@ def advance(S, C, U, t_end):
     return status
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit):
     """Switch the meshes whose boundary lies at the event, and any other mesh that the
     landing step shows on the far side of its boundary (two boundaries met at one instant).

@@ -9,6 +9,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import CACHE
+
 from .layout import (C_COSB, C_PITCH, C_RA, C_RB, C_RC, O_BACK, O_CONTACT, O_F_MAX, O_F_MESH,
                      O_IMPACTS, O_K_MESH, O_KD, O_MEAN_U, O_MODE, O_MODE_FRAC, O_P_IN,
                      O_P_MEAN_IN, O_P_MEAN_OUT1, O_P_MEAN_OUT2, O_P_MESH, O_P_OUT1, O_P_OUT2,
@@ -20,7 +22,7 @@ from .layout import (C_COSB, C_PITCH, C_RA, C_RB, C_RC, O_BACK, O_CONTACT, O_F_M
 from .physics import PINION_HALF, mesh_forces, power_flow_mode, scratch
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def fill_outputs(S, C, U, O):
     y = S[S_Y:S_Y + 12]
     s = np.empty(4, dtype=np.int64)
@@ -53,7 +55,7 @@ def fill_outputs(S, C, U, O):
     _fill_statistics(S, C, U, O, d, F)
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _fill_statistics(S, C, U, O, d, F):
     """Window statistics; an empty window reports the present instant."""
     T = S[S_ST_TIME]

@@ -12,6 +12,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import CACHE
+
 from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COS_PHI0, C_COS_PSI, C_COSB, C_CM, C_CU,
                      C_INV_MASS, C_K, C_KAPPA, C_KU, C_N_HARM, C_RA, C_RB, C_RC, C_SIN_PHI0,
                      C_SIN_PSI, C_SOURCE, C_ZB, U_F_MESH, U_TAU_IN, U_TAU_L1, U_TAU_L2)
@@ -22,7 +24,7 @@ TWO_PI = 2.0 * math.pi
 PINION_HALF = (B1, B2, B1, B2)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def relative(y, C, d, dd):
     """delta_1..7 into d and their rates into dd (SPEC §2)."""
     cb = C[C_COSB]
@@ -42,7 +44,7 @@ def relative(y, C, d, dd):
     dd[6] = y[6 + C1] - y[6 + C2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def pinion_phases(y, C, base_phase):
     """Mesh phase of the pinion halves b1, b2 before each mesh's own phi0_i.
 
@@ -55,7 +57,7 @@ def pinion_phases(y, C, base_phase):
     return C[C_ZB] * y[B1] / C[C_RB], C[C_ZB] * y[B2] / C[C_RB]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def mesh_phase_rate(y, C, U):
     """d(phi)/dt of the pinion halves (b1, b2): prescribed 2*pi*f_mesh or z_b*omega_b."""
     if C[C_SOURCE] == 0.0:
@@ -64,7 +66,7 @@ def mesh_phase_rate(y, C, U):
     return C[C_ZB] * y[6 + B1] / C[C_RB], C[C_ZB] * y[6 + B2] / C[C_RB]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def mesh_stiffness(C, i, cos_phi, sin_phi):
     """k_i = k_mean_i*(1 + sum_j kappa_j cos(j*phi + psi_j)) and dk_i/dphi, from cos/sin of
     phi; the harmonics j*phi come from the recurrence, not from more sines."""
@@ -80,7 +82,7 @@ def mesh_stiffness(C, i, cos_phi, sin_phi):
     return C[C_K + i] * total, C[C_K + i] * slope
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def backlash(delta, s, b):
     """Dead-zone deflection on the held contact state s."""
     if s == 0:
@@ -88,7 +90,7 @@ def backlash(delta, s, b):
     return delta - s * b
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def mesh_forces(y, s, C, base_phase, w):
     """Normal mesh forces F_i = k_i f(delta_i) + c_i d(delta_i)/dt.
 
@@ -110,7 +112,7 @@ def mesh_forces(y, s, C, base_phase, w):
         F[i] = k[i] * backlash(d[i], s[i], C[C_B + i]) + C[C_CM + i] * dd[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def rhs(y, s, C, U, base_phase, dy, w):
     """dy/dt of SPEC §2 into dy; the scratch tuple w is filled as a by-product."""
     mesh_forces(y, s, C, base_phase, w)
@@ -132,7 +134,7 @@ def rhs(y, s, C, U, base_phase, dy, w):
     dy[6 + C2] = (g3 - F[3] * cb) * C[C_INV_MASS + C2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def power_flow_mode(s):
     """SPEC §7 mode from the contact states (a mesh is in contact on either flank)."""
     side_a = (s[0] != 0) + (s[1] != 0)
@@ -149,7 +151,7 @@ def power_flow_mode(s):
     return 5
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def scratch():
     """The work arrays of one force evaluation: (d, dd, F, k, k_slope)."""
     return (np.empty(7), np.empty(7), np.empty(4), np.empty(4), np.empty(4))

@@ -10,6 +10,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import CACHE
+
 from .layout import C_ATOL, C_ATOL_V, C_PITCH, C_RTOL, C_SOURCE, N_Y, U_F_MESH
 from .physics import TWO_PI, relative, rhs
 
@@ -37,7 +39,7 @@ RK_P = np.array([
 ERROR_EXPONENT = -1.0 / 5.0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def rk_step(y, s, C, U, phase0, w_phase, h, K, y_new, y_stage, w):
     """One Dormand-Prince step from y (K[0] = f(y) on entry); y_new and K[1..6] filled.
 
@@ -62,7 +64,7 @@ def rk_step(y, s, C, U, phase0, w_phase, h, K, y_new, y_stage, w):
     rhs(y_new, s, C, U, phase0 + w_phase * h, K[N_STAGES], w)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def error_norm(y, y_new, K, h, C, e, d0, dd0, d1, dd1, de, dde):
     """RMS norm of the embedded error estimate, scaled by atol + rtol*|.|.
 
@@ -93,7 +95,7 @@ def error_norm(y, y_new, K, h, C, e, d0, dd0, d1, dd1, de, dde):
     return math.sqrt(total / 16.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def dense_coefficients(K, Q):
     """Q (12 x 4) with y(t + theta*h) = y + h * sum_k Q[:, k] theta^(k+1)."""
     Q[:, :] = 0.0
@@ -105,14 +107,14 @@ def dense_coefficients(K, Q):
                     Q[n, m] += p * K[j, n]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def dense_eval(y, Q, h, theta, out):
     for n in range(N_Y):
         out[n] = y[n] + h * theta * (Q[n, 0] + theta * (Q[n, 1] + theta * (
             Q[n, 2] + theta * Q[n, 3])))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def prescribed_rate(C, U):
     """2*pi*f_mesh: the base phase rate in prescribed mode (0 in rotation mode)."""
     return TWO_PI * U[U_F_MESH] if C[C_SOURCE] == 0.0 else 0.0

@@ -19,6 +19,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ._jit import CACHE
+
 from .layout import (C_B, C_CM, C_CU, C_RA, C_RB, C_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
                      S_ST_DAMP, S_ST_FMAX, S_ST_MODE, S_ST_PARAM, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_MODE, S_PHASE,
@@ -32,7 +34,7 @@ PEAK_PROBE = 0.02                 # half-spacing (in steps) of the parabolic pea
 N_COEF = 5                        # dense output: degree-4 polynomial in theta
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def reset_statistics(S, C):
     """Open a new window at the present state."""
     for n in range(S_ST_TIME, S_ST_PARAM + 1):
@@ -50,7 +52,7 @@ def reset_statistics(S, C):
         S[S_ST_FMAX + i] = F[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def force_rates(y, dy, s, C, U, w, F_out, rate_out, d_rate, d_acc):
     """Mesh forces and their time derivatives at y, from an rhs evaluation there.
 
@@ -67,7 +69,7 @@ def force_rates(y, dy, s, C, U, w, F_out, rate_out, d_rate, d_acc):
         rate_out[i] = k_slope[i] * phase_rate * f + k[i] * df + C[C_CM + i] * d_acc[i]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, d, dd):
     """Closed-form integrals of the delta moments, shaft powers and damping over the step."""
     relative(y0, C, d, dd)
@@ -99,13 +101,13 @@ def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, d, dd):
     S[S_ST_W_OUT2] -= h * U[U_TAU_L2] / C[C_RC] * _mean_of(y0, Q, h, 10)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _mean_of(y0, Q, h, n):
     """Mean over the step of component n of the dense output."""
     return y0[n] + h * (Q[n, 0] / 2.0 + Q[n, 1] / 3.0 + Q[n, 2] / 4.0 + Q[n, 3] / 5.0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, w):
     """Integral of 1/2 sum_i dk_i/dt f_i^2 over the step (2-point Gauss-Legendre)."""
     total = 0.0
@@ -121,7 +123,7 @@ def _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, w):
     S[S_ST_PARAM] += h * total
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def accumulate(S, C, U, y0, Q, h, s, phase0, w_phase, F0, dF0, F1, dF1, coef, vcoef, buf,
                d, dd, w):
     """Add the step [t, t+h] (state y0, dense Q, contact state s) to the window.
@@ -149,7 +151,7 @@ def accumulate(S, C, U, y0, Q, h, s, phase0, w_phase, F0, dF0, F1, dF1, coef, vc
     S[S_ST_MODE + power_flow_mode(s)] += h
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _hermite_value(f0, g0, f1, g1, t):
     """Cubic Hermite interpolant on [0, 1] (g = h * df/dt)."""
     t2 = t * t
@@ -158,7 +160,7 @@ def _hermite_value(f0, g0, f1, g1, t):
             + (t3 - t2) * g1)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _hermite_peak(f0, g0, f1, g1):
     """theta of an interior maximum of the Hermite cubic, or -1 if it rises or falls
     throughout (then the maximum is at an end, which the caller checks)."""
@@ -178,14 +180,14 @@ def _hermite_peak(f0, g0, f1, g1):
     return 0.5
 
 
-@njit(cache=True, inline="always")
+@njit(cache=CACHE, inline="always")
 def _force_at(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, w):
     dense_eval(y0, Q, h, theta, buf)
     mesh_forces(buf, s, C, phase0 + w_phase * theta * h, w)
     return w[2][i]
 
 
-@njit(cache=True)
+@njit(cache=CACHE)
 def _refined_peak(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, w):
     """Peak of F_i on the dense output near theta: a parabola through three probes, then
     its vertex measured too."""
