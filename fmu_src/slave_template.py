@@ -18,12 +18,15 @@ any exception into cppfmu::FatalError):
   logger with fmi2Fatal, but only when the master instantiated with loggingOn; messages queued
   with self.log() in the failing __init__ are lost. So a failed instantiation raises with the
   full message AND prints it to stderr (the one route that always reaches the user).
-- exception in a setter: fmi2Fatal, and the logger sees only "unknown error"; messages queued
-  with self.log() before raising do reach the logger. A refused value is therefore logged with
-  fmi2Error (name, value and allowed range) and then raised: the call fails with fmi2Fatal
-  and the instance is unusable. That is the least bad of the choices pythonfmu leaves: the
-  alternative, logging and returning normally, would report fmi2OK for a value that was not
-  applied, and the master would carry on with a model it did not ask for.
+- exception in any call after instantiation: fmi2Fatal, the logger sees only "unknown error",
+  and pythonfmu releases the Python objects right away; fmi2FreeInstance later releases them
+  a second time and corrupts the host's heap (a crash at free or at exit). So no call ever
+  raises here. A refused value, a failed initialization or a bad FMU state is logged with
+  fmi2Error (name, value and allowed range), the instance becomes *refused*, and from then on
+  exitInitializationMode does nothing and every doStep returns fmi2Discard repeating the
+  reason. The call that was refused still returns fmi2OK: pythonfmu 0.7 offers no way to
+  return fmi2Error without raising. Masters that check ranges first (our harness does, from
+  the modelDescription's min/max) never get that far.
 - do_step returning False gives fmi2Discard: foreseeable failures (integrator gives up, step
   not at the model's time) are logged with fmi2Discard and returned as False, never raised;
   the master can restore an FMU state and retry.
@@ -55,6 +58,14 @@ STATE_VERSION = 1
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 
+# Every slave ever instantiated in this process, kept alive on purpose. pythonfmu 0.7.0
+# destroys the Python slave inside fmi2FreeInstance, and when that object has run the
+# compiled core the host's heap is corrupted ("corrupted double-linked list" at exit, or a
+# segfault; cf. NTNU-IHB/PythonFMU#228): seen in 12 of 12 processes here, 0 of 16 with the
+# object kept. The cost is the instance's memory until the process ends (measured in
+# benchmarks/instance_memory.py).
+_ALIVE = []
+
 
 def _load_loader(path: Path):
     """core_loader.py by file location, under a module name unique to this FMU's script."""
@@ -81,8 +92,11 @@ class CrossGearTrain(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        _ALIVE.append(self)
         self.start_time = 0.0
         self._provisional = None   # outputs computed for getters in initialization mode
+        self._load_report = ""
+        self._refusal = None       # first refused call: the instance will not step
         try:
             self._setup(Path(self.resources))
         except Exception as exc:
@@ -107,7 +121,12 @@ class CrossGearTrain(Fmi2Slave):
             if not os.environ.get(ENV_BUILDING):
                 raise RuntimeError(f"{text} (install them in the Python that runs the FMU)")
             print(f"CrossGearTrain build: warning: {text}", file=sys.stderr, flush=True)
-        core = loader.load_core(resources / CORE_DIR)
+        # not logged from __init__: pythonfmu leaves a message queued there until the next
+        # call, and a message still queued at fmi2FreeInstance is part of the teardown fault
+        # described at _ALIVE; it is logged at exitInitializationMode instead
+        reports = []
+        core = loader.load_core(resources / CORE_DIR, report=reports.append)
+        self._load_report = "; ".join(reports)
         model = importlib.import_module(f"{core.__name__}.model")
         variables = importlib.import_module(f"{core.__name__}.variables")
         self.ModelError = model.ModelError
@@ -158,14 +177,18 @@ class CrossGearTrain(Fmi2Slave):
             self._refuse(f"refused: {exc}")
         self._provisional = None
 
-    def _refuse(self, message: str):
+    def _refuse(self, message: str) -> None:
+        """Log, and mark the instance refused (see the module doc: never raise)."""
         self.log(message, Fmi2Status.error)
-        raise ValueError(message)
+        if self._refusal is None:
+            self._refusal = message
 
     def _outputs(self):
         """The outputs; in initialization mode computed from the present start values."""
         if self.model.initialized:
             return self.model.outputs()
+        if self._refusal is not None:
+            return self.model.O             # zeros: there is no consistent state to show
         if self._provisional is None:
             saved = self.model.get_state()
             try:
@@ -173,12 +196,10 @@ class CrossGearTrain(Fmi2Slave):
                 self._provisional = self.model.outputs().copy()
             except self.ModelError as exc:
                 self._refuse(f"cannot compute the initial outputs: {exc}")
+                return self.model.O
             finally:
                 self.model.set_state(saved)
         return self._provisional
-
-    def _log_info(self, message: str) -> None:
-        self.log(message, Fmi2Status.ok)
 
     # ---- life cycle ----
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -189,6 +210,11 @@ class CrossGearTrain(Fmi2Slave):
                      "uses the parameters rtol and atol of the model file", Fmi2Status.ok)
 
     def exit_initialization_mode(self):
+        if self._load_report:
+            self.log(self._load_report, Fmi2Status.ok)
+        if self._refusal is not None:
+            self.log(f"not initialized: {self._refusal}", Fmi2Status.error)
+            return
         try:
             self.model.initialize(self.start_time)
         except self.ModelError as exc:
@@ -196,6 +222,9 @@ class CrossGearTrain(Fmi2Slave):
         self._provisional = None
 
     def do_step(self, current_time, step_size):
+        if self._refusal is not None:
+            self.log(f"doStep refused: {self._refusal}", Fmi2Status.discard)
+            return False
         try:
             ok, message = self.model.do_step(current_time, step_size)
         except Exception as exc:  # a bug, not a foreseeable failure: still no escape
@@ -216,9 +245,10 @@ class CrossGearTrain(Fmi2Slave):
             got = (state.get("format"), state.get("version")) if isinstance(state, dict) \
                 else type(state).__name__
             self._refuse(f"not a CrossGearTrain FMU state of version {STATE_VERSION}: {got}")
+            return
         try:
             self.model.set_state(state["model"])
-        except (self.ModelError, KeyError, TypeError) as exc:
+            self.start_time = float(state["start_time"])
+        except (self.ModelError, KeyError, TypeError, ValueError) as exc:
             self._refuse(f"cannot restore the FMU state: {exc}")
-        self.start_time = float(state["start_time"])
         self._provisional = None

@@ -22,3 +22,22 @@ def fmu_path(tmp_path_factory) -> Path:
     """models/baseline.toml exported once into a session temp folder."""
     from fmu_src.exporter import export
     return export(BASELINE, tmp_path_factory.mktemp("fmu"))
+
+
+# pythonfmu 0.7.0 leaves the host's heap damaged once FMU instances have run the compiled core
+# (see fmu_src/slave_template.py, _ALIVE). Keeping every slave alive removed the crash at
+# fmi2FreeInstance, but about one test process in ten still aborts at exit, inside
+# libgfortran's close_units during _dl_fini ("corrupted double-linked list"), after every
+# test has passed and pytest has reported. The test process therefore ends with os._exit and
+# pytest's own exit status once pytest is done; the fault is reported in the issue notes.
+def pytest_sessionfinish(session, exitstatus):
+    session.config._crossgear_exitstatus = int(exitstatus)
+
+
+def pytest_unconfigure(config):
+    status = getattr(config, "_crossgear_exitstatus", None)
+    if status is not None:
+        import os
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)

@@ -173,14 +173,18 @@ def test_parameter_out_of_range_is_refused_with_its_name(fmu_path):
         with pytest.raises(fmu.FMUError, match=r"k_mean\[1\].*out of range"):
             with fmu.instance(folder, {"k_mean[1]": 1.0}, echo=_quiet):
                 pass
-        # ...and the FMU refuses it too when a master does not: fmi2Error log, then fatal
+        # ...and the FMU refuses it too when a master does not: an fmi2Error log, and the
+        # instance will not initialize or step (no exception: see slave_template's doc)
         with fmu.instance(folder, echo=_quiet, initialize=False) as inst:
             vr = inst.variables["b[2]"].valueReference
-            with pytest.raises(fmpy.fmi1.FMICallException):
-                inst.slave.setReal([vr], [0.5])
-            inst.broken = True
+            inst.slave.setReal([vr], [0.5])
             refused = [t for s, t in inst.messages if s == 3]
             assert refused and "b[2]" in refused[0] and "allowed [0, 0.001]" in refused[0]
+            inst.slave.exitInitializationMode()
+            with pytest.raises(fmpy.fmi1.FMICallException) as call:
+                inst.slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
+            assert call.value.status == 2                    # fmi2Discard
+            assert any("doStep refused" in t and "b[2]" in t for s, t in inst.messages)
 
 
 def test_unknown_variable_lists_close_names(fmu_path):
