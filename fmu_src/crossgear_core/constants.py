@@ -54,6 +54,7 @@ def derive_constants(P: np.ndarray) -> np.ndarray:
     nonzero = np.nonzero(kappa)[0]
     C[L.C_N_HARM] = 0 if len(nonzero) == 0 else nonzero[-1] + 1
     C[L.C_RA], C[L.C_RB], C[L.C_RC] = r
+    C[L.C_INV_RA], C[L.C_INV_RB], C[L.C_INV_RC] = (1.0 / x for x in r)
     C[L.C_ZB] = P[L.P_Z_B]
     C[L.C_SOURCE] = P[L.P_SOURCE]
     C[L.C_PITCH] = 2.0 * math.pi * r[1] / P[L.P_Z_B]

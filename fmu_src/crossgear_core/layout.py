@@ -73,7 +73,8 @@ C_COS_PSI = 56              # 5: cos(psi_j), sin(psi_j) and cos/sin(phi0_i) let 
 C_SIN_PSI = 61              # 5  harmonics come from one sine and cosine per pinion half
 C_COS_PHI0 = 66             # 4  (angle addition and the Chebyshev recurrence)
 C_SIN_PHI0 = 70             # 4
-N_C = 74
+C_INV_RA, C_INV_RB, C_INV_RC = 74, 75, 76   # 1/r: hot loops multiply, never divide
+N_C = 77
 
 # ---- state S ----
 S_T = 0

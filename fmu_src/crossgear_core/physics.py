@@ -15,7 +15,8 @@ from numba import njit
 from ._jit import CACHE
 
 from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COS_PHI0, C_COS_PSI, C_COSB, C_CM, C_CU,
-                     C_INV_MASS, C_K, C_KAPPA, C_KU, C_N_HARM, C_RA, C_RB, C_RC, C_SIN_PHI0,
+                     C_INV_MASS, C_INV_RA, C_INV_RB, C_INV_RC, C_K, C_KAPPA, C_KU, C_N_HARM,
+                     C_SIN_PHI0,
                      C_SIN_PSI, C_SOURCE, C_ZB, U_F_MESH, U_TAU_IN, U_TAU_L1, U_TAU_L2)
 
 TWO_PI = 2.0 * math.pi
@@ -54,7 +55,7 @@ def pinion_phases(y, C, base_phase):
     """
     if C[C_SOURCE] == 0.0:
         return base_phase, base_phase
-    return C[C_ZB] * y[B1] / C[C_RB], C[C_ZB] * y[B2] / C[C_RB]
+    return C[C_ZB] * C[C_INV_RB] * y[B1], C[C_ZB] * C[C_INV_RB] * y[B2]
 
 
 @njit(cache=CACHE, inline="always")
@@ -63,7 +64,7 @@ def mesh_phase_rate(y, C, U):
     if C[C_SOURCE] == 0.0:
         w = TWO_PI * U[U_F_MESH]
         return w, w
-    return C[C_ZB] * y[6 + B1] / C[C_RB], C[C_ZB] * y[6 + B2] / C[C_RB]
+    return C[C_ZB] * C[C_INV_RB] * y[6 + B1], C[C_ZB] * C[C_INV_RB] * y[6 + B2]
 
 
 @njit(cache=CACHE, inline="always")
@@ -121,9 +122,9 @@ def rhs(y, s, C, U, base_phase, dy, w):
     g1 = C[C_KU] * d[4] + C[C_CU] * dd[4]
     g2 = C[C_KU + 1] * d[5] + C[C_CU + 1] * dd[5]
     g3 = C[C_KU + 2] * d[6] + C[C_CU + 2] * dd[6]
-    q_a1 = U[U_TAU_L1] / C[C_RA]
-    q_b2 = U[U_TAU_IN] / C[C_RB]
-    q_c1 = U[U_TAU_L2] / C[C_RC]
+    q_a1 = U[U_TAU_L1] * C[C_INV_RA]
+    q_b2 = U[U_TAU_IN] * C[C_INV_RB]
+    q_c1 = U[U_TAU_L2] * C[C_INV_RC]
     for x in range(6):
         dy[x] = y[6 + x]
     dy[6 + A1] = (q_a1 - F[0] * cb - g1) * C[C_INV_MASS + A1]

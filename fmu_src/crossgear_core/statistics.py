@@ -21,7 +21,7 @@ from numba import njit
 
 from ._jit import CACHE
 
-from .layout import (C_B, C_CM, C_CU, C_RA, C_RB, C_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
+from .layout import (C_B, C_CM, C_CU, C_INV_RA, C_INV_RB, C_INV_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
                      S_ST_DAMP, S_ST_FMAX, S_ST_MODE, S_ST_PARAM, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_MODE, S_PHASE,
                      S_Y, U_TAU_IN, U_TAU_L1, U_TAU_L2)
@@ -32,6 +32,10 @@ from .rk import dense_eval
 GAUSS2_THETA = np.array([0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0)])
 PEAK_PROBE = 0.02                 # half-spacing (in steps) of the parabolic peak refinement
 N_COEF = 5                        # dense output: degree-4 polynomial in theta
+# integrals over [0, 1] of theta^m and theta^(m+n): multiplied by, never divided by (the
+# divisions were a third of a step's cost)
+MEAN_OF_POWER = np.array([1.0 / (m + 1) for m in range(N_COEF)])
+MEAN_OF_PRODUCT = np.array([[1.0 / (m + n + 1) for n in range(N_COEF)] for m in range(N_COEF)])
 
 
 @njit(cache=CACHE)
@@ -87,24 +91,27 @@ def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, d, dd):
         second = 0.0
         rate_sq = 0.0
         for m in range(N_COEF):
-            first += coef[m, i] / (m + 1)
-            for n in range(N_COEF):
-                second += coef[m, i] * coef[n, i] / (m + n + 1)
-                rate_sq += vcoef[m, i] * vcoef[n, i] / (m + n + 1)
+            first += coef[m, i] * MEAN_OF_POWER[m]
+            second += coef[m, i] * coef[m, i] * MEAN_OF_PRODUCT[m, m]
+            rate_sq += vcoef[m, i] * vcoef[m, i] * MEAN_OF_PRODUCT[m, m]
+            for n in range(m + 1, N_COEF):     # symmetric: the pairs m < n count twice
+                second += 2.0 * coef[m, i] * coef[n, i] * MEAN_OF_PRODUCT[m, n]
+                rate_sq += 2.0 * vcoef[m, i] * vcoef[n, i] * MEAN_OF_PRODUCT[m, n]
         S[S_ST_D1 + i] += h * first
         S[S_ST_D2 + i] += h * second
         damping = C[C_CM + i] if i < 4 else C[C_CU + i - 4]
         damp += damping * rate_sq
     S[S_ST_DAMP] += h * damp
-    S[S_ST_W_IN] += h * U[U_TAU_IN] / C[C_RB] * _mean_of(y0, Q, h, 9)
-    S[S_ST_W_OUT1] -= h * U[U_TAU_L1] / C[C_RA] * _mean_of(y0, Q, h, 6)
-    S[S_ST_W_OUT2] -= h * U[U_TAU_L2] / C[C_RC] * _mean_of(y0, Q, h, 10)
+    S[S_ST_W_IN] += h * U[U_TAU_IN] * C[C_INV_RB] * _mean_of(y0, Q, h, 9)
+    S[S_ST_W_OUT1] -= h * U[U_TAU_L1] * C[C_INV_RA] * _mean_of(y0, Q, h, 6)
+    S[S_ST_W_OUT2] -= h * U[U_TAU_L2] * C[C_INV_RC] * _mean_of(y0, Q, h, 10)
 
 
 @njit(cache=CACHE, inline="always")
 def _mean_of(y0, Q, h, n):
     """Mean over the step of component n of the dense output."""
-    return y0[n] + h * (Q[n, 0] / 2.0 + Q[n, 1] / 3.0 + Q[n, 2] / 4.0 + Q[n, 3] / 5.0)
+    return y0[n] + h * (Q[n, 0] * MEAN_OF_POWER[1] + Q[n, 1] * MEAN_OF_POWER[2]
+                        + Q[n, 2] * MEAN_OF_POWER[3] + Q[n, 3] * MEAN_OF_POWER[4])
 
 
 @njit(cache=CACHE, inline="always")

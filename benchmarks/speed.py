@@ -1,0 +1,199 @@
+"""Speed of the CrossGearTrain FMU, measured side by side in one run (issue 2).
+
+Prints:
+  1. the baseline sweep of SPEC §6 (281 points, 200 + 100 mesh periods each, forward and
+     backward) driven through fmpy with two doStep calls per point, one worker;
+  2. the same sweep on the compiled core called directly: the FMI overhead ratio;
+  3. scipy solve_ivp RK45 with a Python right-hand side of the same equations on a few
+     points, against the core at the same rtol, each one's error measured against the core
+     at rtol 1e-12: the speed-up at (at least) equal accuracy;
+  4. instantiate + initialize of the FMU in a fresh process, warm and cold compile cache.
+
+Run: python benchmarks/speed.py [--quick]   (--quick: every 10th sweep point)
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from fmu_src.exporter import export          # noqa: E402  (build tooling)
+from harness import fmu as fmi               # noqa: E402
+from tests.core_helpers import core_module, new_model   # noqa: E402
+
+SETTLE, RECORD = 200, 100
+GRID = np.arange(200.0, 3000.0 + 1e-9, 10.0)
+
+
+def sweep_fmu(path, freqs):
+    with fmi.instance(path, {"mesh_phase_source": 0, "f_mesh": float(freqs[0])}) as inst:
+        for f in freqs:
+            fmi.set_values(inst, {"f_mesh": float(f), "stats_reset": False})
+            fmi.do_step(inst, SETTLE / f)
+            fmi.set_values(inst, {"stats_reset": True})
+            fmi.do_step(inst, RECORD / f)
+            fmi.get_values(inst, ["rms_u[1]", "Kd[1]", "sep_frac[1]"])
+
+
+def sweep_core(freqs):
+    L = core_module("layout")
+    model = new_model(mesh_phase_source=0)
+    model.set_input("f_mesh", float(freqs[0]))
+    model.initialize()
+    for f in freqs:
+        model.set_input("f_mesh", float(f))
+        model.do_step(model.S[L.S_T], SETTLE / f)
+        model.reset_statistics()
+        model.do_step(model.S[L.S_T], RECORD / f)
+        model.outputs()
+    return model.S[L.S_N_STEPS]
+
+
+def timed(fn, *args):
+    t0 = time.perf_counter()
+    value = fn(*args)
+    return time.perf_counter() - t0, value
+
+
+# ---- scipy RK45 with a Python right-hand side: SPEC §2, prescribed phase, in contact ----
+def python_rhs_factory(model):
+    L = core_module("layout")
+    C, U = model.C, model.U
+    m = C[L.C_MASS:L.C_MASS + 6]
+    cb, k, c = C[L.C_COSB], C[L.C_K:L.C_K + 4], C[L.C_CM:L.C_CM + 4]
+    ku, cu, b = C[L.C_KU:L.C_KU + 3], C[L.C_CU:L.C_CU + 3], C[L.C_B:L.C_B + 4]
+    kappa = C[L.C_KAPPA]
+    w = 2 * math.pi * U[L.U_F_MESH]
+    q_a1, q_b2, q_c1 = U[L.U_TAU_L1] / 0.1, U[L.U_TAU_IN] / 0.1, U[L.U_TAU_L2] / 0.1
+
+    def f(delta, s):
+        return np.where(delta > s, delta - s, np.where(delta < -s, delta + s, 0.0))
+
+    def rhs(t, y):
+        u, v = y[:6], y[6:]
+        d = np.array([u[0] + u[2], u[1] + u[3], u[2] + u[4], u[3] + u[5]]) * cb
+        dd = np.array([v[0] + v[2], v[1] + v[3], v[2] + v[4], v[3] + v[5]]) * cb
+        tw = np.array([u[0] - u[1], u[2] - u[3], u[4] - u[5]])
+        dtw = np.array([v[0] - v[1], v[2] - v[3], v[4] - v[5]])
+        F = k * (1 + kappa * math.cos(w * t)) * f(d, b) + c * dd
+        G = ku * tw + cu * dtw
+        acc = np.array([q_a1 - F[0] * cb - G[0], -F[1] * cb + G[0],
+                        -(F[0] + F[2]) * cb - G[1], q_b2 - (F[1] + F[3]) * cb + G[1],
+                        q_c1 - F[2] * cb - G[2], -F[3] * cb + G[2]]) / m
+        return np.concatenate([v, acc])
+    return rhs
+
+
+def deflections(y, cb):
+    u = y[:6]
+    return np.array([u[0] + u[2], u[1] + u[3], u[2] + u[4], u[3] + u[5]]) * cb
+
+
+def accuracy_point(f_mesh, periods, rtol):
+    L = core_module("layout")
+    t_end = periods / f_mesh
+    results = {}
+    for tol in (rtol, 1e-12):
+        model = new_model(mesh_phase_source=0, rtol=tol, atol=1e-12 * tol / rtol)
+        model.set_input("f_mesh", f_mesh)
+        model.initialize()
+        y0 = model.S[L.S_Y:L.S_Y + 12].copy()
+        seconds, _ = timed(model.do_step, 0.0, t_end)
+        y = model.S[L.S_Y:L.S_Y + 12] - model.S[L.S_PITCHES] * model.C[L.C_PITCH] * \
+            np.array([1, 1, -1, -1, 1, 1, 0, 0, 0, 0, 0, 0.0])
+        results[tol] = (seconds, deflections(y, model.C[L.C_COSB]))
+    rhs = python_rhs_factory(model)
+    exact = results[1e-12][1]
+    err_core = np.max(np.abs(results[rtol][1] - exact))
+    # RK45 controls rtol*|u| on absolute coordinates that grow with the rotation, so at the
+    # same rtol it is less accurate: tighten it until its error is no larger than the core's
+    for rk_rtol in (rtol, rtol / 10, rtol / 100, rtol / 1000):
+        atol = np.concatenate([np.full(6, 1e-12), np.full(6, 1e-12 * model.C[L.C_W_N])])
+        atol *= rk_rtol / rtol
+        seconds_rk45, sol = timed(lambda: solve_ivp(rhs, (0.0, t_end), y0, method="RK45",
+                                                    rtol=rk_rtol, atol=atol))
+        err_rk45 = np.max(np.abs(deflections(sol.y[:, -1], model.C[L.C_COSB]) - exact))
+        if err_rk45 <= err_core:
+            break
+    return results[rtol][0], err_core, seconds_rk45, err_rk45, rk_rtol
+
+
+# ---- fresh-process instantiation ----
+INSTANTIATE = r"""
+import sys, time
+t0 = time.perf_counter()
+sys.path.insert(0, {root!r})
+from harness import fmu
+with fmu.instance({path!r}) as inst:
+    t1 = time.perf_counter()
+    fmu.do_step(inst, 1e-3)
+    t2 = time.perf_counter()
+print(f"{{t1 - t0:.3f}} {{t2 - t1:.3f}}")
+"""
+
+
+def fresh_process(path, cache_dir=None):
+    env = dict(os.environ)
+    if cache_dir is not None:
+        env["CROSSGEAR_CACHE_DIR"] = str(cache_dir)
+    out = subprocess.run([sys.executable, "-c", INSTANTIATE.format(root=str(ROOT),
+                                                                   path=str(path))],
+                         env=env, capture_output=True, text=True, check=True)
+    init, first_step = out.stdout.split()[-2:]
+    return float(init), float(first_step)
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="every 10th sweep point only")
+    args = parser.parse_args(argv)
+    grid = GRID[::10] if args.quick else GRID
+    with tempfile.TemporaryDirectory() as tmp:
+        path = export(ROOT / "models" / "baseline.toml", tmp)
+        sweep_core(grid[:3])                              # compile (or load) the core
+        fresh_process(path)                               # warm the cache for the FMU too
+        periods = len(grid) * (SETTLE + RECORD) * 2
+        t_fmu = sum(timed(sweep_fmu, path, g)[0] for g in (grid, grid[::-1]))
+        t_core = sum(timed(sweep_core, g)[0] for g in (grid, grid[::-1]))
+        print(f"baseline sweep, {len(grid)} points x {SETTLE}+{RECORD} mesh periods, "
+              "forward + backward, one worker")
+        print(f"  through fmpy:        {t_fmu:7.2f} s   ({t_fmu / periods * 1e6:.1f} us per "
+              "mesh period)")
+        print(f"  core called directly:{t_core:7.2f} s   ({t_core / periods * 1e6:.1f} us per "
+              "mesh period)")
+        print(f"  FMI overhead ratio:  {t_fmu / t_core:7.3f}   (target <= 1.3)")
+
+        print("\nscipy solve_ivp RK45, Python right-hand side, against the core at rtol 1e-8;"
+              " RK45's rtol tightened until its error is no larger\n(errors: max |delta| "
+              "deviation from the core at rtol 1e-12, m)")
+        ratios = []
+        for f_mesh, n in ((550.0, 50), (1000.0, 50), (2500.0, 50)):
+            t_c, e_c, t_r, e_r, rk_rtol = accuracy_point(f_mesh, n, 1e-8)
+            ratios.append(t_r / t_c)
+            print(f"  {f_mesh:6.0f} Hz, {n} periods: core {t_c * 1e3:7.2f} ms (err {e_c:.1e})"
+                  f"   RK45 rtol {rk_rtol:.0e} {t_r:6.2f} s (err {e_r:.1e})"
+                  f"   speed-up {t_r / t_c:5.0f}x")
+        print(f"  smallest speed-up: {min(ratios):.0f}x (target >= 100x)")
+
+        warm = fresh_process(path)
+        with tempfile.TemporaryDirectory() as empty:
+            cold = fresh_process(path, empty)
+        print("\ninstantiate + initialize in a fresh process (then the first doStep)")
+        print(f"  warm compile cache: {warm[0]:6.2f} s  (+ {warm[1]:.2f} s)   target < 2 s")
+        print(f"  cold compile cache: {cold[0]:6.2f} s  (+ {cold[1]:.2f} s: the first doStep "
+              "compiles the integrator)")
+
+
+if __name__ == "__main__":
+    main()
