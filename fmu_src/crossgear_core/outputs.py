@@ -6,7 +6,6 @@ w_out2 = -theta_dot_c1.
 """
 import math
 
-import numpy as np
 from numba import njit
 
 from ._jit import CACHE
@@ -15,21 +14,17 @@ from .layout import (C_COSB, C_PITCH, C_RA, C_RB, C_RC, O_BACK, O_CONTACT, O_F_M
                      O_IMPACTS, O_K_MESH, O_KD, O_MEAN_U, O_MODE, O_MODE_FRAC, O_P_IN,
                      O_P_MEAN_IN, O_P_MEAN_OUT1, O_P_MEAN_OUT2, O_P_MESH, O_P_OUT1, O_P_OUT2,
                      O_PHI_IN, O_PHI_OUT1, O_PHI_OUT2, O_RMS_U, O_SEP, O_STAT_TIME, O_U, O_V,
-                     O_W_IN, O_W_OUT1, O_W_OUT2, S_MODE, S_PHASE, S_PITCHES, S_ST_BACK,
+                     O_W_IN, O_W_OUT1, O_W_OUT2, S_PITCHES, S_ST_BACK,
                      S_ST_D1, S_ST_D2, S_ST_FMAX, S_ST_IMP, S_ST_MODE, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_Y, U_TAU_IN,
                      U_TAU_L1, U_TAU_L2)
-from .physics import PINION_HALF, mesh_forces, power_flow_mode, scratch
+from .physics import PINION_HALF, forces_at_state, power_flow_mode
 
 
 @njit(cache=CACHE)
 def fill_outputs(S, C, U, O):
     y = S[S_Y:S_Y + 12]
-    s = np.empty(4, dtype=np.int64)
-    for i in range(4):
-        s[i] = int(S[S_MODE + i])
-    w = scratch()
-    mesh_forces(y, s, C, S[S_PHASE], w)
+    s, w = forces_at_state(S, C)
     d, dd, F, k = w[0], w[1], w[2], w[3]
     r_a, r_b, r_c = C[C_RA], C[C_RB], C[C_RC]
     turned = S[S_PITCHES] * C[C_PITCH]     # rigid-body displacement removed by rebasing
@@ -52,11 +47,11 @@ def fill_outputs(S, C, U, O):
     O[O_P_IN] = U[U_TAU_IN] * O[O_W_IN]
     O[O_P_OUT1] = U[U_TAU_L1] * O[O_W_OUT1]
     O[O_P_OUT2] = U[U_TAU_L2] * O[O_W_OUT2]
-    _fill_statistics(S, C, U, O, d, F)
+    _fill_statistics(S, C, U, O, s, d, F)
 
 
 @njit(cache=CACHE)
-def _fill_statistics(S, C, U, O, d, F):
+def _fill_statistics(S, C, U, O, s, d, F):
     """Window statistics; an empty window reports the present instant."""
     T = S[S_ST_TIME]
     O[O_STAT_TIME] = T
@@ -75,8 +70,8 @@ def _fill_statistics(S, C, U, O, d, F):
     for i in range(4):
         O[O_F_MAX + i] = S[S_ST_FMAX + i]
         O[O_KD + i] = S[S_ST_FMAX + i] / f_nom if f_nom != 0.0 else 0.0
-        O[O_SEP + i] = S[S_ST_SEP + i] / T if T > 0.0 else (1.0 if S[S_MODE + i] == 0.0 else 0.0)
-        O[O_BACK + i] = S[S_ST_BACK + i] / T if T > 0.0 else (1.0 if S[S_MODE + i] == -1.0 else 0.0)
+        O[O_SEP + i] = S[S_ST_SEP + i] / T if T > 0.0 else (1.0 if s[i] == 0 else 0.0)
+        O[O_BACK + i] = S[S_ST_BACK + i] / T if T > 0.0 else (1.0 if s[i] == -1 else 0.0)
         O[O_IMPACTS + i] = S[S_ST_IMP + i]
     for m in range(6):
         O[O_MODE_FRAC + m] = S[S_ST_MODE + m] / T if T > 0.0 else 0.0

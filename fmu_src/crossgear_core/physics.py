@@ -17,7 +17,8 @@ from ._jit import CACHE
 from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COS_PHI0, C_COS_PSI, C_COSB, C_CM, C_CU,
                      C_INV_MASS, C_INV_RA, C_INV_RB, C_INV_RC, C_K, C_KAPPA, C_KU, C_N_HARM,
                      C_SIN_PHI0,
-                     C_SIN_PSI, C_SOURCE, C_ZB, U_F_MESH, U_TAU_IN, U_TAU_L1, U_TAU_L2)
+                     C_SIN_PSI, C_SOURCE, C_ZB, S_MODE, S_PHASE, S_Y, U_F_MESH, U_TAU_IN,
+                     U_TAU_L1, U_TAU_L2)
 
 TWO_PI = 2.0 * math.pi
 
@@ -156,3 +157,14 @@ def power_flow_mode(s):
 def scratch():
     """The work arrays of one force evaluation: (d, dd, F, k, k_slope)."""
     return (np.empty(7), np.empty(7), np.empty(4), np.empty(4), np.empty(4))
+
+
+@njit(cache=CACHE)
+def forces_at_state(S, C):
+    """Contact states held in S and the force evaluation at S's present point: (s, w)."""
+    s = np.empty(4, dtype=np.int64)
+    for i in range(4):
+        s[i] = int(S[S_MODE + i])
+    w = scratch()
+    mesh_forces(S[S_Y:S_Y + 12], s, C, S[S_PHASE], w)
+    return s, w

@@ -23,10 +23,10 @@ from ._jit import CACHE
 
 from .layout import (C_B, C_CM, C_CU, C_INV_RA, C_INV_RB, C_INV_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
                      S_ST_DAMP, S_ST_FMAX, S_ST_MODE, S_ST_PARAM, S_ST_REF, S_ST_SEP,
-                     S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_MODE, S_PHASE,
-                     S_Y, U_TAU_IN, U_TAU_L1, U_TAU_L2)
-from .physics import (backlash, mesh_forces, mesh_phase_rate, power_flow_mode, relative,
-                      scratch)
+                     S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, U_TAU_IN,
+                     U_TAU_L1, U_TAU_L2)
+from .physics import (backlash, forces_at_state, mesh_forces, mesh_phase_rate, power_flow_mode,
+                      relative)
 from .rk import dense_eval
 
 GAUSS2_THETA = np.array([0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0)])
@@ -43,12 +43,7 @@ def reset_statistics(S, C):
     """Open a new window at the present state."""
     for n in range(S_ST_TIME, S_ST_PARAM + 1):
         S[n] = 0.0
-    y = S[S_Y:S_Y + 12]
-    s = np.empty(4, dtype=np.int64)
-    for i in range(4):
-        s[i] = int(S[S_MODE + i])
-    w = scratch()
-    mesh_forces(y, s, C, S[S_PHASE], w)
+    _, w = forces_at_state(S, C)
     d, F = w[0], w[2]
     for i in range(7):
         S[S_ST_REF + i] = d[i]
