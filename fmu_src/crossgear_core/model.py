@@ -91,13 +91,15 @@ class GearTrain:
         """Advance from t (the model's own time) by h. Returns (ok, message)."""
         if not self.initialized:
             return False, "do_step before initialization"
-        now = self.S[L.S_T]
+        now, t, h = float(self.S[L.S_T]), float(t), float(h)
         if not (h > 0.0 and math.isfinite(h)):
             return False, f"communication step size must be positive and finite, got {h!r}"
         if abs(t - now) > 1e-9 * max(1.0, abs(now)) + 1e-3 * h:
             return False, f"step starts at t = {t!r} but the model is at t = {now!r}"
         if self.U[L.U_RESET] != 0.0:
             reset_statistics(self.S, self.C)
+        # to the master's t + h, not now + h: the model's time then follows the master's
+        # communication points exactly, with no drift from accumulated round-off
         status = advance(self.S, self.C, self.U, t + h)
         self._outputs_valid = False
         if status != 0:
