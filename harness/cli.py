@@ -152,6 +152,90 @@ register(Command("run", "simulate an FMU with fmpy and print a short summary", _
                  _run_run))
 
 
+# ---- sweep ------------------------------------------------------------------------------
+
+def _configure_sweep(p: argparse.ArgumentParser) -> None:
+    from harness import sweep as sw
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--fmu", metavar="PATH", help="the CrossGearTrain.fmu to sweep")
+    src.add_argument("--model", metavar="TOML",
+                     help="a model file: the FMU is built from it into a temporary folder")
+    p.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                   help="an FMU parameter or input start value in SI units (repeatable)")
+    p.add_argument("--fmin", metavar="HZ", type=float, default=sw.F_MIN,
+                   help=f"lowest mesh frequency (default {sw.F_MIN:g})")
+    p.add_argument("--fmax", metavar="HZ", type=float, default=sw.F_MAX,
+                   help=f"highest mesh frequency (default {sw.F_MAX:g})")
+    p.add_argument("--df", metavar="HZ", type=float, default=sw.DF,
+                   help=f"frequency step (default {sw.DF:g})")
+    p.add_argument("--settle", metavar="N", type=int, default=sw.SETTLE,
+                   help=f"mesh periods settled at each point (default {sw.SETTLE})")
+    p.add_argument("--record", metavar="N", type=int, default=sw.RECORD,
+                   help=f"mesh periods recorded at each point (default {sw.RECORD})")
+    p.add_argument("--direction", choices=("forward", "backward", "both"), default="both",
+                   help="forward (ascending), backward (descending) or both (default)")
+    p.add_argument("--workers", metavar="N", type=int, default=1,
+                   help="processes, one direction each (default 1: serial)")
+    p.add_argument("--no-progress", action="store_true", help="no progress bars")
+    p.add_argument("-o", "--out", metavar="CSV", required=True, help="the CSV file to write")
+
+
+def _run_sweep(args: argparse.Namespace) -> int:
+    import tempfile
+    from harness import fmu
+    from harness import sweep as sw
+    if args.settle < 0:
+        raise UsageError(f"--settle {args.settle}: must be >= 0")
+    if args.record < 1:
+        raise UsageError(f"--record {args.record}: must be >= 1")
+    if args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: must be >= 1")
+    try:
+        freqs = sw.frequencies(args.fmin, args.fmax, args.df)
+    except ValueError as exc:
+        raise UsageError(f"--fmin/--fmax/--df: {exc}") from None
+    directions = list(sw.DIRECTIONS) if args.direction == "both" else [args.direction]
+    with tempfile.TemporaryDirectory(prefix="crossgear-sweep-") as tmp:
+        if args.model is not None:
+            # build tooling, as in export: the harness itself never imports fmu_src
+            from fmu_src.exporter import export
+            path = Path(export(args.model, tmp))
+        else:
+            path = Path(args.fmu)
+            if not path.is_file():
+                raise UsageError(f"{path}: no such FMU file")
+        md = fmu.model_description(path)
+        start_values = parse_assignments(args.set, md)
+        swept = sorted({"f_mesh", "stats_reset"} & set(start_values))
+        if swept:
+            raise UsageError(f"--set {swept[0]}: is driven by the sweep and cannot be set")
+        f_var = fmu.lookup(fmu.variables_by_name(md), "f_mesh")
+        for f in (freqs[0], freqs[-1]):
+            try:
+                fmu.check_value(f_var, f)
+            except fmu.FMUError as exc:
+                raise UsageError(f"--fmin/--fmax: {exc}") from None
+        started = time.perf_counter()
+        try:
+            rows = sw.sweep_directions(path, directions, freqs, args.settle, args.record,
+                                       start_values, workers=args.workers,
+                                       bar=not args.no_progress)
+        except sw.SweepError as exc:
+            if exc.rows:
+                sw.write_csv(exc.rows, args.out)
+                raise RuntimeError(f"{exc} ({len(exc.rows)} rows computed before the failure "
+                                   f"written to {args.out})") from None
+            raise
+    sw.write_csv(rows, args.out)
+    print(f"{args.out}: {len(rows)} points ({', '.join(directions)}, {freqs[0]:g}..{freqs[-1]:g}"
+          f" Hz), wall time {time.perf_counter() - started:.1f} s")
+    return 0
+
+
+register(Command("sweep", "sweep the mesh frequency forward and/or backward into a CSV",
+                 _configure_sweep, _run_sweep))
+
+
 # ---- entry point ------------------------------------------------------------------------
 
 def build_parser() -> argparse.ArgumentParser:

@@ -1,0 +1,134 @@
+"""`crossgear sweep` and harness/sweep.py on a coarse grid (600..2400 Hz step 300, settle 50,
+record 30): schema, forward/backward agreement below the jump, hysteresis, --set errors,
+serial == --workers 2, and failures keeping the rows computed so far."""
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from harness import cli
+from harness import sweep as sw
+
+COARSE = ["--fmin", "600", "--fmax", "2400", "--df", "300", "--settle", "50", "--record", "30",
+          "--no-progress"]
+
+EXPECTED_COLUMNS = (
+    ["direction", "f_mesh", "Omega"]
+    + [f"rms_u{i}" for i in range(1, 8)] + [f"std_u{i}" for i in range(1, 8)]
+    + [f"x_rms{i}" for i in range(1, 8)] + [f"Kd{i}" for i in range(1, 5)]
+    + [f"sep{i}" for i in range(1, 5)] + [f"impacts{i}" for i in range(1, 5)]
+    + [f"mode{i}" for i in range(0, 6)]
+)
+
+
+@pytest.fixture(scope="module")
+def serial_csv(fmu_path, tmp_path_factory):
+    out = tmp_path_factory.mktemp("sweep") / "serial.csv"
+    assert cli.main(["sweep", "--fmu", str(fmu_path), *COARSE, "-o", str(out)]) == 0
+    return out
+
+
+def _rows(path):
+    rows = sw.read_csv(path)
+    return {(r["direction"], r["f_mesh"]): r for r in rows}
+
+
+def test_csv_schema_and_order(serial_csv):
+    with open(serial_csv, newline="") as fh:
+        header = next(csv.reader(fh))
+    assert header == EXPECTED_COLUMNS
+    assert list(sw.COLUMNS) == EXPECTED_COLUMNS
+    rows = sw.read_csv(serial_csv)
+    grid = [600.0, 900.0, 1200.0, 1500.0, 1800.0, 2100.0, 2400.0]
+    assert [(r["direction"], r["f_mesh"]) for r in rows] == \
+        [("forward", f) for f in grid] + [("backward", f) for f in reversed(grid)]
+    for r in rows:
+        assert r["x_rms1"] == pytest.approx(r["rms_u1"] / 5e-5, rel=1e-12)
+        assert 0.0 <= r["std_u1"] <= r["rms_u1"]
+        assert sum(r[f"mode{i}"] for i in range(6)) == pytest.approx(1.0, abs=1e-6)
+    # Omega = 2 pi f / omega_n, baseline omega_n = 2 pi * 1678 Hz (SPEC §6)
+    r600 = _rows(serial_csv)[("forward", 600.0)]
+    assert r600["Omega"] == pytest.approx(600.0 / 1678.0, rel=2e-3)
+
+
+def test_forward_and_backward_coincide_at_low_frequency(serial_csv):
+    rows = _rows(serial_csv)
+    for f in (600.0, 900.0):
+        fw, bw = rows[("forward", f)], rows[("backward", f)]
+        assert bw["x_rms1"] == pytest.approx(fw["x_rms1"], rel=1e-6)
+        assert fw["sep1"] == bw["sep1"] == 0.0
+
+
+def test_backward_sweep_stays_separated_where_forward_does_not(serial_csv):
+    # What this coarse grid shows robustly: at 1500 Hz the forward sweep is in full contact
+    # while the backward sweep, coming down from the separated branch, still separates
+    # (lead's 10 Hz grid: forward separates from 1740 Hz, backward from 2140 down to 1350 Hz).
+    rows = _rows(serial_csv)
+    assert rows[("forward", 1500.0)]["sep1"] == 0.0
+    assert rows[("backward", 1500.0)]["sep1"] > 0.0
+    assert any(rows[("backward", f)]["sep1"] > 0.0 for f in (1500.0, 1800.0, 2100.0))
+    assert rows[("forward", 1200.0)]["sep1"] == rows[("backward", 1200.0)]["sep1"] == 0.0
+
+
+def test_workers_give_the_identical_file(fmu_path, serial_csv, tmp_path):
+    out = tmp_path / "workers.csv"
+    assert cli.main(["sweep", "--fmu", str(fmu_path), *COARSE, "--workers", "2",
+                     "-o", str(out)]) == 0
+    assert out.read_bytes() == serial_csv.read_bytes()
+
+
+@pytest.mark.parametrize("assignment, name", [
+    ("k_meann[1]=5e8", "k_meann[1]"),       # unknown name
+    ("zeta_mesh=2.5", "zeta_mesh"),         # out of its declared range [0, 1]
+    ("b[1]=-1e-5", "b[1]"),                 # out of range
+    ("f_mesh=800", "f_mesh"),               # driven by the sweep
+])
+def test_set_errors_exit_2_before_running(fmu_path, tmp_path, capsys, assignment, name):
+    out = tmp_path / "never.csv"
+    code = cli.main(["sweep", "--fmu", str(fmu_path), *COARSE, "--set", assignment,
+                     "-o", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert name in err
+    assert err.startswith("crossgear sweep: error:") and err.count("\n") == 1
+    assert not out.exists()
+
+
+def test_frequency_out_of_range_exit_2_before_running(fmu_path, tmp_path, capsys):
+    out = tmp_path / "never.csv"
+    code = cli.main(["sweep", "--fmu", str(fmu_path), "--fmin", "99990", "--fmax", "100010",
+                     "--no-progress", "-o", str(out)])
+    assert code == 2 and "f_mesh" in capsys.readouterr().err and not out.exists()
+
+
+def test_set_applies_and_model_builds(tmp_path):
+    # --model builds the FMU; --set changes a parameter (a stiffer mesh raises omega_n)
+    out = tmp_path / "stiff.csv"
+    assert cli.main(["sweep", "--model", str(cli_root() / "models" / "baseline.toml"),
+                     "--fmin", "600", "--fmax", "600", "--settle", "20", "--record", "10",
+                     "--direction", "forward", "--no-progress", "--set", "k_mean[1]=2e9",
+                     "-o", str(out)]) == 0
+    (row,) = sw.read_csv(out)
+    assert row["Omega"] == pytest.approx(600.0 / 1678.0 / 2.0, rel=2e-3)
+
+
+def cli_root():
+    from pathlib import Path
+    return Path(__file__).resolve().parents[1]
+
+
+def test_failure_names_frequency_and_direction_and_keeps_rows(fmu_path):
+    with pytest.raises(sw.SweepError) as info:
+        sw.sweep(fmu_path, "forward", [600.0, 2.0e5], settle=20, record=10)
+    exc = info.value
+    assert "forward" in str(exc) and "200000 Hz" in str(exc)
+    assert [r["f_mesh"] for r in exc.rows] == [600.0]
+    assert exc.direction == "forward" and exc.f_mesh == 2.0e5
+
+
+def test_frequencies_grid():
+    assert sw.frequencies(200, 3000, 10)[:2] == [200.0, 210.0]
+    assert len(sw.frequencies()) == 281 and sw.frequencies()[-1] == 3000.0
+    with pytest.raises(ValueError):
+        sw.frequencies(0, 100, 10)
