@@ -13,12 +13,12 @@ def core_module(name: str):
     return importlib.import_module(f"{package.__name__}.{name}")
 
 
-def new_model(**parameters):
+def new_model(energy_bookkeeping=False, **parameters):
     """A GearTrain with baseline values overridden by FMU-named keyword pairs.
 
     Indexed names are passed with their brackets through a dict: new_model(**{"b[1]": 0.0}).
     """
-    model = core_module("model").GearTrain()
+    model = core_module("model").GearTrain(energy_bookkeeping=energy_bookkeeping)
     for name, value in parameters.items():
         model.set_parameter(name, value)
     return model

@@ -107,7 +107,7 @@ def test_free_vibration_follows_each_linear_mode(mode):
 def test_energy_balance_over_a_parametric_run():
     """Input work = output work + damping loss + change of kinetic and strain energy
     - work of the time-varying stiffness (SPEC §5), with impacts (1800 Hz separates)."""
-    model = new_model(mesh_phase_source=0)
+    model = new_model(energy_bookkeeping=True, mesh_phase_source=0)
     model.set_input("f_mesh", 1800.0)
     model.initialize()
     run(model, 0.05)                      # into the separating motion

@@ -74,7 +74,8 @@ C_SIN_PSI = 61              # 5  harmonics come from one sine and cosine per pin
 C_COS_PHI0 = 66             # 4  (angle addition and the Chebyshev recurrence)
 C_SIN_PHI0 = 70             # 4
 C_INV_RA, C_INV_RB, C_INV_RC = 74, 75, 76   # 1/r: hot loops multiply, never divide
-N_C = 77
+C_ENERGY_BOOKKEEPING = 77   # 1: also integrate the work of the time-varying stiffness
+N_C = 78
 
 # ---- state S ----
 S_T = 0

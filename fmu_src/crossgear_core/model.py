@@ -28,7 +28,12 @@ class ModelError(ValueError):
 class GearTrain:
     """The cross-connected double helical gear train of SPEC §2 as a steppable model."""
 
-    def __init__(self, parameters: dict | None = None, inputs: dict | None = None):
+    def __init__(self, parameters: dict | None = None, inputs: dict | None = None,
+                 energy_bookkeeping: bool = False):
+        """energy_bookkeeping: also integrate the work of the time-varying stiffness
+        (S_ST_PARAM), which only an energy balance needs; it costs two force evaluations
+        per step, so the FMU leaves it off."""
+        self.energy_bookkeeping = energy_bookkeeping
         self.P = np.array([v.start for v in V.of(V.PARAMETER)], dtype=np.float64)
         self.U = np.array([float(v.start) for v in V.of(V.INPUT)], dtype=np.float64)
         self.C = np.zeros(L.N_C)
@@ -73,6 +78,7 @@ class GearTrain:
             self.C = derive_constants(self.P)
         except ValueError as exc:
             raise ModelError(str(exc)) from None
+        self.C[L.C_ENERGY_BOOKKEEPING] = 1.0 if self.energy_bookkeeping else 0.0
         self.S = np.zeros(L.N_S)
         self.S[L.S_T] = start_time
         y, modes = static_state(self.C, self.U, self.P[L.P_W_START])

@@ -21,7 +21,7 @@ from numba import njit
 
 from ._jit import CACHE
 
-from .layout import (C_B, C_CM, C_CU, C_INV_RA, C_INV_RB, C_INV_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
+from .layout import (C_B, C_CM, C_CU, C_ENERGY_BOOKKEEPING, C_INV_RA, C_INV_RB, C_INV_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
                      S_ST_DAMP, S_ST_FMAX, S_ST_MODE, S_ST_PARAM, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, U_TAU_IN,
                      U_TAU_L1, U_TAU_L2)
@@ -133,7 +133,8 @@ def accumulate(S, C, U, y0, Q, h, s, phase0, w_phase, F0, dF0, F1, dF1, coef, vc
     F0, dF0 and F1, dF1: mesh forces and their rates at the two ends of the step.
     """
     _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, d, dd)
-    _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, w)
+    if C[C_ENERGY_BOOKKEEPING] != 0.0:      # a diagnostic no FMU output needs: off by default
+        _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, w)
     for i in range(4):
         theta = _hermite_peak(F0[i], h * dF0[i], F1[i], h * dF1[i])
         if theta > 0.0:
