@@ -11,6 +11,7 @@ traceback instead.
 from __future__ import annotations
 
 import argparse
+import importlib
 import math
 import sys
 import time
@@ -234,6 +235,17 @@ def _run_sweep(args: argparse.Namespace) -> int:
 
 register(Command("sweep", "sweep the mesh frequency forward and/or backward into a CSV",
                  _configure_sweep, _run_sweep))
+
+
+# ---- subcommands that live in their own modules --------------------------------------------
+
+def _register_module(name: str, module_name: str) -> None:
+    """A subcommand whose module exposes HELP, configure(parser) and run(args)."""
+    module = importlib.import_module(module_name)
+    register(Command(name, module.HELP, module.configure, module.run))
+
+
+_register_module("verify", "harness.verify_cli")
 
 
 # ---- entry point ------------------------------------------------------------------------

@@ -5,6 +5,7 @@ a first session compiles the numba kernels (tens of seconds), later sessions reu
 """
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -30,14 +31,14 @@ def fmu_path(tmp_path_factory) -> Path:
 # libgfortran's close_units during _dl_fini ("corrupted double-linked list"), after every
 # test has passed and pytest has reported. The test process therefore ends with os._exit and
 # pytest's own exit status once pytest is done; the fault is reported in the issue notes.
+# CROSSGEAR_NORMAL_EXIT=1 lets the process exit normally (to study the fault).
 def pytest_sessionfinish(session, exitstatus):
     session.config._crossgear_exitstatus = int(exitstatus)
 
 
 def pytest_unconfigure(config):
     status = getattr(config, "_crossgear_exitstatus", None)
-    if status is not None:
-        import os
+    if status is not None and not os.environ.get("CROSSGEAR_NORMAL_EXIT"):
         sys.stdout.flush()
         sys.stderr.flush()
         os._exit(status)

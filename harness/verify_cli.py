@@ -1,0 +1,85 @@
+"""`crossgear verify [--quick | --full] [-o DIR]`: FMU vs reference, table + JSON + Markdown.
+
+The lead registers it in harness/cli.py:
+    register(Command("verify", HELP, verify_cli.configure, verify_cli.run))
+Exit code 0 if every check passes, 1 if any fails (2 for usage errors, from cli.main).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+HELP = "run the FMU and the reference solver on the same cases and compare"
+DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "models" / "baseline.toml"
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    level = p.add_mutually_exclusive_group()
+    level.add_argument("--quick", dest="level", action="store_const", const="quick",
+                       help="the cases that fit in about a minute (default)")
+    level.add_argument("--full", dest="level", action="store_const", const="full",
+                       help="adds 300 Hz, the default 200..3000 Hz sweep both ways and the "
+                            "chaotic 1650 Hz point of the backward branch (long)")
+    p.set_defaults(level="quick")
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--fmu", metavar="PATH", help="an existing CrossGearTrain.fmu")
+    src.add_argument("--model", metavar="TOML", default=None,
+                     help=f"model file the FMU is built from (default {DEFAULT_MODEL.name})")
+    p.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
+                   help="a start value for the FMU only (fault injection: the reference keeps "
+                        "the FMU's declared values)")
+    p.add_argument("--tol", metavar="KEY=VALUE", action="append", default=[],
+                   help="override a tolerance of harness.verify.TOLERANCES (repeatable)")
+    p.add_argument("-o", "--out", metavar="DIR", default="out/verify",
+                   help="directory for verify.json and verify.md (default out/verify)")
+
+
+def _tolerances(items) -> dict:
+    from harness.cli import UsageError
+    from harness.verify import TOLERANCES
+    out = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or key not in TOLERANCES:
+            raise UsageError(f"--tol {item!r}: expected KEY=VALUE with KEY one of "
+                             f"{', '.join(sorted(TOLERANCES))}")
+        try:
+            out[key] = float(text)
+        except ValueError:
+            raise UsageError(f"--tol {item!r}: {text!r} is not a number") from None
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    from harness import fmu
+    from harness import verify as v
+    from harness.cli import UsageError, parse_assignments
+    tolerances = _tolerances(args.tol)
+    started = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="crossgear-verify-") as tmp:
+        if args.fmu is not None:
+            path = Path(args.fmu)
+            if not path.is_file():
+                raise UsageError(f"{path}: no such FMU file")
+        else:
+            # build tooling, as in `export`: the harness itself never imports fmu_src
+            from fmu_src.exporter import export
+            path = Path(export(args.model or DEFAULT_MODEL, tmp))
+        values = parse_assignments(args.set, fmu.model_description(path))
+
+        def progress(name, seconds, checks):
+            bad = sum(not c.passed for c in checks)
+            print(f"  {name}: {len(checks) - bad}/{len(checks)} pass ({seconds:.1f} s)",
+                  file=sys.stderr, flush=True)
+
+        report = v.run_verify(path, args.level, values, tolerances, progress)
+    report.fmu = str(args.fmu or (args.model or DEFAULT_MODEL))
+    print(v.format_table(report.checks))
+    json_path, md_path = v.write_reports(report, args.out)
+    print(f"{v.summary(report)} (wall {time.perf_counter() - started:.1f} s); "
+          f"written {json_path}, {md_path}")
+    return 0 if report.passed else 1

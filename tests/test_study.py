@@ -1,0 +1,125 @@
+"""`crossgear study` (harness/study_cli.py, harness/study.py) on a coarse grid (1200..2400 Hz
+step 300, settle 50, record 30): the files written, the summary schema, the figures,
+serial == --workers 2 byte for byte, the `load` alias, failures kept per job, errors."""
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from harness import study as st
+from harness import study_cli
+from harness import sweep as sw
+
+COARSE = ["--fmin", "1200", "--fmax", "2400", "--df", "300", "--settle", "50", "--record", "30",
+          "--no-progress"]
+GRID = [1200.0, 1500.0, 1800.0, 2100.0, 2400.0]
+PNG = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def serial_dir(fmu_path, tmp_path_factory):
+    out = tmp_path_factory.mktemp("study-serial")
+    assert study_cli.main(["kappa", "--fmu", str(fmu_path), *COARSE, "-o", str(out)]) == 0
+    return out / "kappa"
+
+
+def test_writes_one_csv_per_case_with_both_directions(serial_dir):
+    for n in (1, 2, 3):
+        rows = sw.read_csv(serial_dir / f"case{n}.csv")
+        assert [(r["direction"], r["f_mesh"]) for r in rows] == \
+            [("forward", f) for f in GRID] + [("backward", f) for f in reversed(GRID)]
+    # the cases differ (kappa 0.1, 0.2, 0.3 were applied as start values)
+    a = sw.read_csv(serial_dir / "case1.csv")
+    c = sw.read_csv(serial_dir / "case3.csv")
+    assert a[0]["std_u1"] < c[0]["std_u1"]
+
+
+def test_summary_schema(serial_dir):
+    data = json.loads((serial_dir / "summary.json").read_text())
+    assert data["schema"] == st.SUMMARY_SCHEMA
+    assert data["study"] == "kappa"
+    assert data["label"] == "stiffness variation coefficient κ"
+    assert data["values"] == [0.1, 0.2, 0.3]
+    assert data["grid"] == {"f_min": 1200.0, "f_max": 2400.0, "df": 300.0, "settle": 50,
+                            "record": 30, "b_c": 5e-5}
+    assert [c["case"] for c in data["cases"]] == [1, 2, 3]
+    for case, kappa in zip(data["cases"], (0.1, 0.2, 0.3)):
+        assert case["value"] == kappa
+        assert case["start_values"]["kappa[1]"] == kappa
+        assert case["start_values"]["mesh_phase_source"] == 0
+        assert case["csv"] == f"case{case['case']}.csv"
+        assert case["errors"] == {}
+        assert set(case["seconds"]) == {"forward", "backward"}
+        curves = case["curves"]
+        assert set(curves) == {"rule", "forward", "backward", "hysteresis",
+                               "separation_hysteresis"}
+        for d in ("forward", "backward"):
+            one = curves[d]
+            assert one["points"] == len(GRID)
+            assert one["onset"] is None or one["onset"] in GRID
+            assert set(one["onset_per_mesh"]) == {"sep1", "sep2", "sep3", "sep4"}
+            assert set(one["columns"]) == {f"x_rms{i}" for i in range(1, 8)}
+            for col in one["columns"].values():
+                assert set(col) == {"jump_up", "jump_down", "jumps", "max"}
+                assert col["max"]["f_mesh"] in GRID and col["max"]["value"] > 0
+                for j in col["jumps"]:
+                    assert set(j) == {"f_from", "f_to", "delta", "kind"}
+        for bands in curves["hysteresis"].values():
+            assert all(len(b) == 2 and b[0] <= b[1] for b in bands)
+
+
+def test_figures_are_pngs(serial_dir):
+    for kind in ("mesh", "twist", "mesh_std", "twist_std"):
+        path = serial_dir / f"kappa_{kind}.png"
+        assert path.read_bytes()[:8] == PNG and path.stat().st_size > 10_000
+
+
+def test_workers_give_identical_csv_files(fmu_path, serial_dir, tmp_path):
+    assert study_cli.main(["kappa", "--fmu", str(fmu_path), *COARSE, "--workers", "2",
+                           "-o", str(tmp_path)]) == 0
+    for n in (1, 2, 3):
+        assert (tmp_path / "kappa" / f"case{n}.csv").read_bytes() == \
+            (serial_dir / f"case{n}.csv").read_bytes()
+
+
+def test_load_is_the_torque_study(fmu_path, tmp_path):
+    args = ["load", "--fmu", str(fmu_path), "--fmin", "600", "--fmax", "900", "--df", "300",
+            "--settle", "20", "--record", "10", "--no-progress", "--no-figures",
+            "-o", str(tmp_path)]
+    assert study_cli.main(args) == 0
+    data = json.loads((tmp_path / "torque" / "summary.json").read_text())
+    assert data["values"] == [50.0, 100.0, 200.0, 400.0]
+    assert data["cases"][3]["start_values"]["tau_load2"] == 200.0
+    assert not (tmp_path / "torque" / "torque_mesh.png").exists()
+
+
+def test_a_failing_job_is_reported_and_the_others_are_kept(fmu_path, tmp_path):
+    plan = st.StudyPlan("broken", "case", (1.0, 2.0),
+                        ({}, {"b[1]": -1.0}))              # out of range: the FMU refuses it
+    grid = st.Grid(600.0, 900.0, 300.0, 20, 10)
+    for workers in (1, 2):
+        res = st.run_study(plan, fmu_path, grid, workers=workers)
+        good, bad = res.cases
+        assert good.errors == {} and len(good.all_rows()) == 4
+        assert set(bad.errors) == {"forward", "backward"}
+        assert bad.all_rows() == []
+        assert all("b[1]" in e for e in res.errors)
+        assert all("case 2" in e for e in res.errors)
+    folder = st.write_study(res, tmp_path)
+    data = json.loads((folder / "summary.json").read_text())
+    assert data["cases"][1]["errors"]["forward"]
+    assert len(sw.read_csv(folder / "case1.csv")) == 4
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["bogus"], "study 'bogus': not in"),
+    (["kappa", "--workers", "0"], "--workers 0: must be >= 1"),
+    (["kappa", "--df", "-1"], "--fmin/--fmax/--df"),
+    (["kappa", "--record", "0"], "--record 0: must be >= 1"),
+    (["kappa", "--fmu", "/nonexistent.fmu"], "/nonexistent.fmu: no such FMU file"),
+])
+def test_usage_errors_are_one_line_with_exit_2(argv, message, tmp_path, capsys):
+    assert study_cli.main([*argv, "-o", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and message in err

@@ -1,0 +1,76 @@
+"""`crossgear verify --quick`: passes on the baseline FMU, and fails (exit 1) when a tolerance
+is made impossible or an FMU parameter is perturbed (the reference keeps the declared value)."""
+from __future__ import annotations
+
+import argparse
+import json
+
+import pytest
+
+from harness import verify as v
+from harness import verify_cli
+
+
+def _main(argv):
+    parser = argparse.ArgumentParser()
+    verify_cli.configure(parser)
+    return verify_cli.run(parser.parse_args(argv))
+
+
+@pytest.fixture(scope="module")
+def quick(fmu_path, tmp_path_factory):
+    out = tmp_path_factory.mktemp("verify")
+    code = _main(["--quick", "--fmu", str(fmu_path), "-o", str(out)])
+    return code, out
+
+
+def test_quick_passes_and_writes_reports(quick, capsys):
+    code, out = quick
+    assert code == 0
+    data = json.loads((out / "verify.json").read_text())
+    assert data["passed"] is True and data["level"] == "quick"
+    cases = {c["case"].split(" ")[0] for c in data["checks"]}
+    assert {"static", "modes:", "transient", "transient_tight", "periodic", "sweep"} <= cases
+    assert all(c["verdict"] == "PASS" for c in data["checks"])
+    md = (out / "verify.md").read_text()
+    assert "| case | quantity | difference | tolerance |" in md and "## Tolerances" in md
+    for key in v.TOLERANCES:
+        assert f"**{key}**" in md
+
+
+def test_static_forces_are_the_spec_values(fmu_path):
+    from harness import fmu
+    with fmu.instance(fmu_path, {"mesh_phase_source": 0, "kappa[1]": 0.0}, echo=None) as inst:
+        f = fmu.get_values(inst, ["F_mesh[1]", "F_mesh[2]"])
+    assert f["F_mesh[1]"] == pytest.approx(183.33, abs=0.01)
+    assert f["F_mesh[2]"] == pytest.approx(334.30, abs=0.01)
+
+
+def test_impossible_tolerance_fails(fmu_path, tmp_path):
+    assert _main(["--fmu", str(fmu_path), "-o", str(tmp_path),
+                  "--tol", "static_forces=1e-20", "--tol", "transient=1e-3"]) == 1
+    data = json.loads((tmp_path / "verify.json").read_text())
+    failed = {c["case"] for c in data["checks"] if c["verdict"] == "FAIL"}
+    assert "static forces" in failed and "transient 550 Hz" in failed
+    assert "periodic 550 Hz" not in failed
+
+
+def test_perturbed_fmu_parameter_fails(fmu_path, tmp_path):
+    # 1 % more mesh damping in the FMU only: the transients and the RMS must notice
+    assert _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--set", "zeta_mesh=0.0202"]) == 1
+    data = json.loads((tmp_path / "verify.json").read_text())
+    failed = {c["case"] for c in data["checks"] if c["verdict"] == "FAIL"}
+    assert {"transient 550 Hz", "transient 1650 Hz", "periodic 1000 Hz"} <= failed
+    assert "static forces" not in failed       # damping does not enter the statics
+
+
+def test_unknown_tolerance_key_is_a_usage_error(fmu_path, tmp_path):
+    from harness.cli import UsageError
+    with pytest.raises(UsageError, match="--tol"):
+        _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--tol", "nope=1"])
+
+
+def test_jump_detector():
+    f = [100.0, 110.0, 120.0, 130.0, 140.0, 150.0]
+    assert v.jump_up(f, [1.0, 1.01, 1.02, 1.03, 1.04, 1.05]) is None
+    assert v.jump_up(f, [1.0, 1.01, 1.02, 1.5, 1.51, 1.52]) == 130.0
