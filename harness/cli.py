@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import math
 import sys
 import time
@@ -246,6 +247,7 @@ def _register_module(name: str, module_name: str) -> None:
 
 
 _register_module("verify", "harness.verify_cli")
+_register_module("study", "harness.study_cli")
 
 
 # ---- entry point ------------------------------------------------------------------------
@@ -279,5 +281,19 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 2
 
 
+def entry() -> None:
+    """The console script: main(), then leave without the interpreter's teardown.
+
+    pythonfmu 0.7 can leave the heap damaged once FMU instances have run in this process
+    (fmu_src/slave_template.py, _ALIVE); the damage then aborts the process at exit, after
+    all results are written, with exit code 134. Every result is on disk and every stream
+    flushed when main() returns, so the process ends there with main()'s exit code.
+    """
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

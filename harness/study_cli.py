@@ -30,6 +30,7 @@ DEFAULT_STUDIES = ROOT / "models" / "studies.toml"
 DEFAULT_MODEL = ROOT / "models" / "baseline.toml"
 ALIASES = {"load": "torque", "torque": "torque"}   # the paper calls the torque study "load"
 SWEPT = ("f_mesh", "stats_reset")                  # driven by the sweep, never a case value
+HELP = "run the paper's parameter studies (sweeps both ways per case), summaries and figures"
 
 
 class StudyUsageError(ValueError):
