@@ -83,8 +83,7 @@ def advance(S, C, U, t_end):
     e = np.empty(N_Y)
     buf = np.empty(N_Y)
     w = scratch()
-    d0, dd0, d1, dd1, de, dde = (np.empty(7), np.empty(7), np.empty(7), np.empty(7),
-                                 np.empty(7), np.empty(7))
+    R0, R1, RE = np.empty((2, 7)), np.empty((2, 7)), np.empty((2, 7))
     theta_mesh = np.empty(4)
     F0, dF0, F1, dF1 = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     coef, vcoef = np.empty((5, 7)), np.empty((5, 7))
@@ -94,7 +93,7 @@ def advance(S, C, U, t_end):
     if h <= 0.0:
         h = FIRST_STEP_PERIODS * TWO_PI / C[C_W_N]
     rhs(y, s, C, U, phase, K[0], w)
-    force_rates(y, K[0], s, C, U, w, F0, dF0, d0, dd0)
+    force_rates(y, K[0], s, C, U, w, F0, dF0, R0)
     n_rhs = 1
     status = OK
     steps = 0
@@ -112,9 +111,9 @@ def advance(S, C, U, t_end):
             status = STEP_TOO_SMALL
             break
         rk_step(y, s, C, U, phase, w_phase, h_try, K, y_new, y_stage, w)
-        force_rates(y_new, K[6], s, C, U, w, F1, dF1, d0, dd0)
+        force_rates(y_new, K[6], s, C, U, w, F1, dF1, R0)
         n_rhs += 6
-        err = error_norm(y, y_new, K, h_try, C, e, d0, dd0, d1, dd1, de, dde)
+        err = error_norm(y, y_new, K, h_try, C, e, R0, R1, RE)
         if not np.isfinite(err):
             status = NOT_FINITE
             break
@@ -134,7 +133,7 @@ def advance(S, C, U, t_end):
             theta_event = min(theta_event, theta_mesh[i])
         if theta_event == NO_EVENT:
             accumulate(S, C, U, y, Q, h_try, s, phase, w_phase, F0, dF0, F1, dF1, coef, vcoef,
-                       buf, d0, dd0, w)
+                       buf, R0, w)
             h_taken = h_try
             y[:] = y_new
             K[0, :] = K[6, :]                       # first same as last
@@ -144,11 +143,11 @@ def advance(S, C, U, t_end):
             h_taken = theta_event * h_try
             if h_taken > 0.0:                       # land on the boundary with a fresh step
                 rk_step(y, s, C, U, phase, w_phase, h_taken, K, y_new, y_stage, w)
-                force_rates(y_new, K[6], s, C, U, w, F1, dF1, d0, dd0)
+                force_rates(y_new, K[6], s, C, U, w, F1, dF1, R0)
                 n_rhs += 6
                 dense_coefficients(K, Q)
                 accumulate(S, C, U, y, Q, h_taken, s, phase, w_phase, F0, dF0, F1, dF1,
-                           coef, vcoef, buf, d0, dd0, w)
+                           coef, vcoef, buf, R0, w)
                 y[:] = y_new
             _switch_contacts(S, C, y, s, theta_mesh, next_state,
                              theta_event + ROOT_TIME_TOL / h_try)
@@ -158,7 +157,7 @@ def advance(S, C, U, t_end):
         _rebase(y, S, pitch)
         if theta_event != NO_EVENT:
             rhs(y, s, C, U, phase, K[0], w)   # the force law changed: no FSAL
-            force_rates(y, K[0], s, C, U, w, F0, dF0, d0, dd0)
+            force_rates(y, K[0], s, C, U, w, F0, dF0, R0)
             n_rhs += 1
         h = h_next
         S[S_N_STEPS] += 1.0

@@ -18,14 +18,13 @@ from .layout import (C_COSB, C_PITCH, C_RA, C_RB, C_RC, O_BACK, O_CONTACT, O_F_M
                      S_ST_D1, S_ST_D2, S_ST_FMAX, S_ST_IMP, S_ST_MODE, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_Y, U_TAU_IN,
                      U_TAU_L1, U_TAU_L2)
-from .physics import PINION_HALF, forces_at_state, power_flow_mode
+from .physics import PINION_HALF, W_D, W_DD, W_F, W_K, forces_at_state, power_flow_mode
 
 
 @njit(cache=CACHE)
 def fill_outputs(S, C, U, O):
     y = S[S_Y:S_Y + 12]
-    s, w = forces_at_state(S, C)
-    d, dd, F, k = w[0], w[1], w[2], w[3]
+    s, W = forces_at_state(S, C)
     r_a, r_b, r_c = C[C_RA], C[C_RB], C[C_RC]
     turned = S[S_PITCHES] * C[C_PITCH]     # rigid-body displacement removed by rebasing
 
@@ -36,22 +35,22 @@ def fill_outputs(S, C, U, O):
     O[O_PHI_OUT1] = -(y[0] - turned) / r_a
     O[O_PHI_OUT2] = -(y[4] - turned) / r_c
     for i in range(4):
-        O[O_F_MESH + i] = F[i]
-        O[O_K_MESH + i] = k[i]
+        O[O_F_MESH + i] = W[W_F, i]
+        O[O_K_MESH + i] = W[W_K, i]
         O[O_CONTACT + i] = s[i]
-        O[O_P_MESH + i] = F[i] * C[C_COSB] * y[6 + PINION_HALF[i]]
+        O[O_P_MESH + i] = W[W_F, i] * C[C_COSB] * y[6 + PINION_HALF[i]]
     for i in range(7):
-        O[O_U + i] = d[i]
-        O[O_V + i] = dd[i]
+        O[O_U + i] = W[W_D, i]
+        O[O_V + i] = W[W_DD, i]
     O[O_MODE] = power_flow_mode(s)
     O[O_P_IN] = U[U_TAU_IN] * O[O_W_IN]
     O[O_P_OUT1] = U[U_TAU_L1] * O[O_W_OUT1]
     O[O_P_OUT2] = U[U_TAU_L2] * O[O_W_OUT2]
-    _fill_statistics(S, C, U, O, s, d, F)
+    _fill_statistics(S, C, U, O, s, W)
 
 
 @njit(cache=CACHE)
-def _fill_statistics(S, C, U, O, s, d, F):
+def _fill_statistics(S, C, U, O, s, W):
     """Window statistics; an empty window reports the present instant."""
     T = S[S_ST_TIME]
     O[O_STAT_TIME] = T
@@ -63,8 +62,8 @@ def _fill_statistics(S, C, U, O, s, d, F):
             O[O_MEAN_U + i] = ref + m1
             O[O_RMS_U + i] = math.sqrt(max(0.0, m2 + 2.0 * ref * m1 + ref * ref))
         else:
-            O[O_MEAN_U + i] = d[i]
-            O[O_RMS_U + i] = abs(d[i])
+            O[O_MEAN_U + i] = W[W_D, i]
+            O[O_RMS_U + i] = abs(W[W_D, i])
     tau_mean = S[S_ST_TAU] / T if T > 0.0 else U[U_TAU_IN]
     f_nom = tau_mean / (4.0 * C[C_RB] * C[C_COSB])
     for i in range(4):

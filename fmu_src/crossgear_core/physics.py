@@ -22,28 +22,35 @@ from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COS_PHI0, C_COS_PSI, C_COSB,
 
 TWO_PI = 2.0 * math.pi
 
+# rows of the scratch array of a force evaluation
+W_D, W_DD, W_F, W_K, W_KS = 0, 1, 2, 3, 4
+
 # pinion half of each mesh: meshes 1, 3 on b1; meshes 2, 4 on b2
 PINION_HALF = (B1, B2, B1, B2)
 
 
 @njit(cache=CACHE, inline="always")
-def relative(y, C, d, dd):
-    """delta_1..7 into d and their rates into dd (SPEC §2)."""
+def relative(y, C, R):
+    """delta_1..7 into R[0] and their rates into R[1] (SPEC §2).
+
+    Work arrays are rows of 2-D arrays, never tuples of arrays: unpacking a tuple of arrays
+    costs numba a reference-count pair per array, which was a third of a force evaluation.
+    """
     cb = C[C_COSB]
-    d[0] = (y[A1] + y[B1]) * cb
-    d[1] = (y[A2] + y[B2]) * cb
-    d[2] = (y[B1] + y[C1]) * cb
-    d[3] = (y[B2] + y[C2]) * cb
-    d[4] = y[A1] - y[A2]
-    d[5] = y[B1] - y[B2]
-    d[6] = y[C1] - y[C2]
-    dd[0] = (y[6 + A1] + y[6 + B1]) * cb
-    dd[1] = (y[6 + A2] + y[6 + B2]) * cb
-    dd[2] = (y[6 + B1] + y[6 + C1]) * cb
-    dd[3] = (y[6 + B2] + y[6 + C2]) * cb
-    dd[4] = y[6 + A1] - y[6 + A2]
-    dd[5] = y[6 + B1] - y[6 + B2]
-    dd[6] = y[6 + C1] - y[6 + C2]
+    R[0, 0] = (y[A1] + y[B1]) * cb
+    R[0, 1] = (y[A2] + y[B2]) * cb
+    R[0, 2] = (y[B1] + y[C1]) * cb
+    R[0, 3] = (y[B2] + y[C2]) * cb
+    R[0, 4] = y[A1] - y[A2]
+    R[0, 5] = y[B1] - y[B2]
+    R[0, 6] = y[C1] - y[C2]
+    R[1, 0] = (y[6 + A1] + y[6 + B1]) * cb
+    R[1, 1] = (y[6 + A2] + y[6 + B2]) * cb
+    R[1, 2] = (y[6 + B1] + y[6 + C1]) * cb
+    R[1, 3] = (y[6 + B2] + y[6 + C2]) * cb
+    R[1, 4] = y[6 + A1] - y[6 + A2]
+    R[1, 5] = y[6 + B1] - y[6 + B2]
+    R[1, 6] = y[6 + C1] - y[6 + C2]
 
 
 @njit(cache=CACHE, inline="always")
@@ -93,14 +100,13 @@ def backlash(delta, s, b):
 
 
 @njit(cache=CACHE, inline="always")
-def mesh_forces(y, s, C, base_phase, w):
+def mesh_forces(y, s, C, base_phase, W):
     """Normal mesh forces F_i = k_i f(delta_i) + c_i d(delta_i)/dt.
 
-    Fills the scratch tuple w = (d, dd, F, k, k_slope): relative displacements and rates,
-    mesh forces, stiffnesses and dk/dphi.
+    Fills the scratch array W (scratch()): rows W_D, W_DD relative displacements and rates,
+    W_F mesh forces, W_K stiffnesses, W_KS dk/dphi.
     """
-    d, dd, F, k, k_slope = w
-    relative(y, C, d, dd)
+    relative(y, C, W)
     phase_b1, phase_b2 = pinion_phases(y, C, base_phase)
     c1, s1 = math.cos(phase_b1), math.sin(phase_b1)
     if phase_b2 == phase_b1:
@@ -110,30 +116,32 @@ def mesh_forces(y, s, C, base_phase, w):
     for i in range(4):
         cb, sb = (c1, s1) if i == 0 or i == 2 else (c2, s2)
         c0, s0 = C[C_COS_PHI0 + i], C[C_SIN_PHI0 + i]
-        k[i], k_slope[i] = mesh_stiffness(C, i, cb * c0 - sb * s0, sb * c0 + cb * s0)
-        F[i] = k[i] * backlash(d[i], s[i], C[C_B + i]) + C[C_CM + i] * dd[i]
+        k, k_slope = mesh_stiffness(C, i, cb * c0 - sb * s0, sb * c0 + cb * s0)
+        W[W_K, i] = k
+        W[W_KS, i] = k_slope
+        W[W_F, i] = k * backlash(W[W_D, i], s[i], C[C_B + i]) + C[C_CM + i] * W[W_DD, i]
 
 
 @njit(cache=CACHE, inline="always")
-def rhs(y, s, C, U, base_phase, dy, w):
-    """dy/dt of SPEC §2 into dy; the scratch tuple w is filled as a by-product."""
-    mesh_forces(y, s, C, base_phase, w)
-    d, dd, F = w[0], w[1], w[2]
+def rhs(y, s, C, U, base_phase, dy, W):
+    """dy/dt of SPEC §2 into dy; the scratch array W is filled as a by-product."""
+    mesh_forces(y, s, C, base_phase, W)
     cb = C[C_COSB]
-    g1 = C[C_KU] * d[4] + C[C_CU] * dd[4]
-    g2 = C[C_KU + 1] * d[5] + C[C_CU + 1] * dd[5]
-    g3 = C[C_KU + 2] * d[6] + C[C_CU + 2] * dd[6]
+    g1 = C[C_KU] * W[W_D, 4] + C[C_CU] * W[W_DD, 4]
+    g2 = C[C_KU + 1] * W[W_D, 5] + C[C_CU + 1] * W[W_DD, 5]
+    g3 = C[C_KU + 2] * W[W_D, 6] + C[C_CU + 2] * W[W_DD, 6]
+    F0, F1, F2, F3 = W[W_F, 0], W[W_F, 1], W[W_F, 2], W[W_F, 3]
     q_a1 = U[U_TAU_L1] * C[C_INV_RA]
     q_b2 = U[U_TAU_IN] * C[C_INV_RB]
     q_c1 = U[U_TAU_L2] * C[C_INV_RC]
     for x in range(6):
         dy[x] = y[6 + x]
-    dy[6 + A1] = (q_a1 - F[0] * cb - g1) * C[C_INV_MASS + A1]
-    dy[6 + A2] = (g1 - F[1] * cb) * C[C_INV_MASS + A2]
-    dy[6 + B1] = (-(F[0] + F[2]) * cb - g2) * C[C_INV_MASS + B1]
-    dy[6 + B2] = (q_b2 - (F[1] + F[3]) * cb + g2) * C[C_INV_MASS + B2]
-    dy[6 + C1] = (q_c1 - F[2] * cb - g3) * C[C_INV_MASS + C1]
-    dy[6 + C2] = (g3 - F[3] * cb) * C[C_INV_MASS + C2]
+    dy[6 + A1] = (q_a1 - F0 * cb - g1) * C[C_INV_MASS + A1]
+    dy[6 + A2] = (g1 - F1 * cb) * C[C_INV_MASS + A2]
+    dy[6 + B1] = (-(F0 + F2) * cb - g2) * C[C_INV_MASS + B1]
+    dy[6 + B2] = (q_b2 - (F1 + F3) * cb + g2) * C[C_INV_MASS + B2]
+    dy[6 + C1] = (q_c1 - F2 * cb - g3) * C[C_INV_MASS + C1]
+    dy[6 + C2] = (g3 - F3 * cb) * C[C_INV_MASS + C2]
 
 
 @njit(cache=CACHE, inline="always")
@@ -155,13 +163,13 @@ def power_flow_mode(s):
 
 @njit(cache=CACHE)
 def scratch():
-    """The work arrays of one force evaluation: (d, dd, F, k, k_slope)."""
-    return (np.empty(7), np.empty(7), np.empty(4), np.empty(4), np.empty(4))
+    """The work array of one force evaluation, rows W_D, W_DD, W_F, W_K, W_KS."""
+    return np.zeros((5, 7))
 
 
 @njit(cache=CACHE)
 def forces_at_state(S, C):
-    """Contact states held in S and the force evaluation at S's present point: (s, w)."""
+    """Contact states held in S and the force evaluation at S's present point: (s, W)."""
     s = np.empty(4, dtype=np.int64)
     for i in range(4):
         s[i] = int(S[S_MODE + i])

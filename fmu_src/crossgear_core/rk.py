@@ -40,7 +40,7 @@ ERROR_EXPONENT = -1.0 / 5.0
 
 
 @njit(cache=CACHE, inline="always")
-def rk_step(y, s, C, U, phase0, w_phase, h, K, y_new, y_stage, w):
+def rk_step(y, s, C, U, phase0, w_phase, h, K, y_new, y_stage, W):
     """One Dormand-Prince step from y (K[0] = f(y) on entry); y_new and K[1..6] filled.
 
     phase0 and w_phase give the prescribed base phase at stage times (phase0 + w*c*h).
@@ -54,18 +54,18 @@ def rk_step(y, s, C, U, phase0, w_phase, h, K, y_new, y_stage, w):
             if a != 0.0:
                 for n in range(N_Y):
                     y_stage[n] += a * K[j, n]
-        rhs(y_stage, s, C, U, phase0 + w_phase * RK_C[stage] * h, K[stage], w)
+        rhs(y_stage, s, C, U, phase0 + w_phase * RK_C[stage] * h, K[stage], W)
     y_new[:] = y
     for j in range(N_STAGES):
         b = h * RK_B[j]
         if b != 0.0:
             for n in range(N_Y):
                 y_new[n] += b * K[j, n]
-    rhs(y_new, s, C, U, phase0 + w_phase * h, K[N_STAGES], w)
+    rhs(y_new, s, C, U, phase0 + w_phase * h, K[N_STAGES], W)
 
 
 @njit(cache=CACHE, inline="always")
-def error_norm(y, y_new, K, h, C, e, d0, dd0, d1, dd1, de, dde):
+def error_norm(y, y_new, K, h, C, e, R0, R1, RE):
     """RMS norm of the embedded error estimate, scaled by atol + rtol*|.|.
 
     Measured on what the physics cares about: the seven relative displacements and their
@@ -78,16 +78,16 @@ def error_norm(y, y_new, K, h, C, e, d0, dd0, d1, dd1, de, dde):
         if c != 0.0:
             for n in range(N_Y):
                 e[n] += c * K[j, n]
-    relative(y, C, d0, dd0)
-    relative(y_new, C, d1, dd1)
-    relative(e, C, de, dde)
+    relative(y, C, R0)
+    relative(y_new, C, R1)
+    relative(e, C, RE)
     rtol, atol, atol_v = C[C_RTOL], C[C_ATOL], C[C_ATOL_V]
     total = 0.0
     for i in range(7):
-        sc = atol + rtol * max(abs(d0[i]), abs(d1[i]))
-        total += (de[i] / sc) ** 2
-        sc = atol_v + rtol * max(abs(dd0[i]), abs(dd1[i]))
-        total += (dde[i] / sc) ** 2
+        sc = atol + rtol * max(abs(R0[0, i]), abs(R1[0, i]))
+        total += (RE[0, i] / sc) ** 2
+        sc = atol_v + rtol * max(abs(R0[1, i]), abs(R1[1, i]))
+        total += (RE[1, i] / sc) ** 2
     sc = atol + rtol * C[C_PITCH]
     total += (e[3] / sc) ** 2
     sc = atol_v + rtol * max(abs(y[9]), abs(y_new[9]))

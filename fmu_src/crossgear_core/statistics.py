@@ -25,8 +25,8 @@ from .layout import (C_B, C_CM, C_CU, C_ENERGY_BOOKKEEPING, C_INV_RA, C_INV_RB, 
                      S_ST_DAMP, S_ST_FMAX, S_ST_MODE, S_ST_PARAM, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, U_TAU_IN,
                      U_TAU_L1, U_TAU_L2)
-from .physics import (backlash, forces_at_state, mesh_forces, mesh_phase_rate, power_flow_mode,
-                      relative)
+from .physics import (W_D, W_F, W_K, W_KS, backlash, forces_at_state, mesh_forces,
+                      mesh_phase_rate, power_flow_mode, relative)
 from .rk import dense_eval
 
 GAUSS2_THETA = np.array([0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0)])
@@ -43,43 +43,43 @@ def reset_statistics(S, C):
     """Open a new window at the present state."""
     for n in range(S_ST_TIME, S_ST_PARAM + 1):
         S[n] = 0.0
-    _, w = forces_at_state(S, C)
-    d, F = w[0], w[2]
+    _, W = forces_at_state(S, C)
     for i in range(7):
-        S[S_ST_REF + i] = d[i]
+        S[S_ST_REF + i] = W[W_D, i]
     for i in range(4):
-        S[S_ST_FMAX + i] = F[i]
+        S[S_ST_FMAX + i] = W[W_F, i]
 
 
 @njit(cache=CACHE, inline="always")
-def force_rates(y, dy, s, C, U, w, F_out, rate_out, d_rate, d_acc):
+def force_rates(y, dy, s, C, U, W, F_out, rate_out, R):
     """Mesh forces and their time derivatives at y, from an rhs evaluation there.
 
-    w holds that evaluation's by-products and dy = f(y). dF/dt = dk/dt f + k df/dt + c d2(delta)/dt2.
+    W holds that evaluation's by-products and dy = f(y); R is scratch (2 x 7).
+    dF/dt = dk/dt f + k df/dt + c d2(delta)/dt2.
     """
-    d, F, k, k_slope = w[0], w[2], w[3], w[4]
-    relative(dy, C, d_rate, d_acc)
+    relative(dy, C, R)                    # rates and accelerations of the deflections
     w1, w2 = mesh_phase_rate(y, C, U)
     for i in range(4):
         phase_rate = w1 if i == 0 or i == 2 else w2
-        f = backlash(d[i], s[i], C[C_B + i])
-        df = d_rate[i] if s[i] != 0 else 0.0
-        F_out[i] = F[i]
-        rate_out[i] = k_slope[i] * phase_rate * f + k[i] * df + C[C_CM + i] * d_acc[i]
+        f = backlash(W[W_D, i], s[i], C[C_B + i])
+        df = R[0, i] if s[i] != 0 else 0.0
+        F_out[i] = W[W_F, i]
+        rate_out[i] = (W[W_KS, i] * phase_rate * f + W[W_K, i] * df
+                       + C[C_CM + i] * R[1, i])
 
 
 @njit(cache=CACHE, inline="always")
-def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, d, dd):
+def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R):
     """Closed-form integrals of the delta moments, shaft powers and damping over the step."""
-    relative(y0, C, d, dd)
+    relative(y0, C, R)
     for i in range(7):
-        coef[0, i] = d[i] - S[S_ST_REF + i]
-        vcoef[0, i] = dd[i]
+        coef[0, i] = R[0, i] - S[S_ST_REF + i]
+        vcoef[0, i] = R[1, i]
     for m in range(4):
-        relative(Q[:, m], C, d, dd)
+        relative(Q[:, m], C, R)
         for i in range(7):
-            coef[m + 1, i] = h * d[i]
-            vcoef[m + 1, i] = h * dd[i]
+            coef[m + 1, i] = h * R[0, i]
+            vcoef[m + 1, i] = h * R[1, i]
     damp = 0.0
     for i in range(7):
         first = 0.0
@@ -110,38 +110,37 @@ def _mean_of(y0, Q, h, n):
 
 
 @njit(cache=CACHE, inline="always")
-def _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, w):
+def _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, W):
     """Integral of 1/2 sum_i dk_i/dt f_i^2 over the step (2-point Gauss-Legendre)."""
     total = 0.0
     for g in range(2):
         theta = GAUSS2_THETA[g]
         dense_eval(y0, Q, h, theta, buf)
-        mesh_forces(buf, s, C, phase0 + w_phase * theta * h, w)
-        d, k_slope = w[0], w[4]
+        mesh_forces(buf, s, C, phase0 + w_phase * theta * h, W)
         w1, w2 = mesh_phase_rate(buf, C, U)
         for i in range(4):
-            f = backlash(d[i], s[i], C[C_B + i])
-            total += 0.25 * k_slope[i] * (w1 if i == 0 or i == 2 else w2) * f * f
+            f = backlash(W[W_D, i], s[i], C[C_B + i])
+            total += 0.25 * W[W_KS, i] * (w1 if i == 0 or i == 2 else w2) * f * f
     S[S_ST_PARAM] += h * total
 
 
 @njit(cache=CACHE, inline="always")
 def accumulate(S, C, U, y0, Q, h, s, phase0, w_phase, F0, dF0, F1, dF1, coef, vcoef, buf,
-               d, dd, w):
+               R, W):
     """Add the step [t, t+h] (state y0, dense Q, contact state s) to the window.
 
     F0, dF0 and F1, dF1: mesh forces and their rates at the two ends of the step.
     """
-    _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, d, dd)
+    _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R)
     if C[C_ENERGY_BOOKKEEPING] != 0.0:      # a diagnostic no FMU output needs: off by default
-        _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, w)
+        _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, W)
     for i in range(4):
         theta = _hermite_peak(F0[i], h * dF0[i], F1[i], h * dF1[i])
         if theta > 0.0:
             peak = _hermite_value(F0[i], h * dF0[i], F1[i], h * dF1[i], theta)
             if peak > S[S_ST_FMAX + i] - 1e-6 * abs(peak):
                 S[S_ST_FMAX + i] = max(S[S_ST_FMAX + i], _refined_peak(
-                    C, y0, Q, h, s, phase0, w_phase, i, theta, buf, w))
+                    C, y0, Q, h, s, phase0, w_phase, i, theta, buf, W))
         if F1[i] > S[S_ST_FMAX + i]:
             S[S_ST_FMAX + i] = F1[i]
     S[S_ST_TIME] += h
@@ -184,26 +183,26 @@ def _hermite_peak(f0, g0, f1, g1):
 
 
 @njit(cache=CACHE, inline="always")
-def _force_at(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, w):
+def _force_at(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, W):
     dense_eval(y0, Q, h, theta, buf)
-    mesh_forces(buf, s, C, phase0 + w_phase * theta * h, w)
-    return w[2][i]
+    mesh_forces(buf, s, C, phase0 + w_phase * theta * h, W)
+    return W[W_F, i]
 
 
 @njit(cache=CACHE)
-def _refined_peak(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, w):
+def _refined_peak(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, W):
     """Peak of F_i on the dense output near theta: a parabola through three probes, then
     its vertex measured too."""
     lo = max(theta - PEAK_PROBE, 0.0)
     hi = min(theta + PEAK_PROBE, 1.0)
     mid = 0.5 * (lo + hi)
-    f_lo = _force_at(C, y0, Q, h, s, phase0, w_phase, i, lo, buf, w)
-    f_mid = _force_at(C, y0, Q, h, s, phase0, w_phase, i, mid, buf, w)
-    f_hi = _force_at(C, y0, Q, h, s, phase0, w_phase, i, hi, buf, w)
+    f_lo = _force_at(C, y0, Q, h, s, phase0, w_phase, i, lo, buf, W)
+    f_mid = _force_at(C, y0, Q, h, s, phase0, w_phase, i, mid, buf, W)
+    f_hi = _force_at(C, y0, Q, h, s, phase0, w_phase, i, hi, buf, W)
     best = max(f_lo, f_mid, f_hi)
     curvature = f_lo - 2.0 * f_mid + f_hi
     if curvature < 0.0:
         vertex = mid + 0.5 * (hi - lo) * 0.5 * (f_lo - f_hi) / curvature
         if 0.0 <= vertex <= 1.0:
-            best = max(best, _force_at(C, y0, Q, h, s, phase0, w_phase, i, vertex, buf, w))
+            best = max(best, _force_at(C, y0, Q, h, s, phase0, w_phase, i, vertex, buf, W))
     return best
