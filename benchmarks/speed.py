@@ -33,6 +33,7 @@ from harness import fmu as fmi               # noqa: E402
 from tests.core_helpers import core_module, new_model   # noqa: E402
 
 SETTLE, RECORD = 200, 100
+REPEAT = 5
 GRID = np.arange(200.0, 3000.0 + 1e-9, 10.0)
 
 
@@ -105,11 +106,13 @@ def accuracy_point(f_mesh, periods, rtol):
     t_end = periods / f_mesh
     results = {}
     for tol in (rtol, 1e-12):
-        model = new_model(mesh_phase_source=0, rtol=tol, atol=1e-12 * tol / rtol)
-        model.set_input("f_mesh", f_mesh)
-        model.initialize()
-        y0 = model.S[L.S_Y:L.S_Y + 12].copy()
-        seconds, _ = timed(model.do_step, 0.0, t_end)
+        seconds = math.inf
+        for _ in range(REPEAT):                   # best of REPEAT: milliseconds are noisy
+            model = new_model(mesh_phase_source=0, rtol=tol, atol=1e-12 * tol / rtol)
+            model.set_input("f_mesh", f_mesh)
+            model.initialize()
+            y0 = model.S[L.S_Y:L.S_Y + 12].copy()
+            seconds = min(seconds, timed(model.do_step, 0.0, t_end)[0])
         y = model.S[L.S_Y:L.S_Y + 12] - model.S[L.S_PITCHES] * model.C[L.C_PITCH] * \
             np.array([1, 1, -1, -1, 1, 1, 0, 0, 0, 0, 0, 0.0])
         results[tol] = (seconds, deflections(y, model.C[L.C_COSB]))
@@ -118,11 +121,14 @@ def accuracy_point(f_mesh, periods, rtol):
     err_core = np.max(np.abs(results[rtol][1] - exact))
     # RK45 controls rtol*|u| on absolute coordinates that grow with the rotation, so at the
     # same rtol it is less accurate: tighten it until its error is no larger than the core's
-    for rk_rtol in (rtol, rtol / 10, rtol / 100, rtol / 1000):
+    # (half-decade steps, so "no larger" stays close to "equal": RK45's cost grows by
+    # 10**0.1 = 1.26 per half decade)
+    for rk_rtol in rtol * 10.0 ** -np.arange(0.0, 3.01, 0.5):
         atol = np.concatenate([np.full(6, 1e-12), np.full(6, 1e-12 * model.C[L.C_W_N])])
         atol *= rk_rtol / rtol
-        seconds_rk45, sol = timed(lambda: solve_ivp(rhs, (0.0, t_end), y0, method="RK45",
-                                                    rtol=rk_rtol, atol=atol))
+        runs = [timed(lambda: solve_ivp(rhs, (0.0, t_end), y0, method="RK45", rtol=rk_rtol,
+                                        atol=atol)) for _ in range(3)]
+        seconds_rk45, sol = min(runs, key=lambda run: run[0])
         err_rk45 = np.max(np.abs(deflections(sol.y[:, -1], model.C[L.C_COSB]) - exact))
         if err_rk45 <= err_core:
             break
@@ -164,10 +170,13 @@ def main(argv=None):
         sweep_core(grid[:3])                              # compile (or load) the core
         fresh_process(path)                               # warm the cache for the FMU too
         periods = len(grid) * (SETTLE + RECORD) * 2
-        t_fmu = sum(timed(sweep_fmu, path, g)[0] for g in (grid, grid[::-1]))
-        t_core = sum(timed(sweep_core, g)[0] for g in (grid, grid[::-1]))
+        # fmpy and the core alternate, best of two each, so a busy moment hits both alike
+        t_fmu, t_core = math.inf, math.inf
+        for _ in range(2):
+            t_fmu = min(t_fmu, sum(timed(sweep_fmu, path, g)[0] for g in (grid, grid[::-1])))
+            t_core = min(t_core, sum(timed(sweep_core, g)[0] for g in (grid, grid[::-1])))
         print(f"baseline sweep, {len(grid)} points x {SETTLE}+{RECORD} mesh periods, "
-              "forward + backward, one worker")
+              "forward + backward, one worker (best of 2)")
         print(f"  through fmpy:        {t_fmu:7.2f} s   ({t_fmu / periods * 1e6:.1f} us per "
               "mesh period)")
         print(f"  core called directly:{t_core:7.2f} s   ({t_core / periods * 1e6:.1f} us per "
