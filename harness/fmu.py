@@ -14,8 +14,10 @@ and removes the folder it extracted. Failures raise FMUError with the FMU's own 
 """
 from __future__ import annotations
 
+import atexit
 import difflib
 import math
+import os
 import shutil
 import sys
 import tempfile
@@ -31,6 +33,23 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
 STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
+
+
+def leave_without_teardown_at_exit() -> None:
+    """Initializer for worker processes that run FMUs: at exit, leave at once.
+
+    pythonfmu 0.7 can leave the heap damaged in a process whose FMU instances ran the compiled
+    core (fmu_src/slave_template.py, _ALIVE), and the damage aborts the process during the
+    interpreter's teardown ("corrupted double-linked list"), after all its work is done. A
+    worker's results are already sent to its parent by then, so it skips the teardown.
+    """
+    atexit.register(_leave)
+
+
+def _leave() -> None:
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(0)
 WARNING = 1
 
 Value = float | int | bool

@@ -186,7 +186,8 @@ def _run_in(plans, folder: Path, grid: Grid, freqs, workers, progress) -> list[S
         from concurrent.futures import ProcessPoolExecutor
         context = multiprocessing.get_context("spawn")   # never fork a process that ran an FMU
         with context.Manager() as manager, ProcessPoolExecutor(
-                max_workers=min(workers, len(jobs)), mp_context=context) as pool:
+                max_workers=min(workers, len(jobs)), mp_context=context,
+                initializer=fmu.leave_without_teardown_at_exit) as pool:
             queue = manager.Queue() if progress is not None else None
             futures = {pool.submit(_worker_job, str(folder), d, freqs, grid.settle, grid.record,
                                    results[s].cases[c].start_values, queue, n): (s, c, d)

@@ -215,8 +215,8 @@ def sweep_directions(fmu_path: str | Path, directions: Sequence[str], freqs: Seq
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
     context = multiprocessing.get_context("spawn")   # never fork a process that ran an FMU
-    with ProcessPoolExecutor(max_workers=min(workers, len(directions)),
-                             mp_context=context) as pool:
+    with ProcessPoolExecutor(max_workers=min(workers, len(directions)), mp_context=context,
+                             initializer=fmu.leave_without_teardown_at_exit) as pool:
         futures = [pool.submit(_sweep_worker, str(fmu_path), d, freqs, settle, record,
                                start_values, bar, pos) for pos, d in enumerate(directions)]
         results, failure = [], None
