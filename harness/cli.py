@@ -23,6 +23,21 @@ from typing import Callable, Optional, Sequence
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
 
+DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "models" / "baseline.toml"
+
+
+def fmu_from_args(args: argparse.Namespace, folder) -> Path:
+    """The FMU a command works on: --fmu as given, else built from --model (default the
+    baseline) into folder. Building is the one use of fmu_src the harness makes."""
+    if getattr(args, "fmu", None) is not None:
+        path = Path(args.fmu)
+        if not path.is_file():
+            raise UsageError(f"{path}: no such FMU file")
+        return path
+    from fmu_src.exporter import export
+    return Path(export(getattr(args, "model", None) or DEFAULT_MODEL, folder))
+
+
 class UsageError(ValueError):
     """A command-line value that cannot be used; the message says which and why."""
 
@@ -198,14 +213,7 @@ def _run_sweep(args: argparse.Namespace) -> int:
         raise UsageError(f"--fmin/--fmax/--df: {exc}") from None
     directions = list(sw.DIRECTIONS) if args.direction == "both" else [args.direction]
     with tempfile.TemporaryDirectory(prefix="crossgear-sweep-") as tmp:
-        if args.model is not None:
-            # build tooling, as in export: the harness itself never imports fmu_src
-            from fmu_src.exporter import export
-            path = Path(export(args.model, tmp))
-        else:
-            path = Path(args.fmu)
-            if not path.is_file():
-                raise UsageError(f"{path}: no such FMU file")
+        path = fmu_from_args(args, tmp)
         md = fmu.model_description(path)
         start_values = parse_assignments(args.set, md)
         swept = sorted({"f_mesh", "stats_reset"} & set(start_values))

@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import sys
 import tempfile
-import time
 from pathlib import Path
 from typing import Optional, Sequence
 
@@ -120,18 +119,13 @@ def _load(args):
 
 def run(args: argparse.Namespace) -> int:
     from harness import study as st
+    from harness.cli import fmu_from_args
     if args.workers < 1:
         raise StudyUsageError(f"--workers {args.workers}: must be >= 1")
     grid, plans = _load(args)
     out = Path(args.out)
     with tempfile.TemporaryDirectory(prefix="crossgear-study-") as tmp:
-        if args.fmu is not None:
-            path = Path(args.fmu)
-            if not path.is_file():
-                raise StudyUsageError(f"{path}: no such FMU file")
-        else:
-            from fmu_src.exporter import export   # build tooling, as `crossgear export`
-            path = Path(export(args.model, tmp))
+        path = fmu_from_args(args, tmp)
         bar = None
         progress = None
         if not args.no_progress:
@@ -168,22 +162,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Run the subcommand alone, with harness/cli.py's error convention."""
-    parser = argparse.ArgumentParser(prog="crossgear study", description=__doc__.splitlines()[0])
-    parser.add_argument("--traceback", action="store_true")
-    configure(parser)
-    args = parser.parse_args(argv)
-    try:
-        return run(args)
-    except KeyboardInterrupt:
-        print("crossgear study: interrupted", file=sys.stderr)
-        return 130
-    except Exception as exc:
-        if args.traceback:
-            raise
-        text = " ".join(str(exc).split()) or type(exc).__name__
-        print(f"crossgear study: error: {text}", file=sys.stderr)
-        return 2
+    """`crossgear study ...` by itself (same errors and exit codes as the crossgear CLI)."""
+    from harness.cli import main as crossgear
+    return crossgear(["study", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

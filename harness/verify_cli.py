@@ -57,18 +57,11 @@ def _tolerances(items) -> dict:
 def run(args: argparse.Namespace) -> int:
     from harness import fmu
     from harness import verify as v
-    from harness.cli import UsageError, parse_assignments
+    from harness.cli import fmu_from_args, parse_assignments
     tolerances = _tolerances(args.tol)
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="crossgear-verify-") as tmp:
-        if args.fmu is not None:
-            path = Path(args.fmu)
-            if not path.is_file():
-                raise UsageError(f"{path}: no such FMU file")
-        else:
-            # build tooling, as in `export`: the harness itself never imports fmu_src
-            from fmu_src.exporter import export
-            path = Path(export(args.model or DEFAULT_MODEL, tmp))
+        path = fmu_from_args(args, tmp)
         values = parse_assignments(args.set, fmu.model_description(path))
 
         def progress(name, seconds, checks):
