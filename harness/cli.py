@@ -256,6 +256,7 @@ def _register_module(name: str, module_name: str) -> None:
 
 _register_module("verify", "harness.verify_cli")
 _register_module("study", "harness.study_cli")
+_register_module("powerflow", "harness.powerflow_cli")
 
 
 # ---- entry point ------------------------------------------------------------------------
