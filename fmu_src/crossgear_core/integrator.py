@@ -153,7 +153,9 @@ def advance(S, C, U, t_end):
                              theta_event + ROOT_TIME_TOL / h_try)
             S[S_N_EVENTS] += 1.0
         t = t_end if (truncated and theta_event == NO_EVENT) else t + h_taken
-        phase = (phase + w_phase * h_taken) % TWO_PI
+        phase += w_phase * h_taken
+        while phase >= TWO_PI:                      # less than a turn per step: no fmod
+            phase -= TWO_PI
         _rebase(y, S, pitch)
         if theta_event != NO_EVENT:
             rhs(y, s, C, U, phase, K[0], w)   # the force law changed: no FSAL

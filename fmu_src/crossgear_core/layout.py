@@ -74,7 +74,7 @@ C_SIN_PSI = 61              # 5  harmonics come from one sine and cosine per pin
 C_COS_PHI0 = 66             # 4  (angle addition and the Chebyshev recurrence)
 C_SIN_PHI0 = 70             # 4
 C_INV_RA, C_INV_RB, C_INV_RC = 74, 75, 76   # 1/r: hot loops multiply, never divide
-C_ENERGY_BOOKKEEPING = 77   # 1: also integrate the work of the time-varying stiffness
+C_ENERGY_BOOKKEEPING = 77   # 1: also integrate the damping loss and the stiffness work
 N_C = 78
 
 # ---- state S ----

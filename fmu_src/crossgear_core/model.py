@@ -30,9 +30,10 @@ class GearTrain:
 
     def __init__(self, parameters: dict | None = None, inputs: dict | None = None,
                  energy_bookkeeping: bool = False):
-        """energy_bookkeeping: also integrate the work of the time-varying stiffness
-        (S_ST_PARAM), which only an energy balance needs; it costs two force evaluations
-        per step, so the FMU leaves it off."""
+        """energy_bookkeeping: also integrate the damping loss (S_ST_DAMP) and the work of
+        the time-varying stiffness (S_ST_PARAM), which only an energy balance needs and no
+        FMU output shows; they cost two force evaluations per step, so the FMU leaves them
+        off."""
         self.energy_bookkeeping = energy_bookkeeping
         self.P = np.array([v.start for v in V.of(V.PARAMETER)], dtype=np.float64)
         self.U = np.array([float(v.start) for v in V.of(V.INPUT)], dtype=np.float64)

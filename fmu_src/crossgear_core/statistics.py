@@ -80,26 +80,38 @@ def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R):
         for i in range(7):
             coef[m + 1, i] = h * R[0, i]
             vcoef[m + 1, i] = h * R[1, i]
-    damp = 0.0
     for i in range(7):
-        first = 0.0
-        second = 0.0
-        rate_sq = 0.0
-        for m in range(N_COEF):
-            first += coef[m, i] * MEAN_OF_POWER[m]
-            second += coef[m, i] * coef[m, i] * MEAN_OF_PRODUCT[m, m]
-            rate_sq += vcoef[m, i] * vcoef[m, i] * MEAN_OF_PRODUCT[m, m]
-            for n in range(m + 1, N_COEF):     # symmetric: the pairs m < n count twice
-                second += 2.0 * coef[m, i] * coef[n, i] * MEAN_OF_PRODUCT[m, n]
-                rate_sq += 2.0 * vcoef[m, i] * vcoef[n, i] * MEAN_OF_PRODUCT[m, n]
-        S[S_ST_D1 + i] += h * first
-        S[S_ST_D2 + i] += h * second
-        damping = C[C_CM + i] if i < 4 else C[C_CU + i - 4]
-        damp += damping * rate_sq
-    S[S_ST_DAMP] += h * damp
+        S[S_ST_D1 + i] += h * _mean_of_polynomial(coef, i)
+        S[S_ST_D2 + i] += h * _mean_of_square(coef, i)
+    if C[C_ENERGY_BOOKKEEPING] != 0.0:      # the damping loss: only an energy balance needs it
+        damp = 0.0
+        for i in range(7):
+            damping = C[C_CM + i] if i < 4 else C[C_CU + i - 4]
+            damp += damping * _mean_of_square(vcoef, i)
+        S[S_ST_DAMP] += h * damp
     S[S_ST_W_IN] += h * U[U_TAU_IN] * C[C_INV_RB] * _mean_of(y0, Q, h, 9)
     S[S_ST_W_OUT1] -= h * U[U_TAU_L1] * C[C_INV_RA] * _mean_of(y0, Q, h, 6)
     S[S_ST_W_OUT2] -= h * U[U_TAU_L2] * C[C_INV_RC] * _mean_of(y0, Q, h, 10)
+
+
+@njit(cache=CACHE, inline="always")
+def _mean_of_polynomial(coef, i):
+    """Mean over theta in [0, 1] of sum_m coef[m, i] theta^m."""
+    total = 0.0
+    for m in range(N_COEF):
+        total += coef[m, i] * MEAN_OF_POWER[m]
+    return total
+
+
+@njit(cache=CACHE, inline="always")
+def _mean_of_square(coef, i):
+    """Mean over theta in [0, 1] of (sum_m coef[m, i] theta^m)^2."""
+    total = 0.0
+    for m in range(N_COEF):
+        total += coef[m, i] * coef[m, i] * MEAN_OF_PRODUCT[m, m]
+        for n in range(m + 1, N_COEF):         # symmetric: the pairs m < n count twice
+            total += 2.0 * coef[m, i] * coef[n, i] * MEAN_OF_PRODUCT[m, n]
+    return total
 
 
 @njit(cache=CACHE, inline="always")
