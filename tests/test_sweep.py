@@ -18,7 +18,8 @@ EXPECTED_COLUMNS = (
     + [f"rms_u{i}" for i in range(1, 8)] + [f"std_u{i}" for i in range(1, 8)]
     + [f"x_rms{i}" for i in range(1, 8)] + [f"Kd{i}" for i in range(1, 5)]
     + [f"sep{i}" for i in range(1, 5)] + [f"impacts{i}" for i in range(1, 5)]
-    + [f"mode{i}" for i in range(0, 6)]
+    + [f"mode{i}" for i in range(0, 6)] + [f"back{i}" for i in range(1, 5)]
+    + ["period", "poincare_spread"]
 )
 
 
@@ -132,3 +133,22 @@ def test_frequencies_grid():
     assert len(sw.frequencies()) == 281 and sw.frequencies()[-1] == 3000.0
     with pytest.raises(ValueError):
         sw.frequencies(0, 100, 10)
+
+
+def test_poincare_section_marks_periodic_points(serial_csv):
+    # Below the jump region (600..1200 Hz) the motion is a settled period-1 orbit: the Poincaré
+    # samples repeat to the integrator's error (harness/poincare.py X_TOL). The backward branch
+    # at 1500 Hz separates (test above); whatever its period, the spread must be far above X_TOL
+    # unless it is periodic, and a period-1 point has a spread of at most X_TOL.
+    rows = _rows(serial_csv)
+    for f in (600.0, 900.0, 1200.0):
+        r = rows[("forward", f)]
+        assert r["period"] == 1 and r["poincare_spread"] <= 1e-5
+    for r in rows.values():
+        assert (r["period"] == 1) == (r["poincare_spread"] <= 1e-5)
+        assert 0.0 <= r["back1"] <= 1.0
+
+
+def test_poincare_window_is_checked(fmu_path):
+    with pytest.raises(ValueError, match="poincare"):
+        sw.sweep(fmu_path, "forward", [600.0], settle=10, record=5, poincare=6)
