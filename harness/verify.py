@@ -33,12 +33,15 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 import numpy as np
 
 from harness import fmu
+from harness import poincare as pc
 from harness import reference as ref
+from harness import sweep as sw
 
 N_U, N_MESH = 7, 4
 U_NAMES = [f"u[{i}]" for i in range(1, N_U + 1)]
 F_NAMES = [f"F_mesh[{i}]" for i in range(1, N_MESH + 1)]
 PROTOCOL = {"mesh_phase_source": 0}          # SPEC §6: mesh phase prescribed by f_mesh
+POINCARE = sw.POINCARE                       # mesh periods sampled on the Poincaré section
 HALVES = ("a1", "a2", "b1", "b2", "c1", "c2")
 
 # ---- tolerances, each with its justification --------------------------------------------------
@@ -86,6 +89,12 @@ TOLERANCES: dict[str, Tolerance] = {
         1e-5, "rel",
         "as `periodic`: continuation is deterministic and both follow the same trajectory "
         "from point to point in the periodic region"),
+    "classification": Tolerance(
+        2.0, "abs",
+        "points per change of the FMU's sweep between periodic and not periodic (at least one "
+        "change counted): next to a loss of stability a transient decays arbitrarily slowly, so "
+        "the point on either side of it may be settled in one solver and not yet in the other "
+        "after the same 200 + 100 periods; everywhere else both must find the same period"),
     "jump": Tolerance(
         1.0, "abs",
         "issue 4: the jump-up frequency within one grid step (the unit is the grid step)"),
@@ -162,14 +171,16 @@ class Problem:
     folder: Path                      # extracted FMU
     md: Any
     params: dict                      # reference parameters: the FMU's declared start values
+                                      # with `model_values` applied
     inputs: dict                      # reference inputs (torques)
+    model_values: dict                # protocol and case values, applied to FMU and reference
     fmu_values: dict                  # start values applied to the FMU only
     rtol: float                       # the FMU's tolerances for this run (after overrides)
     atol: float
     tol: dict                         # case -> Tolerance
 
     def start(self, extra: Optional[Mapping[str, Any]] = None) -> dict:
-        return {**PROTOCOL, **self.fmu_values, **(extra or {})}
+        return {**PROTOCOL, **self.model_values, **self.fmu_values, **(extra or {})}
 
 
 def declared_problem(md) -> tuple[dict, dict, float, float]:
@@ -208,12 +219,17 @@ STAT_NAMES = ([f"rms_u[{i}]" for i in range(1, N_U + 1)]
 
 
 def _fmu_point(inst, f, settle, record) -> dict:
+    """The window statistics and the Poincaré period (key "period") of one sweep point."""
     fmu.set_values(inst, {"f_mesh": f, "stats_reset": False})
     if settle:
         fmu.do_step(inst, settle / f)
-    fmu.set_values(inst, {"stats_reset": True})
-    fmu.do_step(inst, record / f)
-    return fmu.get_values(inst, STAT_NAMES)
+    samples = sw.record_window(inst, f, record, min(POINCARE, record))
+    return {**fmu.get_values(inst, STAT_NAMES), "period": _period(samples)}
+
+
+def _period(samples) -> int:
+    """Poincaré period of samples of u[1..7] in m (0: not a settled periodic motion)."""
+    return pc.period(np.asarray(samples) / sw.B_C) if len(samples) else 0
 
 
 def fmu_sweep(pb: Problem, freqs, settle, record, extra=None, then=None):
@@ -298,20 +314,23 @@ def jump_up(freqs: Sequence[float], rms: Sequence[float], factor: float = 3.0) -
 
 def case_sweep(pb: Problem, freqs, settle, record, quantities=("rms_u[1]", "rms_u[2]",
                                                                    "Kd[1]", "Kd[2]")):
-    """Both directions; point by point where both are periodic (no separation), jump freqs."""
+    """Both directions: point by point where both solvers find the same settled periodic
+    motion on the Poincaré section (harness/poincare.py), with or without separation; the
+    jump-up frequencies within a grid step."""
     checks, info = [], {}
     tol = pb.tol["sweep"].value
     df = abs(freqs[1] - freqs[0]) if len(freqs) > 1 else 1.0
     for direction in ("forward", "backward"):
         fs = sorted(freqs, reverse=(direction == "backward"))
         rows, _ = fmu_sweep(pb, fs, settle, record)
-        pts = ref.sweep(pb.params, pb.inputs, fs, settle, record)
+        pts = ref.sweep(pb.params, pb.inputs, fs, settle, record,
+                        poincare=min(POINCARE, record))
         wants = [_ref_stats(p.stats) for p in pts]
+        ref_periods = [_period(p.poincare) for p in pts]
         compared, worst = 0, {q: (0.0, None, tol) for q in quantities}
-        for f, got, want in zip(fs, rows, wants):
-            periodic = all(got[f"sep_frac[{i}]"] == 0.0 and want[f"sep_frac[{i}]"] == 0.0
-                           for i in range(1, N_MESH + 1))
-            if not periodic:
+        disagree = [f for f, got, p in zip(fs, rows, ref_periods) if got["period"] != p]
+        for f, got, want, p in zip(fs, rows, wants, ref_periods):
+            if not (p >= 1 and got["period"] == p):
                 continue
             compared += 1
             for q in quantities:
@@ -323,6 +342,15 @@ def case_sweep(pb: Problem, freqs, settle, record, quantities=("rms_u[1]", "rms_
             checks.append(_check(f"sweep {direction}", f"{q} worst point", d, t, "rel",
                                  f"{compared}/{len(fs)} periodic points compared"
                                  + (f"; worst at {f:g} Hz" if f is not None else "")))
+        # The two solvers must agree on which points are periodic wherever the motion is
+        # robustly so; they may differ only next to a loss of stability, where a transient
+        # decays arbitrarily slowly: at most one grid point per jump, allowed below.
+        checks.append(_check(f"sweep {direction}", "points classified differently",
+                             len(disagree),
+                             pb.tol["classification"].value * max(1, _n_jumps(rows)), "points",
+                             "period 1..8 or none on the Poincaré section; at "
+                             + (", ".join(f"{f:g}" for f in disagree[:8]) or "none")
+                             + (" ..." if len(disagree) > 8 else "") + " Hz"))
         jf = jump_up(fs, [r["rms_u[1]"] for r in rows])
         jr = jump_up(fs, [w["rms_u[1]"] for w in wants])
         if jf is None and jr is None:
@@ -337,8 +365,16 @@ def case_sweep(pb: Problem, freqs, settle, record, quantities=("rms_u[1]", "rms_
                            "ref_rms_u1": [w["rms_u[1]"] for w in wants],
                            "fmu_sep1": [r["sep_frac[1]"] for r in rows],
                            "ref_sep1": [w["sep_frac[1]"] for w in wants],
+                           "fmu_period": [r["period"] for r in rows],
+                           "ref_period": ref_periods,
                            "fmu_jump": jf, "ref_jump": jr}
     return checks, info
+
+
+def _n_jumps(rows) -> int:
+    """Number of changes between periodic and not periodic along a sweep (FMU rows)."""
+    flags = [r["period"] >= 1 for r in rows]
+    return sum(a != b for a, b in zip(flags, flags[1:]))
 
 
 def case_chaotic(pb: Problem, f_top: float, f_point: float, df: float, settle, record,
@@ -485,9 +521,12 @@ def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
 def run_verify(fmu_path: str | Path, level: str = "quick",
                fmu_start_values: Optional[Mapping[str, Any]] = None,
                tolerances: Optional[Mapping[str, float]] = None,
-               progress: Optional[Callable[[str, float, list], None]] = None) -> Report:
+               progress: Optional[Callable[[str, float, list], None]] = None,
+               model_values: Optional[Mapping[str, Any]] = None) -> Report:
     """Run the cases of `level` ('quick' or 'full'); `fmu_start_values` go to the FMU only,
-    `tolerances` override TOLERANCES values by case key (e.g. {'static_forces': 1e-20})."""
+    `tolerances` override TOLERANCES values by case key (e.g. {'static_forces': 1e-20}),
+    `model_values` (parameters by FMU name: the study protocol's imperfection, a study case)
+    go to the FMU and the reference alike."""
     tol = dict(TOLERANCES)
     for key, value in (tolerances or {}).items():
         if key not in tol:
@@ -499,13 +538,17 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
     with fmu.extracted(fmu_path) as folder:
         md = fmu.model_description(folder)
         params, inputs, rtol, atol = declared_problem(md)
-        values = {}
         variables = fmu.variables_by_name(md)
-        for name, value in (fmu_start_values or {}).items():
-            values[name] = fmu.check_value(fmu.lookup(variables, name), value)
-        rtol = float(values.get("rtol", rtol))
-        atol = float(values.get("atol", atol))
-        pb = Problem(folder, md, params, inputs, values, rtol, atol, tol)
+        both = _checked(variables, model_values)
+        values = _checked(variables, fmu_start_values)
+        if float(both.get("mesh_phase_source", 0)) != 0:
+            raise ValueError("model_values: mesh_phase_source must be 0 (the reference "
+                             "prescribes the mesh phase, SPEC §8)")
+        params.update({k: float(v) for k, v in both.items() if k in ref.BASELINE})
+        inputs.update({k: float(v) for k, v in both.items() if k in ref.BASELINE_INPUTS})
+        rtol = float(values.get("rtol", both.get("rtol", rtol)))
+        atol = float(values.get("atol", both.get("atol", atol)))
+        pb = Problem(folder, md, params, inputs, both, values, rtol, atol, tol)
         for name, func in cases:
             t0 = time.perf_counter()
             out = func(pb)
@@ -517,7 +560,14 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
                 progress(name, seconds, checks)
     report.seconds = time.perf_counter() - started
     report.cases["_tolerances"] = {k: asdict(v) for k, v in tol.items()}
+    report.cases["_model_values"] = {k: _plain(v) for k, v in both.items()}
     return report
+
+
+def _checked(variables, values: Optional[Mapping[str, Any]]) -> dict:
+    """`values` by FMU name, each checked against its declared type and range."""
+    return {name: fmu.check_value(fmu.lookup(variables, name), value)
+            for name, value in (values or {}).items()}
 
 
 # ---- output -------------------------------------------------------------------------------------

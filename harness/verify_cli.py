@@ -28,6 +28,12 @@ def configure(p: argparse.ArgumentParser) -> None:
     src.add_argument("--fmu", metavar="PATH", help="an existing CrossGearTrain.fmu")
     src.add_argument("--model", metavar="TOML", default=None,
                      help=f"model file the FMU is built from (default {DEFAULT_MODEL.name})")
+    p.add_argument("--case", metavar="STUDY:N",
+                   help="run on case N (1-based) of a study of models/studies.toml, e.g. "
+                        "backlash:3; FMU and reference alike")
+    p.add_argument("--symmetric", action="store_true",
+                   help="leave out the protocol's symmetry-breaking imperfection (by default "
+                        "both solvers get models/studies.toml [protocol.set])")
     p.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
                    help="a start value for the FMU only (fault injection: the reference keeps "
                         "the FMU's declared values)")
@@ -54,11 +60,36 @@ def _tolerances(items) -> dict:
     return out
 
 
+def model_values(args) -> dict:
+    """The study protocol's values (unless --symmetric) and the --case values, FMU names."""
+    from fmu_src import model_file   # model-file tooling, CLI layer only
+    from harness.cli import UsageError
+    studies_file = DEFAULT_MODEL.parent / "studies.toml"
+    try:
+        protocol, studies = model_file.load_studies(
+            studies_file, base=model_file.load_model(args.model or DEFAULT_MODEL))
+    except model_file.ModelFileError as exc:
+        raise UsageError(str(exc)) from None
+    values = {} if args.symmetric else dict(protocol.overrides)
+    if args.symmetric:
+        values["mesh_phase_source"] = protocol.overrides.get("mesh_phase_source", 0)
+    if args.case:
+        name, _, number = args.case.partition(":")
+        by_name = {s.name: s for s in studies}
+        if name not in by_name or not number.isdigit() or \
+                not 1 <= int(number) <= len(by_name[name].cases):
+            cases = "; ".join(f"{s.name}:1..{len(s.cases)}" for s in studies)
+            raise UsageError(f"--case {args.case!r}: expected STUDY:N, one of {cases}")
+        values.update(by_name[name].cases[int(number) - 1])
+    return values
+
+
 def run(args: argparse.Namespace) -> int:
     from harness import fmu
     from harness import verify as v
     from harness.cli import fmu_from_args, parse_assignments
     tolerances = _tolerances(args.tol)
+    both = model_values(args)
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="crossgear-verify-") as tmp:
         path = fmu_from_args(args, tmp)
@@ -69,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"  {name}: {len(checks) - bad}/{len(checks)} pass ({seconds:.1f} s)",
                   file=sys.stderr, flush=True)
 
-        report = v.run_verify(path, args.level, values, tolerances, progress)
+        report = v.run_verify(path, args.level, values, tolerances, progress,
+                              model_values=both)
     report.fmu = str(args.fmu or (args.model or DEFAULT_MODEL))
     print(v.format_table(report.checks))
     json_path, md_path = v.write_reports(report, args.out)

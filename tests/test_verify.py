@@ -74,3 +74,29 @@ def test_jump_detector():
     f = [100.0, 110.0, 120.0, 130.0, 140.0, 150.0]
     assert v.jump_up(f, [1.0, 1.01, 1.02, 1.03, 1.04, 1.05]) is None
     assert v.jump_up(f, [1.0, 1.01, 1.02, 1.5, 1.51, 1.52]) == 130.0
+
+
+def test_quick_applies_the_protocol_to_both_solvers(quick):
+    # the study protocol's imperfection reaches FMU and reference alike (SPEC §6 protocol)
+    code, out = quick
+    data = json.loads((out / "verify.json").read_text())
+    assert data["cases"]["_model_values"]["phi0[3]"] == pytest.approx(1e-9)
+    assert data["cases"]["_model_values"]["mesh_phase_source"] == 0
+
+
+def test_case_values_reach_both_solvers(fmu_path, tmp_path):
+    # a study case changes the model for both: the static forces still agree (a case given to
+    # one solver only would fail, as test_perturbed_fmu_parameter_fails shows for --set)
+    from harness import verify as v
+    report = v.run_verify(fmu_path, "quick", model_values={"tau_in": 400.0, "tau_load1": 200.0,
+                                                           "tau_load2": 200.0})
+    static = [c for c in report.checks if c.case == "static forces"]
+    assert len(static) == 4 and all(c.passed for c in static)
+    assert "732" in static[1].note or "1337" in static[1].note   # ~4 x the baseline 334.3 N
+
+
+@pytest.mark.parametrize("case", ["backlash", "backlash:9", "nope:1", "backlash:x"])
+def test_bad_case_is_a_usage_error_naming_the_cases(fmu_path, tmp_path, case):
+    from harness.cli import UsageError
+    with pytest.raises(UsageError, match="backlash:1..3"):
+        _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--case", case])

@@ -16,18 +16,20 @@ class SweepPoint:
     stats: WindowStats      # over the record periods
     final: State            # state at the end of the point, the next point's start
     n_steps: int
+    poincare: np.ndarray    # (K, 7) delta [m] at the last K mesh-period boundaries
 
 
 def sweep(params: dict | None, inputs: dict | None, freqs, settle_periods: int = 200,
           record_periods: int = 100, state0: State | None = None,
           progress: bool | Callable[[int, int, SweepPoint], None] | None = None,
-          rtol: float = RTOL, atol: float = ATOL) -> list[SweepPoint]:
+          rtol: float = RTOL, atol: float = ATOL, poincare: int = 0) -> list[SweepPoint]:
     """Run the mesh frequencies `freqs` [Hz] in the given order (ascending = forward sweep).
 
     Each point settles `settle_periods` mesh periods, then records `record_periods`; it starts
     from the previous point's final state (the first from `state0`, default static
     equilibrium), with the mesh phase continuous. progress: True for a tqdm bar, or a callable
-    progress(index, n_points, point) called after each point.
+    progress(index, n_points, point) called after each point. poincare = K samples the seven
+    deltas at the ends of the last K recorded mesh periods (the Poincaré section).
     """
     freqs = [float(f) for f in np.atleast_1d(freqs)]
     if not freqs or any(not np.isfinite(f) or f <= 0.0 for f in freqs):
@@ -36,17 +38,21 @@ def sweep(params: dict | None, inputs: dict | None, freqs, settle_periods: int =
             int(record_periods) != record_periods or record_periods < 1:
         raise ValueError("settle_periods must be an integer >= 0 and record_periods >= 1, got "
                          f"{settle_periods!r}, {record_periods!r}")
+    if int(poincare) != poincare or not 0 <= poincare <= record_periods:
+        raise ValueError(f"poincare = {poincare!r}: must be an integer in [0, record_periods]")
     bar, report = _progress(progress, freqs)
     points: list[SweepPoint] = []
     state = state0
     try:
         for i, f in enumerate(freqs):
             t0 = 0.0 if state is None else state.t
-            run = simulate(params, inputs, f, t0 + (settle_periods + record_periods) / f,
-                           record_from=t0 + settle_periods / f, state0=state,
-                           rtol=rtol, atol=atol)
+            n = settle_periods + record_periods
+            t_eval = t0 + np.arange(n - poincare + 1, n + 1) / f if poincare else None
+            run = simulate(params, inputs, f, t0 + n / f, record_from=t0 + settle_periods / f,
+                           state0=state, rtol=rtol, atol=atol, t_eval=t_eval)
             state = run.final
-            points.append(SweepPoint(f, run.stats, run.final, run.n_steps))
+            samples = run.delta if poincare else np.zeros((0, 7))
+            points.append(SweepPoint(f, run.stats, run.final, run.n_steps, samples))
             report(i, len(freqs), points[-1])
     finally:
         if bar is not None:
