@@ -42,6 +42,7 @@ U_NAMES = [f"u[{i}]" for i in range(1, N_U + 1)]
 F_NAMES = [f"F_mesh[{i}]" for i in range(1, N_MESH + 1)]
 PROTOCOL = {"mesh_phase_source": 0}          # SPEC §6: mesh phase prescribed by f_mesh
 POINCARE = sw.POINCARE                       # mesh periods sampled on the Poincaré section
+CHAOTIC_WINDOW = 2000                        # mesh periods of the chaotic-point statistics
 HALVES = ("a1", "a2", "b1", "b2", "c1", "c2")
 
 # ---- tolerances, each with its justification --------------------------------------------------
@@ -102,6 +103,12 @@ TOLERANCES: dict[str, Tolerance] = {
         0.02, "rel",
         "issue 4: on a separating (chaotic) branch trajectories diverge after a few periods, "
         "only statistics over a long window compare: RMS within 2%"),
+    "exit": Tolerance(
+        1.0, "abs",
+        "issue 4: where a sweep falls off a chaotic branch the exit frequency depends on the "
+        "trajectory and on round-off, so it is a spread: the reference's exits (its sweep's own "
+        "and a perturbed run) must lie within the FMU's exits over 6 runs with tiny "
+        "perturbations, one grid step either side (the unit is the grid step)"),
     "chaotic_mode": Tolerance(0.02, "abs", "issue 4: power-flow mode shares within 0.02"),
     "chaotic_kd": Tolerance(
         0.05, "rel", "issue 4: Kd (a maximum, the slowest statistic to converge) within 5%"),
@@ -178,6 +185,7 @@ class Problem:
     rtol: float                       # the FMU's tolerances for this run (after overrides)
     atol: float
     tol: dict                         # case -> Tolerance
+    say: Callable[[str], None] = lambda text: None     # progress inside a long case
 
     def start(self, extra: Optional[Mapping[str, Any]] = None) -> dict:
         return {**PROTOCOL, **self.model_values, **self.fmu_values, **(extra or {})}
@@ -302,72 +310,79 @@ def case_periodic(pb: Problem, f: float, settle=200, record=100) -> list[Check]:
     return checks
 
 
-def jump_up(freqs: Sequence[float], rms: Sequence[float], factor: float = 3.0) -> Optional[float]:
-    """First frequency where RMS steps by more than `factor` x the local trend (SPEC §6)."""
-    steps = np.abs(np.diff(np.asarray(rms, dtype=float)))
-    for k in range(1, len(steps)):
-        trend = np.median(steps[max(0, k - 4):k]) if k else 0.0
-        if steps[k] > factor * max(trend, 1e-3 * abs(rms[k])):
-            return float(freqs[k + 1])
+def loss_of_periodicity(freqs: Sequence[float], periods: Sequence[int]) -> Optional[float]:
+    """Where the sweep's starting period-1 branch loses stability: the first point, in sweep
+    order, that is not period 1 after at least one that is (None if it never is lost).
+    Chosen over a jump of the RMS curve, which inside a chaotic band is noise."""
+    seen = False
+    for f, p in zip(freqs, periods):
+        if p == 1:
+            seen = True
+        elif seen:
+            return float(f)
     return None
 
 
-def case_sweep(pb: Problem, freqs, settle, record, quantities=("rms_u[1]", "rms_u[2]",
-                                                                   "Kd[1]", "Kd[2]")):
-    """Both directions: point by point where both solvers find the same settled periodic
-    motion on the Poincaré section (harness/poincare.py), with or without separation; the
-    jump-up frequencies within a grid step."""
+def case_sweep(pb: Problem, freqs, settle, record):
+    """Both directions, FMU and reference in this process: see compare_sweep."""
     checks, info = [], {}
-    tol = pb.tol["sweep"].value
-    df = abs(freqs[1] - freqs[0]) if len(freqs) > 1 else 1.0
     for direction in ("forward", "backward"):
         fs = sorted(freqs, reverse=(direction == "backward"))
         rows, _ = fmu_sweep(pb, fs, settle, record)
         pts = ref.sweep(pb.params, pb.inputs, fs, settle, record,
                         poincare=min(POINCARE, record))
-        wants = [_ref_stats(p.stats) for p in pts]
-        ref_periods = [_period(p.poincare) for p in pts]
-        compared, worst = 0, {q: (0.0, None, tol) for q in quantities}
-        disagree = [f for f, got, p in zip(fs, rows, ref_periods) if got["period"] != p]
-        for f, got, want, p in zip(fs, rows, wants, ref_periods):
-            if not (p >= 1 and got["period"] == p):
-                continue
-            compared += 1
-            for q in quantities:
-                d, t = _rel(got[q], want[q]), _tol_for(pb, q, want, tol)
-                if d / t >= worst[q][0] / worst[q][2]:
-                    worst[q] = (d, f, t)
+        c, info[direction] = compare_sweep(pb, direction, fs, rows, pts)
+        checks += c
+    return checks, info
+
+
+def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
+                  quantities=("rms_u[1]", "rms_u[2]", "Kd[1]", "Kd[2]")):
+    """One direction: point by point where both solvers find the same settled periodic
+    motion on the Poincaré section (harness/poincare.py), with or without separation; the
+    same classification of the points; the jump-up frequencies within a grid step."""
+    checks = []
+    tol = pb.tol["sweep"].value
+    df = abs(fs[1] - fs[0]) if len(fs) > 1 else 1.0
+    wants = [_ref_stats(p.stats) for p in pts]
+    ref_periods = [_period(p.poincare) for p in pts]
+    compared, worst = 0, {q: (0.0, None, tol) for q in quantities}
+    disagree = [f for f, got, p in zip(fs, rows, ref_periods) if got["period"] != p]
+    for f, got, want, p in zip(fs, rows, wants, ref_periods):
+        if not (p >= 1 and got["period"] == p):
+            continue
+        compared += 1
         for q in quantities:
-            d, f, t = worst[q]
-            checks.append(_check(f"sweep {direction}", f"{q} worst point", d, t, "rel",
-                                 f"{compared}/{len(fs)} periodic points compared"
-                                 + (f"; worst at {f:g} Hz" if f is not None else "")))
-        # The two solvers must agree on which points are periodic wherever the motion is
-        # robustly so; they may differ only next to a loss of stability, where a transient
-        # decays arbitrarily slowly: at most one grid point per jump, allowed below.
-        checks.append(_check(f"sweep {direction}", "points classified differently",
-                             len(disagree),
-                             pb.tol["classification"].value * max(1, _n_jumps(rows)), "points",
-                             "period 1..8 or none on the Poincaré section; at "
-                             + (", ".join(f"{f:g}" for f in disagree[:8]) or "none")
-                             + (" ..." if len(disagree) > 8 else "") + " Hz"))
-        jf = jump_up(fs, [r["rms_u[1]"] for r in rows])
-        jr = jump_up(fs, [w["rms_u[1]"] for w in wants])
-        if jf is None and jr is None:
-            measured, note = 0.0, "no jump in either"
-        elif jf is None or jr is None:
-            measured, note = math.inf, f"jump only in one: FMU {jf}, reference {jr}"
-        else:
-            measured, note = abs(jf - jr) / df, f"FMU {jf:g} Hz, reference {jr:g} Hz"
-        checks.append(_check(f"sweep {direction}", "jump frequency", measured,
-                             pb.tol["jump"].value, f"grid steps ({df:g} Hz)", note))
-        info[direction] = {"freqs": fs, "fmu_rms_u1": [r["rms_u[1]"] for r in rows],
-                           "ref_rms_u1": [w["rms_u[1]"] for w in wants],
-                           "fmu_sep1": [r["sep_frac[1]"] for r in rows],
-                           "ref_sep1": [w["sep_frac[1]"] for w in wants],
-                           "fmu_period": [r["period"] for r in rows],
-                           "ref_period": ref_periods,
-                           "fmu_jump": jf, "ref_jump": jr}
+            d, t = _rel(got[q], want[q]), _tol_for(pb, q, want, tol)
+            if d / t >= worst[q][0] / worst[q][2]:
+                worst[q] = (d, f, t)
+    for q in quantities:
+        d, f, t = worst[q]
+        checks.append(_check(f"sweep {direction}", f"{q} worst point", d, t, "rel",
+                             f"{compared}/{len(fs)} periodic points compared"
+                             + (f"; worst at {f:g} Hz" if f is not None else "")))
+    checks.append(_check(f"sweep {direction}", "points classified differently",
+                         len(disagree),
+                         pb.tol["classification"].value * max(1, _n_jumps(rows)), "points",
+                         "period 1..8 or none on the Poincaré section; at "
+                         + (", ".join(f"{f:g}" for f in disagree[:8]) or "none")
+                         + (" ..." if len(disagree) > 8 else "") + " Hz"))
+    jf, jr = loss_of_periodicity(fs, [r["period"] for r in rows]), \
+        loss_of_periodicity(fs, ref_periods)
+    if jf is None and jr is None:
+        measured, note = 0.0, "the periodic branch holds in both"
+    elif jf is None or jr is None:
+        measured, note = math.inf, f"lost only in one: FMU {jf}, reference {jr}"
+    else:
+        measured, note = abs(jf - jr) / df, f"FMU {jf:g} Hz, reference {jr:g} Hz"
+    checks.append(_check(f"sweep {direction}", "jump frequency (periodic branch lost)",
+                         measured, pb.tol["jump"].value, f"grid steps ({df:g} Hz)", note))
+    info = {"freqs": list(fs), "fmu_rms_u1": [r["rms_u[1]"] for r in rows],
+            "ref_rms_u1": [w["rms_u[1]"] for w in wants],
+            "fmu_sep1": [r["sep_frac[1]"] for r in rows],
+            "ref_sep1": [w["sep_frac[1]"] for w in wants],
+            "fmu_period": [r["period"] for r in rows], "ref_period": ref_periods,
+            "fmu_jump": jf, "ref_jump": jr}
     return checks, info
 
 
@@ -375,45 +390,6 @@ def _n_jumps(rows) -> int:
     """Number of changes between periodic and not periodic along a sweep (FMU rows)."""
     flags = [r["period"] >= 1 for r in rows]
     return sum(a != b for a, b in zip(flags, flags[1:]))
-
-
-def case_chaotic(pb: Problem, f_top: float, f_point: float, df: float, settle, record,
-                 window: int) -> tuple[list[Check], dict]:
-    """f_point on the backward branch: sweep down from f_top to f_point, then `window` periods.
-
-    Forward from below the model reaches 1650 Hz still in contact; the separating branch is
-    reached by the backward sweep (lead's finding), so the statistics are compared there.
-    """
-    n = int(round((f_top - f_point) / df))
-    fs = [round(f_top - k * df, 9) for k in range(n + 1)]
-
-    def long_window(inst):
-        fmu.set_values(inst, {"stats_reset": True})
-        fmu.do_step(inst, window / f_point)
-        return fmu.get_values(inst, STAT_NAMES)
-
-    _, got = fmu_sweep(pb, fs, settle, record, then=long_window)
-    pts = ref.sweep(pb.params, pb.inputs, fs, settle, record)
-    s0 = pts[-1].final
-    run = ref.simulate(pb.params, pb.inputs, f_point, s0.t + window / f_point, state0=s0)
-    want = _ref_stats(run.stats)
-    case = f"chaotic {f_point:g} Hz (backward)"
-    checks = []
-    sep = (got["sep_frac[1]"], want["sep_frac[1]"])
-    note = f"sep_frac[1] FMU {sep[0]:.3f}, reference {sep[1]:.3f}; {window} periods"
-    for i in range(1, N_U + 1):
-        q = f"rms_u[{i}]"
-        checks.append(_check(case, q, _rel(got[q], want[q]), pb.tol["chaotic_rms"].value,
-                             "rel", note))
-    for m in range(6):
-        q = f"mode_frac[{m}]"
-        checks.append(_check(case, q, abs(got[q] - want[q]), pb.tol["chaotic_mode"].value,
-                             "abs", note))
-    for i in range(1, N_MESH + 1):
-        q = f"Kd[{i}]"
-        checks.append(_check(case, q, _rel(got[q], want[q]), pb.tol["chaotic_kd"].value,
-                             "rel", note))
-    return checks, {"fmu": got, "reference": want}
 
 
 def case_static(pb: Problem) -> list[Check]:
@@ -507,26 +483,28 @@ def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
         return quick
     if level != "full":
         raise ValueError(f"level {level!r}: expected quick or full")
-    from harness import sweep as sw
+    from harness import verify_full as vf
     return quick[:6] + [
         ("periodic 300 Hz", lambda pb: case_periodic(pb, 300.0)),
         ("periodic 550 Hz", lambda pb: case_periodic(pb, 550.0)),
         ("periodic 1000 Hz", lambda pb: case_periodic(pb, 1000.0)),
-        ("sweep default", lambda pb: case_sweep(pb, sw.frequencies(), sw.SETTLE, sw.RECORD)),
-        ("chaotic 1650 Hz", lambda pb: case_chaotic(pb, 3000.0, 1650.0, 10.0, sw.SETTLE,
-                                                    sw.RECORD, 2000)),
+        ("sweep default, chaotic 1650 Hz, exit spread",
+         lambda pb: vf.case_full_sweep(pb, sw.frequencies(), sw.SETTLE, sw.RECORD, 1650.0,
+                                       CHAOTIC_WINDOW, workers=2, say=pb.say)),
     ]
 
 
 def run_verify(fmu_path: str | Path, level: str = "quick",
                fmu_start_values: Optional[Mapping[str, Any]] = None,
                tolerances: Optional[Mapping[str, float]] = None,
-               progress: Optional[Callable[[str, float, list], None]] = None,
+               progress: Optional[Callable[[str, Optional[float], Optional[list]], None]]
+               = None,
                model_values: Optional[Mapping[str, Any]] = None) -> Report:
     """Run the cases of `level` ('quick' or 'full'); `fmu_start_values` go to the FMU only,
     `tolerances` override TOLERANCES values by case key (e.g. {'static_forces': 1e-20}),
     `model_values` (parameters by FMU name: the study protocol's imperfection, a study case)
-    go to the FMU and the reference alike."""
+    go to the FMU and the reference alike. progress(case, seconds, checks) after each case;
+    progress(message, None, None) for progress inside a long case."""
     tol = dict(TOLERANCES)
     for key, value in (tolerances or {}).items():
         if key not in tol:
@@ -548,7 +526,9 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
         inputs.update({k: float(v) for k, v in both.items() if k in ref.BASELINE_INPUTS})
         rtol = float(values.get("rtol", both.get("rtol", rtol)))
         atol = float(values.get("atol", both.get("atol", atol)))
-        pb = Problem(folder, md, params, inputs, both, values, rtol, atol, tol)
+        pb = Problem(folder, md, params, inputs, both, values, rtol, atol, tol,
+                     say=(lambda text: progress(text, None, None)) if progress else
+                     (lambda text: None))
         for name, func in cases:
             t0 = time.perf_counter()
             out = func(pb)

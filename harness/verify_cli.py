@@ -96,6 +96,9 @@ def run(args: argparse.Namespace) -> int:
         values = parse_assignments(args.set, fmu.model_description(path))
 
         def progress(name, seconds, checks):
+            if checks is None:                # a message from inside a long case
+                print(f"    {name}", file=sys.stderr, flush=True)
+                return
             bad = sum(not c.passed for c in checks)
             print(f"  {name}: {len(checks) - bad}/{len(checks)} pass ({seconds:.1f} s)",
                   file=sys.stderr, flush=True)

@@ -70,10 +70,11 @@ def test_unknown_tolerance_key_is_a_usage_error(fmu_path, tmp_path):
         _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--tol", "nope=1"])
 
 
-def test_jump_detector():
-    f = [100.0, 110.0, 120.0, 130.0, 140.0, 150.0]
-    assert v.jump_up(f, [1.0, 1.01, 1.02, 1.03, 1.04, 1.05]) is None
-    assert v.jump_up(f, [1.0, 1.01, 1.02, 1.5, 1.51, 1.52]) == 130.0
+def test_loss_of_periodicity():
+    f = [100.0, 110.0, 120.0, 130.0, 140.0]
+    assert v.loss_of_periodicity(f, [1, 1, 1, 1, 1]) is None
+    assert v.loss_of_periodicity(f, [1, 1, 2, 0, 1]) == 120.0
+    assert v.loss_of_periodicity(f, [0, 0, 1, 1, 0]) == 140.0   # a branch must first be held
 
 
 def test_quick_applies_the_protocol_to_both_solvers(quick):

@@ -1,0 +1,249 @@
+"""The whole-sweep cases of `crossgear verify --full` (harness/verify.py holds the rest).
+
+The default sweep (SPEC §6, 281 points each way) runs its two directions in two worker
+processes, each running the FMU and the reference on the same points; every point's FMU
+state (serialized, FMI) and reference state are kept, so the cases that start inside the
+backward sweep continue from it instead of sweeping down again:
+
+* the sweep itself: curves point by point where both find the same periodic motion, the
+  jump-up frequencies (verify.case_sweep's rules, on the rows computed here);
+* the chaotic point (1650 Hz on the backward branch): statistics over a long window;
+* the exit frequency of the backward branch (where it falls off the separated branch back
+  into contact), compared as a spread: from a state on the separated branch a little above
+  the exit, the FMU continues N_FMU_RUNS times with tiny, different perturbations and the
+  reference N_REF_RUNS times; the reference's exits must lie within the FMU's spread, one grid
+  step either side (issue 4: the exit depends on the trajectory and on round-off, so one
+  number would compare noise).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Callable, Mapping, Optional, Sequence
+
+import numpy as np
+
+from harness import fmu
+from harness import reference as ref
+from harness import verify as v
+
+N_FMU_RUNS = 6          # exit-frequency runs of the FMU: the sweep's own and 5 perturbed
+N_REF_RUNS = 2          # of the reference: the sweep's own and 1 perturbed (its runs are slow)
+EXIT_LEAD = 20          # start the exit runs this many grid steps above the FMU's exit
+# Perturbations far below any physical tolerance and far above round-off (1e-16 relative):
+PULSE = 1e-6            # FMU: tau_load1 raised by PULSE x k for 1/20 mesh period, run k
+NUDGE = 1e-9            # reference: delta_1 moved by NUDGE x k x b_c, run k (~5e-14 m)
+
+
+# ---- the Problem, rebuilt in a worker process ---------------------------------------------
+
+def problem_spec(pb: v.Problem) -> dict:
+    """What a worker needs to rebuild pb (a ModelDescription is re-read from the folder)."""
+    return {"folder": str(pb.folder), "params": pb.params, "inputs": pb.inputs,
+            "model_values": pb.model_values, "fmu_values": pb.fmu_values,
+            "rtol": pb.rtol, "atol": pb.atol, "tol": pb.tol}
+
+
+def problem(spec: Mapping[str, Any]) -> v.Problem:
+    from pathlib import Path
+    folder = Path(spec["folder"])
+    return v.Problem(folder, fmu.model_description(folder, validate=False),
+                     dict(spec["params"]), dict(spec["inputs"]), dict(spec["model_values"]),
+                     dict(spec["fmu_values"]), spec["rtol"], spec["atol"], dict(spec["tol"]))
+
+
+# ---- one direction, FMU and reference, states kept ----------------------------------------
+
+def sweep_direction(spec: Mapping[str, Any], direction: str, freqs: Sequence[float],
+                    settle: int, record: int) -> dict:
+    """Rows, serialized FMU states and reference points of one direction (worker job)."""
+    pb = problem(spec)
+    fs = sorted(freqs, reverse=(direction == "backward"))
+    rows, states = [], []
+    with fmu.instance(pb.folder, pb.start({"f_mesh": fs[0]}), model_description_=pb.md,
+                      echo=None) as inst:
+        for f in fs:
+            rows.append(v._fmu_point(inst, f, settle, record))
+            states.append(_saved(inst))
+    points = ref.sweep(pb.params, pb.inputs, fs, settle, record,
+                       poincare=min(v.POINCARE, record))
+    return {"direction": direction, "freqs": fs, "rows": rows, "fmu_states": states,
+            "points": points}
+
+
+def _saved(inst: fmu.Instance) -> tuple[bytes, float]:
+    state = fmu.get_state(inst)
+    try:
+        return fmu.serialize_state(inst, state), inst.time
+    finally:
+        fmu.free_state(inst, state)
+
+
+def _restored(pb: v.Problem, f: float, saved: tuple[bytes, float]):
+    """A new FMU instance continuing from a saved state (a context manager)."""
+    from contextlib import contextmanager
+
+    @contextmanager
+    def run():
+        with fmu.instance(pb.folder, pb.start({"f_mesh": f}), model_description_=pb.md,
+                          echo=None) as inst:
+            state = fmu.deserialize_state(inst, saved[0], saved[1])
+            fmu.set_state(inst, state)
+            fmu.free_state(inst, state)
+            yield inst
+    return run()
+
+
+def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2) -> dict:
+    """{direction: sweep_direction(...)} for both, in `workers` processes (1: in this one)."""
+    spec = problem_spec(pb)
+    if workers <= 1:
+        return {d: sweep_direction(spec, d, freqs, settle, record)
+                for d in ("forward", "backward")}
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    context = multiprocessing.get_context("spawn")   # never fork a process that ran an FMU
+    with ProcessPoolExecutor(max_workers=2, mp_context=context,
+                             initializer=fmu.leave_without_teardown_at_exit) as pool:
+        jobs = {d: pool.submit(sweep_direction, spec, d, list(freqs), settle, record)
+                for d in ("forward", "backward")}
+        return {d: job.result() for d, job in jobs.items()}
+
+
+# ---- the chaotic point, continued from the backward sweep ---------------------------------
+
+def case_chaotic(pb: v.Problem, backward: dict, f_point: float, window: int):
+    k = _index(backward["freqs"], f_point)
+    with _restored(pb, f_point, backward["fmu_states"][k]) as inst:
+        fmu.set_values(inst, {"stats_reset": True})
+        fmu.do_step(inst, window / f_point)
+        got = fmu.get_values(inst, v.STAT_NAMES)
+    s0 = backward["points"][k].final
+    run = ref.simulate(pb.params, pb.inputs, f_point, s0.t + window / f_point, state0=s0)
+    want = run.stats.as_fmu_names()
+    case = f"chaotic {f_point:g} Hz (backward)"
+    note = (f"sep_frac[1] FMU {got['sep_frac[1]']:.3f}, reference {want['sep_frac[1]']:.3f};"
+            f" {window} periods")
+    checks = [v._check(case, f"rms_u[{i}]", v._rel(got[f"rms_u[{i}]"], want[f"rms_u[{i}]"]),
+                       pb.tol["chaotic_rms"].value, "rel", note) for i in range(1, v.N_U + 1)]
+    checks += [v._check(case, f"mode_frac[{m}]",
+                        abs(got[f"mode_frac[{m}]"] - want[f"mode_frac[{m}]"]),
+                        pb.tol["chaotic_mode"].value, "abs", note) for m in range(6)]
+    checks += [v._check(case, f"Kd[{i}]", v._rel(got[f"Kd[{i}]"], want[f"Kd[{i}]"]),
+                        pb.tol["chaotic_kd"].value, "rel", note)
+               for i in range(1, v.N_MESH + 1)]
+    return checks, {"fmu": got, "reference": want}
+
+
+def _index(freqs: Sequence[float], f: float) -> int:
+    k = int(np.argmin(np.abs(np.asarray(freqs) - f)))
+    if abs(freqs[k] - f) > 1e-9:
+        raise ValueError(f"{f:g} Hz is not on the sweep grid")
+    return k
+
+
+# ---- the exit frequency of the backward branch, as a spread -------------------------------
+
+def separated(stats: Mapping[str, float]) -> bool:
+    return any(stats[f"sep_frac[{i}]"] > 0.0 for i in range(1, v.N_MESH + 1))
+
+
+def exit_frequency(freqs: Sequence[float], flags: Sequence[bool]) -> Optional[float]:
+    """Descending sweep: the first point in contact below the lowest separated point (where
+    the sweep has fallen off the separated branch), or None if it never separates or never
+    comes back into contact."""
+    low = [k for k, flag in enumerate(flags) if flag]
+    if not low or low[-1] + 1 >= len(freqs):
+        return None
+    return float(freqs[low[-1] + 1])
+
+
+def _continue_fmu(pb, fs, saved, k, settle, record) -> Optional[float]:
+    """Continue the FMU down `fs` from `saved`, run k perturbed; its exit frequency."""
+    with _restored(pb, fs[0], saved) as inst:
+        if k:
+            tau = pb.start().get("tau_load1", pb.inputs["tau_load1"])
+            fmu.set_values(inst, {"tau_load1": tau * (1.0 + PULSE * k)})
+            fmu.do_step(inst, 0.05 / fs[0])
+            fmu.set_values(inst, {"tau_load1": tau})
+        for f in fs:
+            if not separated(v._fmu_point(inst, f, settle, record)):
+                return f
+    return None
+
+
+def _continue_ref(pb, fs, state, k, settle, record) -> Optional[float]:
+    if k:
+        delta = state.delta.copy()
+        delta[0] += NUDGE * k * ref.B_C
+        state = dataclasses.replace(state, delta=delta)
+    for f in fs:
+        point = ref.sweep(pb.params, pb.inputs, [f], settle, record, state0=state)[0]
+        if not separated(point.stats.as_fmu_names()):
+            return f
+        state = point.final
+    return None
+
+
+def case_exit_spread(pb: v.Problem, backward: dict, settle: int, record: int,
+                     say: Callable[[str], None] = lambda text: None):
+    fs = backward["freqs"]
+    df = abs(fs[1] - fs[0])
+    fmu_flags = [separated(r) for r in backward["rows"]]
+    ref_flags = [separated(p.stats.as_fmu_names()) for p in backward["points"]]
+    fmu_exit, ref_exit = exit_frequency(fs, fmu_flags), exit_frequency(fs, ref_flags)
+    case = "exit frequency (backward)"
+    if fmu_exit is None or ref_exit is None:
+        both = fmu_exit is None and ref_exit is None
+        return [v._check(case, "exit within the FMU's spread", 0.0 if both else math.inf,
+                         pb.tol["exit"].value, "grid steps",
+                         "no fall-off the separated branch in either solver" if both else
+                         f"only one falls off: FMU {fmu_exit}, reference {ref_exit}")], {}
+    k_exit = _index(fs, fmu_exit)
+    k0 = k_exit - 1                       # lowest separated point of the FMU
+    while k0 > 0 and fmu_flags[k0 - 1] and k_exit - k0 < EXIT_LEAD:
+        k0 -= 1
+    rest = fs[k0 + 1:]
+    fmu_exits = [fmu_exit]
+    for k in range(1, N_FMU_RUNS):
+        fmu_exits.append(_continue_fmu(pb, rest, backward["fmu_states"][k0], k, settle, record))
+        say(f"exit spread: FMU run {k}: {fmu_exits[-1]} Hz")
+    ref_exits = [ref_exit]
+    if ref_flags[k0]:
+        for k in range(1, N_REF_RUNS):
+            ref_exits.append(_continue_ref(pb, rest, backward["points"][k0].final, k, settle,
+                                           record))
+            say(f"exit spread: reference run {k}: {ref_exits[-1]} Hz")
+    known = [f for f in fmu_exits if f is not None]
+    lo, hi = min(known), max(known)
+    outside = max((max(lo - f, f - hi, 0.0) / df if f is not None else math.inf)
+                  for f in ref_exits)
+    note = (f"from {fs[k0]:g} Hz down; FMU exits {_hz(fmu_exits)}; reference exits "
+            f"{_hz(ref_exits)}")
+    return ([v._check(case, "reference exit outside the FMU's spread", outside,
+                      pb.tol["exit"].value, f"grid steps ({df:g} Hz)", note)],
+            {"start": fs[k0], "fmu_exits": fmu_exits, "ref_exits": ref_exits})
+
+
+def _hz(values) -> str:
+    return ", ".join("none" if f is None else f"{f:g}" for f in values) + " Hz"
+
+
+# ---- the full-sweep case ------------------------------------------------------------------
+
+def case_full_sweep(pb: v.Problem, freqs, settle, record, f_chaotic: float, window: int,
+                    workers: int = 2, say: Callable[[str], None] = lambda text: None):
+    """Sweep both ways, then the chaotic point and the exit spread from the backward sweep."""
+    runs = run_directions(pb, freqs, settle, record, workers)
+    say(f"default sweep done ({len(freqs)} points each way)")
+    checks, info = [], {}
+    for direction in ("forward", "backward"):
+        run = runs[direction]
+        c, i = v.compare_sweep(pb, direction, run["freqs"], run["rows"], run["points"])
+        checks += c
+        info[direction] = i
+    c, info["chaotic"] = case_chaotic(pb, runs["backward"], f_chaotic, window)
+    checks += c
+    say(f"chaotic {f_chaotic:g} Hz done")
+    c, info["exit"] = case_exit_spread(pb, runs["backward"], settle, record, say)
+    return checks + c, info
