@@ -78,6 +78,11 @@ TOLERANCES: dict[str, Tolerance] = {
         "the same periodic orbit; the FMU's error ~1e-11 m is 2e-7 of rms_u (~5e-5 m) and "
         "k*1e-11 m = 5e-3 N is 2e-5 of F_max only at the impact peaks, where F_max is located "
         "on 4th-order dense output; measured <= 2e-6 at 550 and 1000 Hz"),
+    "periodic_tight": Tolerance(
+        1e-5, "rel",
+        "issue 4's 1e-5 on every statistic, peaks included, with the FMU at rtol 1e-10, atol "
+        "1e-14 m: its position error ~1e-13 m moves a peak force by k*1e-13 m ~ 1e-4 N, 3e-7 "
+        "of F_max (measured 5e-7 at 1000 Hz)"),
     "peak_force": Tolerance(
         100.0, "rel",
         "F_max and Kd: max(1e-5, k_max * 100 (atol + rtol*max|delta|) / F_max), k_max = "
@@ -240,15 +245,14 @@ def _period(samples) -> int:
     return pc.period(np.asarray(samples) / sw.B_C) if len(samples) else 0
 
 
-def fmu_sweep(pb: Problem, freqs, settle, record, extra=None, then=None):
-    """Statistics per point, continuing in one instance (SPEC §6); then(inst) at the end."""
+def fmu_sweep(pb: Problem, freqs, settle, record, extra=None) -> list[dict]:
+    """Statistics per point, continuing in one instance (SPEC §6)."""
     rows = []
     with fmu.instance(pb.folder, pb.start({"f_mesh": freqs[0], **(extra or {})}),
                       model_description_=pb.md, echo=None) as inst:
         for f in freqs:
             rows.append(_fmu_point(inst, f, settle, record))
-        tail = then(inst) if then is not None else None
-    return rows, tail
+    return rows
 
 
 def _ref_stats(stats) -> dict:
@@ -293,20 +297,30 @@ def _tol_for(pb: Problem, q: str, want: dict, base: float) -> float:
     return base
 
 
+TIGHT = {"rtol": 1e-10, "atol": 1e-14}       # the FMU's tolerances in periodic_tight
+
+
 def case_periodic(pb: Problem, f: float, settle=200, record=100) -> list[Check]:
-    rows, _ = fmu_sweep(pb, [f], settle, record)
-    got = rows[0]
+    """A steady periodic point, the FMU at its default tolerances (RMS to 1e-5, peaks by the
+    peak_force rule) and at TIGHT ones (everything to 1e-5, issue 4), one reference run."""
     run = ref.simulate(pb.params, pb.inputs, f, (settle + record) / f, record_from=settle / f)
     want = _ref_stats(run.stats)
-    base = pb.tol["periodic"].value
-    checks = []
     sep = max(want[f"sep_frac[{i}]"] for i in range(1, N_MESH + 1))
     note = "in contact" if sep == 0.0 else f"separates (sep_frac up to {sep:.3g})"
-    for q in ([f"rms_u[{i}]" for i in range(1, N_U + 1)]
-              + [f"F_max[{i}]" for i in range(1, N_MESH + 1)]
-              + [f"Kd[{i}]" for i in range(1, N_MESH + 1)]):
+    quantities = ([f"rms_u[{i}]" for i in range(1, N_U + 1)]
+                  + [f"F_max[{i}]" for i in range(1, N_MESH + 1)]
+                  + [f"Kd[{i}]" for i in range(1, N_MESH + 1)])
+    checks = []
+    (got,) = fmu_sweep(pb, [f], settle, record)
+    base = pb.tol["periodic"].value
+    for q in quantities:
         checks.append(_check(f"periodic {f:g} Hz", q, _rel(got[q], want[q]),
                              _tol_for(pb, q, want, base), "rel", note))
+    (tight,) = fmu_sweep(pb, [f], settle, record, extra=TIGHT)
+    note_tight = f"{note}; FMU at rtol {TIGHT['rtol']:g}, atol {TIGHT['atol']:g} m"
+    for q in quantities:
+        checks.append(_check(f"periodic_tight {f:g} Hz", q, _rel(tight[q], want[q]),
+                             pb.tol["periodic_tight"].value, "rel", note_tight))
     return checks
 
 
@@ -328,7 +342,7 @@ def case_sweep(pb: Problem, freqs, settle, record):
     checks, info = [], {}
     for direction in ("forward", "backward"):
         fs = sorted(freqs, reverse=(direction == "backward"))
-        rows, _ = fmu_sweep(pb, fs, settle, record)
+        rows = fmu_sweep(pb, fs, settle, record)
         pts = ref.sweep(pb.params, pb.inputs, fs, settle, record,
                         poincare=min(POINCARE, record))
         c, info[direction] = compare_sweep(pb, direction, fs, rows, pts)
