@@ -1,0 +1,467 @@
+"""The nonlinear state of operating points, through the FMU: a plain functional API.
+
+    points = state_points("out/CrossGearTrain.fmu", [(550.0, "forward"), (1650.0, "backward")],
+                          start_values=protocol_set)
+    write_nonlinear(points, "out/nonlinear")      # nonlinear.json and four figures per point
+
+A point is reached as the sweeps reach it (harness/powerflow.py approach(): forward from
+200 Hz, backward from 3000 Hz, 10 Hz steps, `settle` mesh periods at every continuation point;
+mesh_phase_source = 0, so one mesh period is exactly 1/f_mesh). At the point, in one FMU
+instance A that carries on along the branch:
+
+1. the largest Lyapunov exponent: a second instance B is re-seeded from A's state (FMI state
+   serialization across instances) at the start of every interval and perturbed by a short
+   pulse of tau_load1 (which also breaks the A/C symmetry) while A runs the same sub-step
+   unperturbed; the separation of B from A in the normalized (x, x') space of δ1..δ7 is read
+   once per mesh period (harness/nonlinear.py lyapunov_intervals). A itself is never
+   perturbed, so this is also further settling of A;
+2. the time history: `periods` mesh periods in steps of 1/`samples` mesh period (u, v, F_mesh,
+   contact), whose every samples-th point lies on the Poincaré section (mesh phase ≡ phi0);
+3. classification (harness/nonlinear.py classify). A stable orbit whose Poincaré samples do
+   not repeat yet ("unsettled": λ < 0 but no period within poincare.X_TOL) is settled longer,
+   for as long as its measured decay rate says the transient needs (up to `max_extra_settle`
+   mesh periods), and recorded again.
+
+The FMU is known only through its modelDescription (harness/fmu.py); fmu_src is never
+imported here.
+"""
+from __future__ import annotations
+
+import json
+import math
+import time
+from pathlib import Path
+from typing import Any, Callable, Mapping, Optional, Sequence
+
+import numpy as np
+
+from harness import fmu
+from harness import nonlinear as nl
+from harness import poincare as pc
+from harness import powerflow as pf
+from harness import sweep as sw
+
+POINTS = ((550.0, "forward"), (1650.0, "forward"), (1650.0, "backward"))  # paper's points
+BRANCHES = pf.BRANCHES
+PERIODS = 200            # mesh periods recorded: 200 Poincaré samples, spectrum resolution f/200
+SAMPLES = 32             # communication steps per mesh period: resolves up to the 16th harmonic
+SETTLE = sw.SETTLE       # mesh periods at every continuation point (SPEC §6)
+DF = sw.DF
+MAX_EXTRA_SETTLE = 5000  # mesh periods an unsettled stable orbit may be settled longer
+
+# Lyapunov estimate (harness/nonlinear.py lyapunov_intervals), separations in x units (b_c):
+D_KICK = 1e-5            # separation the pulse kick_tau is made for (scaled linearly to the
+                         # targets lyapunov_intervals asks for, 1e-6 .. 1e-4)
+FLOOR = 1e-7             # the integrator keeps each trajectory to atol + rtol|δ| ≈ 3e-8 b_c per
+                         # step: below ~3x that, A and B could differ by integration error
+CEILING = 1e-3           # the nonlinearity (backlash, contact times) acts on the scale b_c: at
+                         # 1e-3 b_c the separation's growth is linear to ~0.1 %
+ALIGN = 10               # mesh periods before measuring: at 550 Hz the next-faster linear mode
+                         # (-193 vs -94 1/s) falls another e^-1.8 behind the least damped one
+HORIZON = 200            # mesh periods measured at most per interval (λ ≈ 0: neither limit hit)
+INTERVALS = 100          # re-seeded intervals: at 1650 Hz backward ±7 % (1 standard error)
+KICK_STEPS = 16          # the pulse lasts 1/16 mesh period: short beside every mode's period
+
+U_NAMES = [f"u[{i}]" for i in range(1, 8)]
+V_NAMES = [f"v[{i}]" for i in range(1, 8)]
+F_NAMES = [f"F_mesh[{i}]" for i in range(1, 5)]
+CONTACT_NAMES = [f"contact[{i}]" for i in range(1, 5)]
+HISTORY_NAMES = U_NAMES + V_NAMES + F_NAMES + CONTACT_NAMES
+INPUT_NAMES = ["tau_in", "tau_load1", "tau_load2", "f_mesh"]
+PARAM_NAMES = (["beta", "r_a", "r_b", "r_c", "zeta_mesh", "zeta_twist"]
+               + [f"J_{h}" for h in ("a1", "a2", "b1", "b2", "c1", "c2")]
+               + [f"k_mean[{i}]" for i in range(1, 5)] + [f"k_twist[{j}]" for j in range(1, 4)]
+               + [f"b[{i}]" for i in range(1, 5)])
+
+Progress = Callable[[str, float, str], None]     # (branch, f_mesh, stage)
+
+
+class StatePointError(fmu.FMUError):
+    """A branch failed; `points` holds the points computed before the failure."""
+
+    def __init__(self, message: str, points: Sequence[dict] = ()):
+        super().__init__(message)
+        self.points = list(points)
+
+
+# ---- the model's scales ------------------------------------------------------------------------
+
+def _scales(inst: fmu.Instance) -> dict:
+    """ω_n, the linear modes (nl.linear_modes) and the model parameters, read from the FMU."""
+    params = fmu.get_values(inst, PARAM_NAMES)
+    modes = nl.linear_modes(params)
+    return {"omega_n": sw.omega_n(params), "decay": modes.real, "modes": modes,
+            "params": params}
+
+
+def kick_torque(params: Mapping[str, float], omega_n: float, f: float,
+                d_kick: float = D_KICK, kick_steps: int = KICK_STEPS) -> float:
+    """tau_load1 pulse [N.m] over 1/kick_steps mesh period that separates the normalized
+    states by about d_kick: the impulse changes a1's base-circle speed by Δτ·h/(r_a·m_a1),
+    which moves δ̇1 by cosβ and δ̇5 by 1 times that, in units of b_c·ω_n."""
+    h = 1.0 / (f * kick_steps)
+    gain = math.sqrt(1.0 + math.cos(params["beta"]) ** 2)
+    return d_kick * sw.B_C * omega_n * params["J_a1"] / (params["r_a"] * h * gain)
+
+
+def normalized_state(inst: fmu.Instance, omega_n: float) -> np.ndarray:
+    """(x1..x7, x'1..x'7) of the instance now."""
+    values = fmu.get_values(inst, U_NAMES + V_NAMES)
+    x, xd = nl.normalize([values[n] for n in U_NAMES], [values[n] for n in V_NAMES], sw.B_C,
+                         omega_n)
+    return np.concatenate([x, xd])
+
+
+# ---- Lyapunov: reference A, re-seeded copy B ----------------------------------------------------
+
+def _pair(a: fmu.Instance, b: fmu.Instance, f: float, omega_n: float, kick_tau: float,
+          kick_steps: int):
+    """(reseed, advance) for nl.lyapunov_intervals on the instance pair at f [Hz];
+    kick_tau [N.m] is the pulse that separates the pair by about D_KICK."""
+    period = 1.0 / f
+    h_kick = period / kick_steps
+
+    def both(h):
+        fmu.do_step(a, h)
+        fmu.do_step(b, h)
+
+    def distance():
+        return nl.separation(normalized_state(a, omega_n), normalized_state(b, omega_n))
+
+    def reseed(d_target):
+        state = fmu.get_state(a)
+        data = fmu.serialize_state(a, state)
+        fmu.free_state(a, state)
+        copy = fmu.deserialize_state(b, data, a.time)
+        fmu.set_state(b, copy)
+        fmu.free_state(b, copy)
+        inputs = fmu.get_values(a, INPUT_NAMES)   # inputs are set values, not state: copy them
+        # the response is linear in the pulse: scale the pulse made for D_KICK to d_target
+        pulse = kick_tau * d_target / D_KICK
+        fmu.set_values(b, {**inputs, "tau_load1": inputs["tau_load1"] + pulse})
+        both(h_kick)
+        fmu.set_values(b, {"tau_load1": inputs["tau_load1"]})
+        d = distance()
+        both(period - h_kick)      # finish the period: samples stay on the Poincaré section
+        return d
+
+    def advance():
+        both(period)
+        return period, distance()
+
+    return reseed, advance
+
+
+def lyapunov(a: fmu.Instance, b: fmu.Instance, f: float, scales: Mapping[str, Any],
+             intervals: int = INTERVALS, align: int = ALIGN, horizon: int = HORIZON,
+             floor: float = FLOOR, ceiling: float = CEILING,
+             kick_steps: int = KICK_STEPS) -> dict:
+    """The largest Lyapunov exponent at the current state of A (f_mesh = f, on the section).
+
+    Returns nl.lyapunov_estimate's dict plus per_period, the pulse and the limits used, and
+    the least damped linear rate for comparison. A advances by the intervals' periods.
+    """
+    tau = kick_torque(scales["params"], scales["omega_n"], f, D_KICK, kick_steps)
+    reseed, advance = _pair(a, b, f, scales["omega_n"], tau, kick_steps)
+    runs = nl.lyapunov_intervals(reseed, advance, intervals, align, horizon, floor, ceiling)
+    est = nl.lyapunov_estimate(runs)
+    est.update({"per_period": est["per_s"] / f, "kick_tau": tau, "kick_steps": kick_steps,
+                "floor": floor, "ceiling": ceiling, "align": align,
+                "horizon": horizon, "periods_run": int(sum(1 + align + r.steps for r in runs)),
+                "linear_decay_per_s": float(scales["decay"][0]),
+                "growth_per_interval": [r.log_growth for r in runs],
+                "periods_per_interval": [r.steps for r in runs]})
+    return est
+
+
+# ---- the time history ---------------------------------------------------------------------------
+
+def record_history(inst: fmu.Instance, f: float, periods: int = PERIODS,
+                   samples: int = SAMPLES) -> dict:
+    """`periods` mesh periods in steps of 1/samples period: arrays t [s], u, v (n x 7, SI),
+    F (n x 4) [N], contact (n x 4) after each step. Row samples·k − 1 ends period k: those
+    rows are the Poincaré samples (the record starts on the section)."""
+    h = 1.0 / (f * samples)
+    n = int(periods) * int(samples)
+    t0 = inst.time
+    t, hist = np.empty(n), np.empty((n, len(HISTORY_NAMES)))
+    for k in range(n):
+        inst.time = t0 + k * h          # no rounding accumulated over the steps
+        fmu.do_step(inst, h)
+        t[k] = t0 + (k + 1) * h
+        hist[k] = list(fmu.get_values(inst, HISTORY_NAMES).values())
+    inst.time = t0 + n * h
+    return {"t": t, "u": hist[:, :7], "v": hist[:, 7:14], "F": hist[:, 14:18],
+            "contact": hist[:, 18:22].astype(int), "samples": int(samples)}
+
+
+def analyse(history: Mapping[str, Any], f: float, scales: Mapping[str, Any],
+            lyap: Mapping[str, Any]) -> tuple[nl.Classification, dict]:
+    """Classification and the derived arrays (normalized history, Poincaré samples, spectrum)."""
+    x, xd = nl.normalize(history["u"], history["v"], sw.B_C, scales["omega_n"])
+    s = history["samples"]
+    px, pxd = x[s - 1::s], xd[s - 1::s]
+    freqs, amp = nl.amplitude_spectrum(x[:, 0], f * s)
+    share = nl.discrete_share(amp)
+    c = nl.classify(px, lyap["per_s"], lyap["stderr_per_s"], f, share,
+                    nl.resolution_per_s(f, lyap["horizon"]), abs(scales["decay"][0]))
+    return c, {"x": x, "xd": xd, "poincare_x": px, "poincare_xd": pxd, "freq": freqs,
+               "amp": amp}
+
+
+# ---- one point ----------------------------------------------------------------------------------
+
+def measure_point(a: fmu.Instance, b: fmu.Instance, f: float, branch: str,
+                  scales: Mapping[str, Any], periods: int = PERIODS, samples: int = SAMPLES,
+                  max_extra_settle: int = MAX_EXTRA_SETTLE,
+                  lyapunov_options: Optional[Mapping[str, Any]] = None,
+                  progress: Optional[Progress] = None, settled: int = SETTLE) -> dict:
+    """The point's dict at A's current state at f, `settled` mesh periods after arriving."""
+    seconds = {}
+    started = time.perf_counter()
+    if progress is not None:
+        progress(branch, f, "lyapunov")
+    lyap = lyapunov(a, b, f, scales, **(lyapunov_options or {}))
+    seconds["lyapunov"] = time.perf_counter() - started
+    before = {"on_arrival": int(settled), "lyapunov": lyap["periods_run"]}
+    extra = 0
+    while True:
+        if progress is not None:
+            progress(branch, f, "record")
+        started = time.perf_counter()
+        history = record_history(a, f, periods, samples)
+        c, derived = analyse(history, f, scales, lyap)
+        seconds["record"] = seconds.get("record", 0.0) + time.perf_counter() - started
+        need = nl.settle_periods_needed(c.return_error, c.transient_rate_per_period)
+        if c.kind != "unsettled" or extra + periods + need > max_extra_settle:
+            break
+        # the window itself settled `periods` more; run the rest of what the decay needs
+        more = max(int(math.ceil(need)) - periods, 0)
+        if more:
+            fmu.do_step(a, more / f)
+        extra += periods + more
+    before.update({"extra_for_transient": extra, "total": sum(before.values()) + extra})
+    return _point_dict(f, branch, c, lyap, history, derived, before, seconds)
+
+
+def _point_dict(f, branch, c: nl.Classification, lyap, history, derived, before,
+                seconds) -> dict:
+    px = derived["poincare_x"]
+    peaks = nl.spectrum_peaks(derived["freq"], derived["amp"])
+    contact = history["contact"]
+    return {
+        "f_mesh": float(f),
+        "branch": branch,
+        "kind": c.kind,
+        "period": int(c.period),
+        "lyapunov_per_s": c.lyapunov_per_s,
+        "lyapunov_per_period": c.lyapunov_per_period,
+        "lyapunov_spread": c.lyapunov_stderr_per_s,
+        "poincare_spread": pc.spread(px),
+        "spectrum_peaks_hz": [p for p, _ in peaks],
+        "figures": {},
+        "classification": {"reason": c.reason, "return_error": c.return_error,
+                           "best_period": c.best_period, "discrete_share": c.discrete_share,
+                           **c.evidence},
+        "lyapunov": {k: v for k, v in lyap.items()},
+        "spectrum": {"signal": "x1", "peaks": [[p, a] for p, a in peaks],
+                     "resolution_hz": float(derived["freq"][1]),
+                     "discrete_share": c.discrete_share},
+        "x": {"mean": derived["x"].mean(axis=0).tolist(), "std": derived["x"].std(axis=0).tolist(),
+              "min": derived["x"].min(axis=0).tolist(), "max": derived["x"].max(axis=0).tolist()},
+        "contact_share": {"drive": (contact == 1).mean(axis=0).tolist(),
+                          "separated": (contact == 0).mean(axis=0).tolist(),
+                          "back": (contact == -1).mean(axis=0).tolist()},
+        "settled_periods": before,        # mesh periods at the point before the window
+        "window": {"periods": int(len(px)), "samples_per_period": history["samples"],
+                   "t_start": float(history["t"][0] - (history["t"][1] - history["t"][0])),
+                   "t_end": float(history["t"][-1])},
+        "seconds": seconds,
+        "history": {"t": history["t"], "F": history["F"], "contact": contact, **derived},
+    }
+
+
+# ---- branches ------------------------------------------------------------------------------------
+
+def _check(points, periods, samples, settle) -> list[tuple[float, str]]:
+    for name, value, lo in (("periods", periods, pc.MIN_REPEATS * pc.P_MAX + 1),
+                            ("samples", samples, 2), ("settle", settle, 0)):
+        if int(value) != value or value < lo:
+            raise ValueError(f"{name} = {value!r}: must be an integer >= {lo}")
+    out = []
+    for f, branch in points:
+        if branch not in BRANCHES:
+            raise ValueError(f"branch {branch!r} at {f!r} Hz: expected one of "
+                             f"{', '.join(BRANCHES)}")
+        if not (math.isfinite(float(f)) and pf.F_MIN <= float(f) <= pf.F_MAX):
+            raise ValueError(f"operating point {f!r} Hz: must lie in [{pf.F_MIN:g}, "
+                             f"{pf.F_MAX:g}] Hz, the range of the continuation")
+        out.append((float(f), branch))
+    if not out:
+        raise ValueError("no operating points")
+    return out
+
+
+def _start_values(start_values: Optional[Mapping[str, Any]], f0: float) -> dict:
+    values = {**sw.PROTOCOL_SET, **(start_values or {})}
+    if values.get("mesh_phase_source") != 0:
+        raise ValueError(f"mesh_phase_source = {values.get('mesh_phase_source')!r}: the "
+                         "continuation prescribes f_mesh, so it must be 0")
+    for name in ("f_mesh", "stats_reset"):
+        if name in (start_values or {}):
+            raise ValueError(f"start value {name}: is driven by the continuation")
+    values["f_mesh"] = f0
+    return values
+
+
+def run_branch(folder: str | Path, freqs: Sequence[float], branch: str,
+               start_values: Optional[Mapping[str, Any]] = None, periods: int = PERIODS,
+               samples: int = SAMPLES, settle: int = SETTLE, df: float = DF,
+               max_extra_settle: int = MAX_EXTRA_SETTLE,
+               lyapunov_options: Optional[Mapping[str, Any]] = None,
+               progress: Optional[Progress] = None) -> list[dict]:
+    """The points `freqs` of one branch, in visiting order: two instances (A, B)."""
+    path = pf.approach(freqs, branch, df)
+    values = _start_values(start_values, path[0][0])
+    points: list[dict] = []
+    f = path[0][0]
+    try:
+        with fmu.instance(folder, values, instance_name=f"state-{branch}-A") as a, \
+                fmu.instance(folder, values, instance_name=f"state-{branch}-B") as b:
+            scales = _scales(a)
+            started = time.perf_counter()
+            for f, is_target in path:
+                fmu.set_values(a, {"f_mesh": f})
+                if settle:
+                    fmu.do_step(a, settle / f)
+                if progress is not None:
+                    progress(branch, f, "continuation")
+                if is_target:
+                    reach = time.perf_counter() - started
+                    point = measure_point(a, b, f, branch, scales, periods, samples,
+                                          max_extra_settle, lyapunov_options, progress, settle)
+                    point["seconds"]["approach"] = reach
+                    point["linear_modes"] = {"rate_per_s": scales["modes"].real.tolist(),
+                                             "freq_hz": (scales["modes"].imag
+                                                         / (2 * math.pi)).tolist()}
+                    point["backlash_x"] = [scales["params"][f"b[{i}]"] / sw.B_C
+                                           for i in range(1, 5)]
+                    points.append(point)
+                    started = time.perf_counter()
+    except fmu.FMUError as exc:
+        raise StatePointError(f"{branch} branch failed at f_mesh = {f:g} Hz: {exc}",
+                              points) from None
+    return points
+
+
+def state_points(fmu_path: str | Path, points: Sequence[tuple[float, str]] = POINTS,
+                 periods: int = PERIODS, samples: int = SAMPLES,
+                 start_values: Optional[Mapping[str, Any]] = None, settle: int = SETTLE,
+                 df: float = DF, max_extra_settle: int = MAX_EXTRA_SETTLE,
+                 lyapunov_options: Optional[Mapping[str, Any]] = None,
+                 progress: Optional[Progress] | bool = None) -> list[dict]:
+    """The nonlinear state of each (f_mesh [Hz], branch) point, in the order given.
+
+    `start_values` are FMU start values and must include the study protocol's
+    (models/studies.toml [protocol.set]: mesh_phase_source = 0 and the phi0[3] imperfection);
+    f_mesh is driven here. Each branch runs in its own pair of instances, visiting its points
+    in sweep order. `progress`: a callable (branch, f_mesh, stage) or True for a tqdm bar.
+    """
+    wanted = _check(points, periods, samples, settle)
+    _start_values(start_values, pf.F_MIN)
+    report, bar = _progress(progress, wanted, df)
+    done: list[dict] = []
+    try:
+        path = Path(fmu_path)
+        if path.is_dir():
+            _branches(path, wanted, done, start_values, periods, samples, settle, df,
+                      max_extra_settle, lyapunov_options, report)
+        else:
+            with fmu.extracted(path) as folder:
+                _branches(folder, wanted, done, start_values, periods, samples, settle, df,
+                          max_extra_settle, lyapunov_options, report)
+    finally:
+        if bar is not None:
+            bar.close()
+    by = {(p["f_mesh"], p["branch"]): p for p in done}
+    return [by[key] for key in wanted]
+
+
+def _branches(folder, wanted, done, *args) -> None:
+    for branch in BRANCHES:
+        freqs = [f for f, b in wanted if b == branch]
+        if not freqs:
+            continue
+        try:
+            done.extend(run_branch(folder, freqs, branch, *args))
+        except StatePointError as exc:
+            raise StatePointError(str(exc), done + exc.points) from None
+
+
+def _progress(progress, wanted, df):
+    """(callable or None, tqdm bar or None) for state_points' `progress` argument."""
+    if progress is True:
+        from tqdm import tqdm
+        total = sum(len(pf.approach([f for f, b in wanted if b == br], br, df))
+                    for br in BRANCHES if any(b == br for _, b in wanted))
+        bar = tqdm(total=total, unit="pt", desc="state points", dynamic_ncols=True)
+
+        def report(branch, f, stage):
+            bar.set_postfix_str(f"{branch} {f:g} Hz {stage}", refresh=stage != "continuation")
+            if stage == "continuation":
+                bar.update(1)
+        return report, bar
+    return (progress or None), None
+
+
+# ---- JSON and figures ----------------------------------------------------------------------------
+
+def _jsonable(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    if isinstance(x, dict):
+        return {k: _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.generic):
+        return _jsonable(x.item())
+    return x
+
+
+NOTES = {
+    "kind": "periodic: Poincaré samples (x1..x7 once per mesh period) repeat with `period` "
+            "within poincare.X_TOL; unsettled: λ < 0 but not yet repeating after the extra "
+            "settling; chaotic: no period and λ > 3 standard errors; quasi-periodic: no period, "
+            "|λ| within 3 standard errors and a discrete spectrum; undetermined: none of these",
+    "lyapunov": "largest Lyapunov exponent from a reference instance and a copy re-seeded from "
+                "it (FMI state serialization) and perturbed by a tau_load1 pulse at the start "
+                "of each interval; separation in normalized (x, x') of δ1..δ7; lyapunov_spread "
+                "is the standard error of lyapunov_per_s [1/s] over the intervals",
+    "poincare_spread": "largest range of any x_i = δ_i/b_c over the Poincaré samples (0 for "
+                       "period 1, as in the sweep rows)",
+    "spectrum": "amplitude spectrum of x1 over the window, Hann window; spectrum_peaks_hz "
+                "strongest first, at least 1 % of the largest",
+}
+
+
+def to_json(points: Sequence[dict], settings: Optional[Mapping[str, Any]] = None) -> dict:
+    clean = [{k: v for k, v in p.items() if k != "history"} for p in points]
+    return _jsonable({"points": clean, "notes": NOTES, "settings": dict(settings or {})})
+
+
+def write_nonlinear(points: Sequence[dict], out_dir: str | Path,
+                    settings: Optional[Mapping[str, Any]] = None, figures: bool = True) -> Path:
+    """DIR/nonlinear.json and, per point, four PNGs (time, phase, poincare, spectrum) named in
+    the point's "figures"; returns the JSON's path."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    if figures:
+        from harness import nonlinear_plots
+        for p in points:
+            p["figures"] = nonlinear_plots.point_figures(p, out)
+    settings = {"periods": PERIODS, "samples_per_period": SAMPLES, "settle": SETTLE, "df": DF,
+                "b_c": sw.B_C, "poincare_tol": pc.X_TOL, "p_max": pc.P_MAX,
+                **dict(settings or {})}
+    target = out / "nonlinear.json"
+    target.write_text(json.dumps(to_json(points, settings), indent=1, allow_nan=False) + "\n")
+    return target
