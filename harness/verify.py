@@ -191,6 +191,7 @@ class Problem:
     atol: float
     tol: dict                         # case -> Tolerance
     say: Callable[[str], None] = lambda text: None     # progress inside a long case
+    bars: bool = False                                 # progress bars in long sweeps
 
     def start(self, extra: Optional[Mapping[str, Any]] = None) -> dict:
         return {**PROTOCOL, **self.model_values, **self.fmu_values, **(extra or {})}
@@ -504,7 +505,8 @@ def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
         ("periodic 1000 Hz", lambda pb: case_periodic(pb, 1000.0)),
         ("sweep default, chaotic 1650 Hz, exit spread",
          lambda pb: vf.case_full_sweep(pb, sw.frequencies(), sw.SETTLE, sw.RECORD, 1650.0,
-                                       CHAOTIC_WINDOW, workers=2, say=pb.say)),
+                                       CHAOTIC_WINDOW, workers=2, say=pb.say,
+                                       bars=pb.bars)),
     ]
 
 
@@ -513,7 +515,8 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
                tolerances: Optional[Mapping[str, float]] = None,
                progress: Optional[Callable[[str, Optional[float], Optional[list]], None]]
                = None,
-               model_values: Optional[Mapping[str, Any]] = None) -> Report:
+               model_values: Optional[Mapping[str, Any]] = None, bars: bool = False
+               ) -> Report:
     """Run the cases of `level` ('quick' or 'full'); `fmu_start_values` go to the FMU only,
     `tolerances` override TOLERANCES values by case key (e.g. {'static_forces': 1e-20}),
     `model_values` (parameters by FMU name: the study protocol's imperfection, a study case)
@@ -542,7 +545,7 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
         atol = float(values.get("atol", both.get("atol", atol)))
         pb = Problem(folder, md, params, inputs, both, values, rtol, atol, tol,
                      say=(lambda text: progress(text, None, None)) if progress else
-                     (lambda text: None))
+                     (lambda text: None), bars=bars)
         for name, func in cases:
             t0 = time.perf_counter()
             out = func(pb)

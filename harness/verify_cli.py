@@ -104,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
                   file=sys.stderr, flush=True)
 
         report = v.run_verify(path, args.level, values, tolerances, progress,
-                              model_values=both)
+                              model_values=both, bars=True)
     report.fmu = str(args.fmu or (args.model or DEFAULT_MODEL))
     print(v.format_table(report.checks))
     json_path, md_path = v.write_reports(report, args.out)

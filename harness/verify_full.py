@@ -55,20 +55,44 @@ def problem(spec: Mapping[str, Any]) -> v.Problem:
 # ---- one direction, FMU and reference, states kept ----------------------------------------
 
 def sweep_direction(spec: Mapping[str, Any], direction: str, freqs: Sequence[float],
-                    settle: int, record: int) -> dict:
-    """Rows, serialized FMU states and reference points of one direction (worker job)."""
+                    settle: int, record: int, bar: Optional[int] = None) -> dict:
+    """Rows, serialized FMU states and reference points of one direction (worker job);
+    bar = a terminal line for a progress bar (None: silent)."""
     pb = problem(spec)
     fs = sorted(freqs, reverse=(direction == "backward"))
     rows, states = [], []
-    with fmu.instance(pb.folder, pb.start({"f_mesh": fs[0]}), model_description_=pb.md,
-                      echo=None) as inst:
+    with _bar(bar, f"FMU {direction}", len(fs)) as tick, \
+            fmu.instance(pb.folder, pb.start({"f_mesh": fs[0]}), model_description_=pb.md,
+                         echo=None) as inst:
         for f in fs:
             rows.append(v._fmu_point(inst, f, settle, record))
             states.append(_saved(inst))
-    points = ref.sweep(pb.params, pb.inputs, fs, settle, record,
-                       poincare=min(v.POINCARE, record))
+            tick(f)
+    with _bar(bar, f"reference {direction}", len(fs)) as tick:
+        points = ref.sweep(pb.params, pb.inputs, fs, settle, record,
+                           poincare=min(v.POINCARE, record),
+                           progress=lambda i, n, point: tick(point.f_mesh))
     return {"direction": direction, "freqs": fs, "rows": rows, "fmu_states": states,
             "points": points}
+
+
+def _bar(position: Optional[int], label: str, total: int):
+    """A context manager giving tick(f_mesh): a tqdm bar on line `position`, or nothing."""
+    from contextlib import contextmanager
+
+    @contextmanager
+    def bar():
+        if position is None:
+            yield lambda f: None
+            return
+        from tqdm import tqdm
+        with tqdm(total=total, desc=f"{label:18s}", unit="pt", position=position,
+                  leave=False) as handle:
+            def tick(f):
+                handle.set_postfix_str(f"{f:g} Hz", refresh=False)
+                handle.update(1)
+            yield tick
+    return bar()
 
 
 def _saved(inst: fmu.Instance) -> tuple[bytes, float]:
@@ -94,19 +118,21 @@ def _restored(pb: v.Problem, f: float, saved: tuple[bytes, float]):
     return run()
 
 
-def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2) -> dict:
+def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2,
+                   bars: bool = False) -> dict:
     """{direction: sweep_direction(...)} for both, in `workers` processes (1: in this one)."""
     spec = problem_spec(pb)
     if workers <= 1:
-        return {d: sweep_direction(spec, d, freqs, settle, record)
+        return {d: sweep_direction(spec, d, freqs, settle, record, 0 if bars else None)
                 for d in ("forward", "backward")}
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
     context = multiprocessing.get_context("spawn")   # never fork a process that ran an FMU
     with ProcessPoolExecutor(max_workers=2, mp_context=context,
                              initializer=fmu.leave_without_teardown_at_exit) as pool:
-        jobs = {d: pool.submit(sweep_direction, spec, d, list(freqs), settle, record)
-                for d in ("forward", "backward")}
+        jobs = {d: pool.submit(sweep_direction, spec, d, list(freqs), settle, record,
+                               (k if bars else None))
+                for k, d in enumerate(("forward", "backward"))}
         return {d: job.result() for d, job in jobs.items()}
 
 
@@ -232,9 +258,10 @@ def _hz(values) -> str:
 # ---- the full-sweep case ------------------------------------------------------------------
 
 def case_full_sweep(pb: v.Problem, freqs, settle, record, f_chaotic: float, window: int,
-                    workers: int = 2, say: Callable[[str], None] = lambda text: None):
+                    workers: int = 2, say: Callable[[str], None] = lambda text: None,
+                    bars: bool = False):
     """Sweep both ways, then the chaotic point and the exit spread from the backward sweep."""
-    runs = run_directions(pb, freqs, settle, record, workers)
+    runs = run_directions(pb, freqs, settle, record, workers, bars)
     say(f"default sweep done ({len(freqs)} points each way)")
     checks, info = [], {}
     for direction in ("forward", "backward"):
