@@ -257,6 +257,9 @@ def _register_module(name: str, module_name: str) -> None:
 _register_module("verify", "harness.verify_cli")
 _register_module("study", "harness.study_cli")
 _register_module("powerflow", "harness.powerflow_cli")
+_register_module("nonlinear", "harness.nonlinear_cli")
+_register_module("bifurcation", "harness.bifurcation_cli")
+_register_module("reproduce", "harness.reproduce_cli")
 
 
 # ---- entry point ------------------------------------------------------------------------

@@ -1,0 +1,455 @@
+"""report.html from a results directory (pure file work: no FMU).
+
+    write_report("out/reproduce")      # -> out/reproduce/report.html
+
+One self-contained page that opens from disk: inline CSS, no JavaScript, figures linked by
+relative paths to the PNGs under DIR. Sections follow the paper: summary (stages, times,
+verification count), the claims table, the parameter studies §2.1-§2.5 (figures and a table
+per study), the bifurcation diagram and the nonlinear states (§2.1's time-domain analysis,
+the operating points of §3), the power flow §3.1/§3.2 and Table 4, the verification against
+the reference solver, settings and versions. Each figure's caption says what the paper's
+figure shows and what ours shows. Every text is HTML-escaped.
+
+Inputs (any may be missing; the page says so): DIR/reproduce.json (stages, settings), DIR/
+claims.json (else claims are evaluated from the results), DIR/studies/<name>/summary.json +
+case CSVs + figures, DIR/powerflow/powerflow.json + figures, DIR/nonlinear/nonlinear.json +
+figures, DIR/bifurcation/bifurcation.json + bifurcation.png, DIR/verify/verify.json, verify.md.
+"""
+from __future__ import annotations
+
+import html
+import json
+import math
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Optional, Sequence
+
+from harness import claims as cl
+
+REPORT_NAME = "report.html"
+
+CSS = """
+body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; margin: 1.5em auto;
+       max-width: 1200px; padding: 0 1em; color: #1d1d1f; line-height: 1.4; }
+h1 { font-size: 1.6em; margin-bottom: 0.2em; }
+h2 { border-bottom: 2px solid #ccc; padding-bottom: 0.2em; margin-top: 2em; }
+h3 { margin-top: 1.5em; }
+table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.86em; }
+th, td { border: 1px solid #ccc; padding: 0.25em 0.5em; text-align: left; vertical-align: top; }
+th { background: #f0f0f0; }
+td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: nowrap; }
+.v-holds { background: #d4f4d4; }
+.v-partly { background: #fdf0c2; }
+.v-does-not-hold { background: #f8d0d0; }
+.v-not-measured { background: #e4e4e4; }
+.ok { background: #d4f4d4; }
+.failed { background: #f8d0d0; font-weight: bold; }
+.skipped { background: #e4e4e4; }
+figure { margin: 1em 0 1.6em 0; }
+figure img { max-width: 100%; border: 1px solid #ddd; }
+figcaption { font-size: 0.88em; color: #333; max-width: 1000px; }
+.missing { color: #a00; font-style: italic; }
+.small { font-size: 0.85em; color: #444; }
+.measured { font-family: ui-monospace, monospace; font-size: 0.85em; }
+nav ul { columns: 2; }
+.figs { display: grid; grid-template-columns: 1fr 1fr; gap: 0 1.2em; }
+.figs figure { margin-bottom: 1em; }
+"""
+
+# The paper's figures per study, and what each shows (for the captions).
+STUDY_TEXT = {
+    "backlash": ("§2.1, Table 2", "Figure 4",
+                 "frequency-response curves (RMS) for several backlash values: a nonlinear "
+                 "resonance region beyond a threshold, amplitude jumps, hysteresis between "
+                 "the forward and backward sweep"),
+    "kappa": ("§2.2", "Figure 6",
+              "frequency-response curves for several stiffness variation coefficients κ: a "
+              "higher κ lowers the jump threshold and raises the amplitude"),
+    "twist": ("§2.3", "Figure 7",
+              "responses for several torsional stiffnesses k_u between the gear halves: a "
+              "stiffer coupling strongly reduces u5..u7, little effect on u1..u4"),
+    "helix": ("§2.4", "Figure 8",
+              "responses for several helix angles β: mesh amplitudes up, torsional "
+              "amplitudes down with β"),
+    "torque": ("§2.5", "Figures 9 and 10",
+               "responses for several load torques: separation suppressed at low frequency, "
+               "nonlinear at high frequency, higher overall amplitude, double-sided impacts "
+               "(Figure 10)"),
+}
+STUDY_FIGURES = (
+    ("mesh", "RMS (including the mean) of x1..x4"),
+    ("mesh_std", "standard deviation (dynamic part) of x1..x4"),
+    ("twist", "RMS (including the mean) of the twists x5..x7"),
+    ("twist_std", "standard deviation of the twists x5..x7"),
+)
+NONLINEAR_FIGURES = (("time", "time history"), ("phase", "phase portrait"),
+                     ("poincare", "Poincaré map"), ("spectrum", "amplitude spectrum"))
+POWERFLOW_FIGURES = (("forces", "mesh forces over the last mesh periods of the window"),
+                     ("power", "instantaneous power of the four paths"),
+                     ("modes", "power-flow mode timeline and time shares"))
+STAGE_ORDER = ("fmu", "studies", "powerflow", "nonlinear", "bifurcation", "verify", "report")
+
+
+# ---- small HTML helpers -----------------------------------------------------------------------
+
+def esc(x: Any) -> str:
+    return html.escape(str(x), quote=True)
+
+
+def fmt(x: Any, digits: int = 4) -> str:
+    """A value as short text: floats to `digits` significant digits, lists and dicts inline."""
+    if x is None:
+        return "–"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if isinstance(x, float):
+        if not math.isfinite(x):
+            return str(x)
+        if x != 0 and (abs(x) >= 1e5 or abs(x) < 1e-3):
+            return f"{x:.{digits - 1}e}"
+        return f"{x:.{digits}g}"
+    if isinstance(x, (list, tuple)):
+        return "[" + ", ".join(fmt(v, digits) for v in x) + "]"
+    if isinstance(x, dict):
+        return "; ".join(f"{k}: {fmt(v, digits)}" for k, v in x.items())
+    return str(x)
+
+
+def table(header: Sequence[str], rows: Iterable[Sequence[Any]], classes=None) -> str:
+    """An HTML table; cells are escaped text (numbers right-aligned), or (text, css class)."""
+    out = ["<table><tr>" + "".join(f"<th>{esc(h)}</th>" for h in header) + "</tr>"]
+    for row in rows:
+        cells = []
+        for cell in row:
+            cls = None
+            if isinstance(cell, tuple):
+                cell, cls = cell
+            if cls is None and isinstance(cell, (int, float)) and not isinstance(cell, bool):
+                cls = "num"
+            text = cell if isinstance(cell, str) else fmt(cell)
+            cells.append(f"<td class=\"{esc(cls)}\">{esc(text)}</td>" if cls
+                         else f"<td>{esc(text)}</td>")
+        out.append("<tr>" + "".join(cells) + "</tr>")
+    out.append("</table>")
+    return "\n".join(out)
+
+
+def verdict_class(verdict: str) -> str:
+    return "v-" + verdict.replace(" ", "-")
+
+
+class Page:
+    """Collects sections and the figures referenced (relative to the report's folder)."""
+
+    def __init__(self, root: Path):
+        self.root = root
+        self.parts: list[str] = []
+        self.figures: list[Path] = []
+        self.toc: list[tuple[str, str]] = []
+
+    def add(self, text: str) -> None:
+        self.parts.append(text)
+
+    def section(self, anchor: str, title: str) -> None:
+        self.toc.append((anchor, title))
+        self.add(f"<h2 id=\"{esc(anchor)}\">{esc(title)}</h2>")
+
+    def figure(self, path: Optional[Path], caption: str) -> None:
+        if path is None or not Path(path).is_file():
+            self.add(f"<p class=\"missing\">figure missing: {esc(path)}</p>")
+            return
+        path = Path(path).resolve()
+        try:
+            rel = path.relative_to(self.root.resolve())
+        except ValueError:
+            rel = path
+        self.figures.append(path)
+        self.add(f"<figure><a href=\"{esc(rel.as_posix())}\"><img src=\"{esc(rel.as_posix())}\""
+                 f" alt=\"{esc(caption[:120])}\"></a>"
+                 f"<figcaption>{esc(caption)}</figcaption></figure>")
+
+    def html(self, title: str) -> str:
+        nav = "<nav><ul>" + "".join(f"<li><a href=\"#{esc(a)}\">{esc(t)}</a></li>"
+                                    for a, t in self.toc) + "</ul></nav>"
+        return ("<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+                f"<title>{esc(title)}</title><style>{CSS}</style></head><body>\n"
+                f"<h1>{esc(title)}</h1>\n{nav}\n" + "\n".join(self.parts) + "\n</body></html>\n")
+
+
+# ---- sections -----------------------------------------------------------------------------------
+
+def _summary(page: Page, run: Optional[Mapping], claims: Sequence[Mapping],
+             verify: Optional[Mapping]) -> None:
+    page.section("summary", "Summary")
+    if run is None:
+        page.add("<p class=\"missing\">no reproduce.json: the stages' status and times are "
+                 "unknown (report written from the files present).</p>")
+    else:
+        settings = run.get("settings", {})
+        page.add(f"<p>Run {esc(run.get('started', ''))}, mode "
+                 f"<b>{'quick' if settings.get('quick') else 'full'}</b>, workers "
+                 f"{esc(settings.get('workers'))}, total wall time "
+                 f"{esc(fmt(run.get('seconds')))} s. Status: <b>"
+                 f"{'every stage ran' if run.get('ok') else 'a stage FAILED'}</b>.</p>")
+        if settings.get("quick"):
+            page.add("<p class=\"missing\">Quick mode: a coarse grid and short windows to "
+                     "check the pipeline (the jump region's upper end, for one, comes out "
+                     "lower on 50 Hz steps). The paper's numbers come from the full run "
+                     "(crossgear reproduce without --quick).</p>")
+        rows = []
+        for st in run.get("stages", []):
+            status = st.get("status", "?")
+            seconds = st.get("seconds")
+            rows.append([st.get("name"), (status, status),
+                         (f"{seconds:.1f}" if isinstance(seconds, (int, float)) else "–", "num"),
+                         st.get("summary", ""), st.get("error") or ""])
+        page.add(table(("stage", "status", "seconds", "result", "error"), rows))
+    counts = {v: sum(c["verdict"] == v for c in claims) for v in cl.VERDICTS}
+    page.add("<p>Claims: " + ", ".join(
+        f"<span class=\"{verdict_class(v)}\">&nbsp;{esc(v)}: {n}&nbsp;</span>"
+        for v, n in counts.items()) + f" (of {len(claims)}).</p>")
+    for v in (cl.FAILS, cl.PARTLY, cl.UNMEASURED):
+        ids = [c["id"] for c in claims if c["verdict"] == v and not c.get("derived_from")]
+        if ids:
+            page.add(f"<p class=\"small\">{esc(v)}: {esc(', '.join(ids))}</p>")
+    if verify:
+        checks = verify.get("checks", [])
+        passed = sum(bool(c.get("passed")) for c in checks)
+        page.add(f"<p>Verification against the reference solver (level "
+                 f"{esc(verify.get('level'))}): {passed}/{len(checks)} checks pass.</p>")
+    else:
+        page.add("<p class=\"missing\">no verification results.</p>")
+
+
+def _claims(page: Page, claims: Sequence[Mapping]) -> None:
+    page.section("claims", "Claims of the paper, checked")
+    page.add("<p>Every claim of the paper as an automated check (harness/claims.py): the "
+             "paper's words, how we measure them, our numbers and a verdict computed from "
+             "them by the rule stated (thresholds and what each word was taken to mean are "
+             "written in harness/claims.py). Amplitudes are standard deviations of x = δ/b_c "
+             "(the dynamic part) unless the rule says RMS. Table 3 and the conclusions "
+             "combine the detailed records they name.</p>")
+    def rows(chosen):
+        return [[c["id"], c["source"], c["claim"], c["method"],
+                 (fmt(c.get("measured") or {}), "measured"),
+                 (c["verdict"], verdict_class(c["verdict"])), c.get("note") or ""]
+                for c in chosen]
+    header = ("id", "source", "claim (paper)", "how we measure", "measured", "verdict", "note")
+    page.add(table(header, rows([c for c in claims if not c.get("derived_from")])))
+    page.add("<h3>Table 3 and the conclusions</h3><p>Each restates detailed claims above; its "
+             "verdict combines theirs: all hold → holds, none holds or holds partly → does "
+             "not hold, otherwise partly (also when a part is not measured).</p>")
+    page.add(table(header, rows([c for c in claims if c.get("derived_from")])))
+
+
+def _study_table(study: Mapping) -> str:
+    feats = cl.case_features(study)
+    label = study["summary"]["label"]
+    rows = []
+    for f in feats:
+        rows.append([fmt(f["value"]), f["onset_forward"], f["onset_backward"],
+                     fmt(f["separated_range"]), f["separated_width_hz"],
+                     f["hysteresis_width_hz"], f["x_rms1_max"], f["x_std1_max"], f["Kd_max"],
+                     f["impacts"], f.get("share_not_periodic"), f.get("back_frac_max")])
+    return table((label, "onset fwd (Hz)", "onset bwd (Hz)", "separated range (Hz)",
+                  "separated width (Hz)", "hysteresis width x1 (Hz)", "max RMS x1",
+                  "max std x1", "max Kd", "impacts", "share not periodic",
+                  "max back_frac"), rows)
+
+
+def _studies(page: Page, results: Mapping) -> None:
+    page.section("studies", "Parameter studies (§2.1–§2.5)")
+    page.add("<p>Frequency sweeps forward (solid) and backward (dashed) with continuation "
+             "(SPEC §6); x = δ/b_c with b_c = 0.05 mm for every study. The RMS includes the "
+             "mean (≈ b/b_c + static deflection, the paper's choice); the standard deviation "
+             "beside it is the dynamic part. 'Separated' = some mesh loses contact "
+             "(sep_frac > 0).</p>")
+    studies = results.get("studies") or {}
+    for name in cl.STUDIES:
+        section, fig_no, paper = STUDY_TEXT[name]
+        page.add(f"<h3 id=\"study-{esc(name)}\">{esc(section)}: {esc(name)} study</h3>")
+        study = studies.get(name)
+        if not study:
+            page.add(f"<p class=\"missing\">no results for the {esc(name)} study.</p>")
+            continue
+        summ = study["summary"]
+        grid = summ["grid"]
+        values = ", ".join(f"{v:g}" for v in summ.get("values", []))
+        page.add(f"<p class=\"small\">{esc(summ['label'])} = {esc(values)}; grid "
+                 f"{esc(fmt(grid['f_min']))}–{esc(fmt(grid['f_max']))} Hz in "
+                 f"{esc(fmt(grid['df']))} Hz steps, settle {esc(grid['settle'])}, record "
+                 f"{esc(grid['record'])} mesh periods.</p>")
+        try:
+            page.add(_study_table(study))
+            feats = cl.case_features(study)
+            onsets = "/".join(fmt(f["onset_forward"]) for f in feats)
+            ours = (f"forward onsets {onsets} Hz for {values}")
+        except (KeyError, ValueError) as exc:
+            page.add(f"<p class=\"missing\">study table unavailable: {esc(exc)}</p>")
+            ours = ""
+        folder = Path(study["folder"])
+        for kind, what in STUDY_FIGURES:
+            page.figure(folder / f"{name}_{kind}.png",
+                        f"Paper {fig_no}: {paper}. Ours: {what} against the mesh frequency "
+                        f"(Ω on the top axis), one colour per {summ['label']}; {ours}.")
+
+
+def _bifurcation(page: Page, root: Path, results: Mapping) -> None:
+    page.section("bifurcation", "Bifurcation diagram (§2.1: sub-harmonic and chaotic motion)")
+    bif = results.get("bifurcation")
+    if not bif:
+        page.add("<p class=\"missing\">no bifurcation diagram (stage failed or not run).</p>")
+        return
+    from harness import analysis, poincare
+    rows = []
+    for d in cl.BRANCHES:
+        part = bif.get(d) or {}
+        fs = [float(f) for f in part.get("f_mesh", [])]
+        ps = [poincare.period(x) for x in part.get("x1", [])]
+        for label, test in (("period 1", lambda p: p == 1), ("period 2..8", lambda p: p >= 2),
+                            ("no period (quasi-periodic or chaotic)", lambda p: p == 0)):
+            bands = analysis.bands(fs, [test(p) for p in ps])
+            rows.append([d, label, sum(test(p) for p in ps),
+                         ", ".join(f"{lo:g}–{hi:g}" if hi > lo else f"{lo:g}"
+                                   for lo, hi in bands) or "–"])
+    page.add(table(("branch", "Poincaré samples of x1", "points", "frequencies (Hz)"), rows))
+    grid = bif.get("grid", {})
+    page.figure(root / "bifurcation" / "bifurcation.png",
+                "The paper shows no bifurcation diagram; its §2.1 text describes periodic, "
+                "sub-harmonic and chaotic motion in the jump region. Ours: Poincaré samples "
+                "(once per mesh period) of x1 = δ1/b_c against the mesh frequency along the "
+                f"forward and backward sweeps ({fmt(grid)}).")
+
+
+def _figure_path(root: Path, folder: Path, name: Optional[str]) -> Optional[Path]:
+    if not name:
+        return None
+    p = Path(name)
+    for cand in ((p,) if p.is_absolute() else (folder / p, root / p)):
+        if cand.is_file():
+            return cand
+    return folder / p
+
+
+def _nonlinear(page: Page, root: Path, results: Mapping) -> None:
+    page.section("nonlinear", "Nonlinear states at the operating points (§2.1, §3)")
+    nl = results.get("nonlinear")
+    if not nl:
+        page.add("<p class=\"missing\">no nonlinear states (stage failed or not run).</p>")
+        return
+    rows = [[p["f_mesh"], p["branch"], p["kind"], p.get("period"), p.get("lyapunov_per_s"),
+             p.get("lyapunov_per_period"), p.get("lyapunov_spread"), p.get("poincare_spread"),
+             fmt(p.get("spectrum_peaks_hz"))] for p in nl["points"]]
+    page.add(table(("f_mesh (Hz)", "branch", "kind", "period", "λ (1/s)", "λ per period",
+                    "λ spread", "Poincaré spread", "spectrum peaks (Hz)"), rows))
+    folder = root / "nonlinear"
+    for p in nl["points"]:
+        title = f"{p['f_mesh']:g} Hz, {p['branch']} branch ({p['kind']})"
+        page.add(f"<h3>{esc(title)}</h3><div class=\"figs\">")
+        seen = set()
+        for key, what in NONLINEAR_FIGURES:
+            path = _figure_path(root, folder, (p.get("figures") or {}).get(key))
+            if path is not None and path in seen:
+                continue                          # one panel figure listed under every key
+            seen.add(path)
+            page.figure(path, f"Paper §2.1: phase portraits and time histories show the jump "
+                              f"as the onset of separation and impacts, a broadband spectrum "
+                              f"for chaotic motion. Ours: {what} at {title}.")
+        page.add("</div>")
+    if nl.get("settings"):
+        page.add(f"<p class=\"small\">settings: {esc(fmt(nl['settings']))}</p>")
+
+
+def _powerflow(page: Page, root: Path, results: Mapping) -> None:
+    page.section("powerflow", "Power flow (§3.1, §3.2, Table 4)")
+    pf = results.get("powerflow")
+    if not pf:
+        page.add("<p class=\"missing\">no power flow results (stage failed or not run).</p>")
+        return
+    rows = []
+    for p in pf["points"]:
+        rows.append([p["f_mesh"], p["branch"], fmt(p["Kd"]), fmt(p["mode_frac"]),
+                     fmt(p["sep_frac"]), fmt(p["back_frac"]), fmt(p["impacts"]),
+                     fmt(p["P"]["mesh"]["mean"]), fmt(p["P"]["mesh"]["std"]),
+                     p["power_balance"].get("out1_over_out2")])
+    page.add(table(("f_mesh (Hz)", "branch", "Kd 1..4", "mode shares 0,I..V", "sep_frac 1..4",
+                    "back_frac 1..4", "impacts 1..4", "P_mesh mean 1..4 (W)",
+                    "P_mesh std 1..4 (W)", "P_out1 / P_out2"), rows))
+    if pf.get("settings"):
+        page.add(f"<p class=\"small\">settings: {esc(fmt(pf['settings']))}</p>")
+    folder = root / "powerflow"
+    for p in pf["points"]:
+        regime = ("§3.1 periodic regime (600 rpm)" if p["f_mesh"] < 1000
+                  else "§3.2 nonlinear regime (1800 rpm)")
+        title = f"{p['f_mesh']:g} Hz, {p['branch']} branch"
+        page.add(f"<h3>{esc(title)}: {esc(regime)}</h3><div class=\"figs\">")
+        for key, what in POWERFLOW_FIGURES:
+            paper = ("Paper §3.1: Kd1 = Kd3, Kd2 = Kd4, Kd2 > Kd1, even output split"
+                     if p["f_mesh"] < 1000 else
+                     "Paper §3.2 and Figure 13: Kd up by 2x or more, path powers fluctuate, "
+                     "five power-flow modes I–V switch chaotically")
+            page.figure(_figure_path(root, folder, (p.get("figures") or {}).get(key)),
+                        f"{paper}. Ours: {what}, {title}; Kd = {fmt(p['Kd'])}.")
+        page.add("</div>")
+
+
+def _verify(page: Page, root: Path, verify: Optional[Mapping]) -> None:
+    page.section("verify", "Verification against the reference solver")
+    if not verify:
+        page.add("<p class=\"missing\">no verification results (stage failed or not run)."
+                 "</p>")
+        return
+    checks = verify.get("checks", [])
+    failed = [c for c in checks if not c.get("passed")]
+    page.add(f"<p>Level {esc(verify.get('level'))}: {len(checks) - len(failed)}/{len(checks)}"
+             f" checks pass, {len(failed)} fail, {esc(fmt(verify.get('seconds')))} s. Each "
+             f"tolerance and its reason: <a href=\"verify/verify.md\">verify/verify.md</a>.</p>")
+    header = ("case", "quantity", "difference", "tolerance", "unit", "verdict", "note")
+
+    def row(c):
+        v = c.get("verdict", "PASS" if c.get("passed") else "FAIL")
+        return [c["case"], c["quantity"], c["measured"], c["tolerance"], c["unit"],
+                (v, "ok" if c.get("passed") else "failed"), c.get("note", "")]
+    if failed:
+        page.add("<h3>Failing checks</h3>" + table(header, [row(c) for c in failed]))
+    page.add("<details><summary>all checks</summary>" + table(header, [row(c) for c in checks])
+             + "</details>")
+
+
+def _settings(page: Page, run: Optional[Mapping]) -> None:
+    page.section("settings", "Settings and versions")
+    if not run:
+        page.add("<p class=\"missing\">no reproduce.json.</p>")
+        return
+    rows = [[k, fmt(v)] for k, v in (run.get("settings") or {}).items()]
+    rows += [[k, fmt(v)] for k, v in (run.get("versions") or {}).items()]
+    page.add(table(("setting / package", "value"), rows))
+
+
+# ---- the page ------------------------------------------------------------------------------------
+
+def write_report(out_dir: str | Path, results: Optional[Mapping] = None,
+                 claims: Optional[Sequence[Mapping]] = None) -> Path:
+    """Write DIR/report.html from the results under DIR; returns its path. `results` (as
+    claims.load_results) and `claims` (dicts as in claims.json) are read from DIR if not
+    given."""
+    root = Path(out_dir)
+    root.mkdir(parents=True, exist_ok=True)
+    if results is None:
+        results = cl.load_results(root)
+    if claims is None:
+        path = root / "claims.json"
+        claims = (json.loads(path.read_text())["claims"] if path.is_file()
+                  else [c.as_dict() for c in cl.evaluate(results)])
+    run = results.get("reproduce")
+    page = Page(root)
+    _summary(page, run, claims, results.get("verify"))
+    _claims(page, claims)
+    _studies(page, results)
+    _bifurcation(page, root, results)
+    _nonlinear(page, root, results)
+    _powerflow(page, root, results)
+    _verify(page, root, results.get("verify"))
+    _settings(page, run)
+    target = root / REPORT_NAME
+    target.write_text(page.html("CrossGearTrain: the paper reproduced"), encoding="utf-8")
+    return target

@@ -1,0 +1,487 @@
+"""Reproduce the paper in one run: studies, power flow, nonlinear states, bifurcation diagrams,
+verification, then the claims table and report.html.
+
+    run = reproduce("out/reproduce", quick=True, workers=2)
+    run["ok"], run["stages"]            # DIR/report.html, DIR/claims.json, DIR/reproduce.json
+
+Stages, in order, each through the public function of its module, each writing under DIR:
+
+    fmu          models/baseline.toml exported to DIR/CrossGearTrain.fmu (unless fmu_path)
+    studies      harness.study run_studies + write_study, every study of models/studies.toml
+                 -> DIR/studies/<name>/
+    powerflow    harness.powerflow at 550 and 1650 Hz, both branches -> DIR/powerflow/
+    nonlinear    harness.state_point at 550 fwd, 1650 fwd, 1650 bwd -> DIR/nonlinear/
+    bifurcation  harness.bifurcation, Poincaré samples along both sweeps -> DIR/bifurcation/
+    verify       harness.verify run_verify + write_reports -> DIR/verify/
+    claims       harness.claims on the files written -> DIR/claims.json
+
+then DIR/reproduce.json (stages, times, settings, versions) and DIR/report.html. A stage that
+fails does not stop the others: its error is recorded and shown in the report, and `ok` is
+False (the CLI exits non-zero). A stage that needs the FMU is skipped if there is none.
+
+Every FMU run uses the study protocol of models/studies.toml ([protocol.set]: the prescribed
+mesh phase and the 1e-9 rad A/C imperfection), read as `crossgear study` reads it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+import traceback
+from dataclasses import asdict, dataclass
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Callable, Mapping, Optional
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_MODEL = ROOT / "models" / "baseline.toml"
+DEFAULT_STUDIES = ROOT / "models" / "studies.toml"
+RUN_NAME = "reproduce.json"
+OPERATING_POINTS = (550.0, 1650.0)            # Hz, SPEC §7 / paper §3
+STATE_POINTS = ((550.0, "forward"), (1650.0, "forward"), (1650.0, "backward"))
+
+
+@dataclass(frozen=True)
+class Settings:
+    """What each stage runs. FULL is the paper's protocol; QUICK a coarse one for a check in
+    under a minute (the jump region is still resolved: onset and band edges to 50 Hz)."""
+
+    quick: bool
+    study_df: Optional[float]          # Hz; None = the studies file's protocol
+    study_settle: Optional[int]        # mesh periods
+    study_record: Optional[int]
+    continuation_df: float             # Hz, steps of the power flow / state point approach
+    continuation_settle: int           # mesh periods at every continuation point
+    powerflow_periods: int             # mesh periods recorded at an operating point
+    nonlinear_periods: int             # mesh periods recorded at a state point
+    bifurcation_df: float              # Hz
+    bifurcation_samples: int           # Poincaré samples per point
+    bifurcation_settle: int            # mesh periods settled at every point
+    verify_level: str                  # "quick" or "full"
+
+
+FULL = Settings(quick=False, study_df=None, study_settle=None, study_record=None,
+                continuation_df=10.0, continuation_settle=200, powerflow_periods=1000,
+                nonlinear_periods=200,
+                bifurcation_df=10.0, bifurcation_samples=50, bifurcation_settle=200,
+                verify_level="full")
+# Quick: 50 Hz steps still show the baseline's jump region and hysteresis (measured: forward
+# onset 1750 Hz, backward separation down to 1400 Hz; the 10 Hz grid gives 1740 and 1380 Hz),
+# but its upper end comes out at 2350 instead of 2810 Hz: 50 Hz steps throw the continuation
+# off the separated motion earlier. Quick is a check of the pipeline, not the paper's
+# numbers. The operating points are approached on the same coarse grid, so they sit on
+# the branches the quick studies show. 100 settle periods are 17 time constants of the least damped mode (decay 94 1/s) at
+# 550 Hz and still 3 at 3000 Hz, where continuation starts each point next to its orbit;
+# 50 recorded periods are exact for periodic points (whole periods) and a shorter average in
+# the chaotic band. The other windows are halved or less in the same spirit.
+QUICK = Settings(quick=True, study_df=50.0, study_settle=100, study_record=50,
+                 continuation_df=50.0, continuation_settle=100, powerflow_periods=200,
+                 nonlinear_periods=100,
+                 bifurcation_df=50.0, bifurcation_samples=20, bifurcation_settle=100,
+                 verify_level="quick")
+
+
+@dataclass
+class Stage:
+    name: str
+    status: str = "skipped"            # ok | failed | skipped
+    seconds: float = 0.0
+    summary: str = ""
+    error: Optional[str] = None
+    detail: Optional[str] = None       # traceback of a failure
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+class StageFailed(RuntimeError):
+    """A stage finished but reports a failure (its outputs are written); message = why."""
+
+    def __init__(self, message: str, summary: str = ""):
+        super().__init__(message)
+        self.summary = summary
+
+
+Progress = Callable[[str], None]
+
+
+def _stderr(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)
+
+
+# ---- protocol ---------------------------------------------------------------------------------
+
+def load_protocol(studies_file: Path = DEFAULT_STUDIES, model: Path = DEFAULT_MODEL,
+                  settings: Settings = FULL):
+    """(grid, study plans, protocol start values) as `crossgear study all` loads them
+    (harness/study_cli.py), the grid coarsened by `settings` for a quick run."""
+    from harness import study_cli
+    args = argparse.Namespace(study="all", studies=str(studies_file), model=str(model),
+                              fmin=None, fmax=None, df=settings.study_df,
+                              settle=settings.study_settle, record=settings.study_record)
+    grid, plans = study_cli._load(args)
+    from fmu_src import model_file   # model-file tooling, as in study_cli (no FMU internals)
+    protocol, _ = model_file.load_studies(studies_file, base=model_file.load_model(model))
+    return grid, plans, dict(protocol.overrides)
+
+
+# ---- stages -----------------------------------------------------------------------------------
+
+def _stage_fmu(out: Path, model: Path) -> tuple[Path, str]:
+    from fmu_src.exporter import export   # build tooling, as `crossgear export`
+    path = Path(export(model, out))
+    return path, f"{path.name} ({path.stat().st_size / 1e6:.2f} MB) from {model.name}"
+
+
+def _bar(enabled: bool, total: int, desc: str):
+    from tqdm import tqdm
+    return tqdm(total=total, unit="pt", desc=desc, dynamic_ncols=True, disable=not enabled,
+                file=sys.stderr)
+
+
+def _stage_studies(fmu_path: Path, out: Path, grid, plans, workers: int, bars: bool) -> str:
+    from harness import study as st
+    n_points = len(grid.frequencies()) * 2 * sum(len(p.cases) for p in plans)
+    bar = _bar(bars, n_points, "studies")
+
+    def progress(done, total, text):
+        bar.set_postfix_str(text, refresh=False)
+        bar.update(done - bar.n)
+    try:
+        results = st.run_studies(plans, fmu_path, grid, workers=workers, progress=progress)
+    finally:
+        bar.close()
+    errors = []
+    for res in results:
+        st.write_study(res, out / "studies", figures=False)   # figures: a stage of their own
+        errors += res.errors
+    curves = sum(len(c.rows) for r in results for c in r.cases)
+    summary = (f"{len(results)} studies, {curves} curves of {len(grid.frequencies())} points "
+               f"({grid.f_min:g}-{grid.f_max:g} Hz step {grid.df:g}, settle {grid.settle}, "
+               f"record {grid.record})")
+    if errors:
+        raise StageFailed("; ".join(errors), summary)
+    return summary
+
+
+def _stage_powerflow(fmu_path: Path, out: Path, protocol: Mapping, s: Settings,
+                     bars: bool) -> str:
+    from harness import powerflow as pf
+    folder = out / "powerflow"
+    total = sum(len(pf.approach(OPERATING_POINTS, b, s.continuation_df)) for b in pf.BRANCHES)
+    bar = _bar(bars, total, "power flow")
+
+    def progress(branch, f, is_target):
+        bar.set_postfix_str(f"{branch} {f:g} Hz", refresh=False)
+        bar.update(1)
+    settings = {"freqs": list(OPERATING_POINTS), "periods": s.powerflow_periods,
+                "settle": s.continuation_settle, "df": s.continuation_df, "set": dict(protocol),
+                "samples_per_period": pf.SAMPLES_PER_PERIOD}
+    try:
+        points = pf.powerflow(fmu_path, OPERATING_POINTS, s.powerflow_periods,
+                              s.continuation_settle, s.continuation_df, start_values=protocol,
+                              progress=progress)
+    except pf.PowerFlowError as exc:
+        if exc.points:
+            pf.figures(exc.points, folder)
+            pf.write_json(exc.points, folder / "powerflow.json", settings)
+        raise
+    finally:
+        bar.close()
+    pf.figures(points, folder)
+    pf.write_json(points, folder / "powerflow.json", settings)
+    return f"{len(points)} points, window {s.powerflow_periods} mesh periods"
+
+
+def _stage_nonlinear(fmu_path: Path, out: Path, protocol: Mapping, s: Settings,
+                     bars: bool) -> str:
+    from harness import state_point   # written by a colleague: imported when the stage runs
+    points = state_point.state_points(fmu_path, points=list(STATE_POINTS),
+                                      periods=s.nonlinear_periods, start_values=dict(protocol),
+                                      settle=s.continuation_settle, df=s.continuation_df,
+                                      progress=True if bars else None)
+    state_point.write_nonlinear(points, out / "nonlinear")
+    return ", ".join(f"{p['f_mesh']:g} Hz {p['branch']}: {p['kind']}"
+                     + (f" (period {p['period']})" if p.get("period") else "")
+                     for p in points)
+
+
+def _stage_bifurcation(fmu_path: Path, out: Path, protocol: Mapping, s: Settings, workers: int,
+                       bars: bool) -> str:
+    from harness import bifurcation as bf   # written by a colleague
+    result = bf.bifurcation(fmu_path, df=s.bifurcation_df, samples=s.bifurcation_samples,
+                            workers=workers, start_values=dict(protocol),
+                            settle=s.bifurcation_settle, progress=bool(bars))
+    bf.write_bifurcation(result, out / "bifurcation")
+    n = {d: len((result.get(d) or {}).get("f_mesh", [])) for d in ("forward", "backward")}
+    return (f"forward {n['forward']} and backward {n['backward']} points, "
+            f"{s.bifurcation_samples} Poincaré samples each, step {s.bifurcation_df:g} Hz")
+
+
+def _study_figures(folder: Path) -> str:
+    """The figures of one study written by the studies stage (its CSVs and summary.json)."""
+    from harness import plots
+    from harness import sweep as sw
+    summary = json.loads((folder / "summary.json").read_text())
+    curves = [(c["value"], sw.read_csv(folder / c["csv"])) for c in summary["cases"]]
+    written = plots.study_figures(summary["study"], summary["label"], curves, folder)
+    return f"{summary['study']}: {len(written)} figures"
+
+
+def _stage_verify(fmu_path: Path, out: Path, level: str) -> str:
+    from harness import verify as v
+
+    def report(name, seconds, checks):
+        bad = sum(not c.passed for c in checks)
+        _stderr(f"    verify {name}: {len(checks) - bad}/{len(checks)} pass ({seconds:.1f} s)")
+    result = v.run_verify(fmu_path, level, progress=report)
+    v.write_reports(result, out / "verify")
+    text = v.summary(result)
+    if not result.passed:
+        failed = [f"{c.case}: {c.quantity}" for c in result.checks if not c.passed]
+        raise StageFailed(f"{len(failed)} checks fail: " + "; ".join(failed[:8])
+                          + (" ..." if len(failed) > 8 else ""), text)
+    return text
+
+
+def _stage_claims(out: Path) -> str:
+    from harness import claims as cl
+    claims = cl.evaluate(cl.load_results(out))
+    cl.write_claims(claims, out / "claims.json")
+    counts = {v: sum(c.verdict == v for c in claims) for v in cl.VERDICTS}
+    return ", ".join(f"{n} {v}" for v, n in counts.items())
+
+
+# ---- bookkeeping ---------------------------------------------------------------------------------
+
+def versions() -> dict:
+    """Versions of the interpreter, the packages the results depend on, and the source tree."""
+    from importlib import metadata
+    out = {"python": platform.python_version(), "platform": platform.platform()}
+    for dist in ("crossgeartrain", "fmpy", "pythonfmu", "numpy", "scipy", "numba",
+                 "matplotlib"):
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[dist] = None
+    try:
+        import subprocess
+        rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain"],
+                               capture_output=True, text=True, timeout=10)
+        if rev.returncode == 0:
+            out["source"] = rev.stdout.strip() + (" (modified)" if dirty.stdout.strip() else "")
+    except (OSError, subprocess.SubprocessError):
+        pass
+    return out
+
+
+def _execute(func: Callable[..., str], args: tuple) -> dict:
+    """Run one stage function; its outcome as a plain dict (picklable across processes)."""
+    started = time.perf_counter()
+    out = {"status": "ok", "summary": "", "error": None, "detail": None}
+    try:
+        out["summary"] = func(*args) or ""
+    except Exception as exc:      # a failing stage must not lose the others
+        out["status"] = "failed"
+        out["error"] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
+        out["summary"] = getattr(exc, "summary", "") or ""
+        if not isinstance(exc, StageFailed):
+            out["detail"] = traceback.format_exc()
+    out["seconds"] = time.perf_counter() - started
+    return out
+
+
+def _record(stage: Stage, outcome: Mapping, progress: Progress) -> None:
+    """Merge an outcome into a stage (several outcomes of one stage: seconds add up, a
+    failure wins) and report it."""
+    first = stage.status == "skipped"
+    stage.seconds = outcome["seconds"] if first else stage.seconds + outcome["seconds"]
+    if outcome["status"] == "failed":
+        stage.status = "failed"
+        stage.error = "; ".join(e for e in (None if first else stage.error, outcome["error"])
+                                if e)
+        stage.detail = outcome["detail"] or stage.detail
+    elif first:
+        stage.status = "ok"
+    if outcome["summary"]:
+        stage.summary = (outcome["summary"] if first or not stage.summary
+                         else f"{stage.summary}; {outcome['summary']}")
+    line = f"[reproduce] {stage.name}: {outcome['status']} ({outcome['seconds']:.1f} s)"
+    if outcome["summary"]:
+        line += f" {outcome['summary']}"
+    if outcome["error"]:
+        line += f"\n[reproduce] {stage.name}: error: {outcome['error']}"
+    progress(line)
+
+
+def _run_here(stage: Stage, func, args, progress: Progress) -> None:
+    progress(f"[reproduce] {stage.name} ...")
+    _record(stage, _execute(func, args), progress)
+
+
+def _run_concurrently(jobs: list, workers: int, progress: Progress) -> None:
+    """jobs = [(stage, func, args)], each using one core, on `workers` spawned processes
+    (longest first, as listed); serially in this process if workers == 1."""
+    if workers == 1 or len(jobs) <= 1:
+        for stage, func, args in jobs:
+            _run_here(stage, func, args, progress)
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from harness import fmu
+    names = sorted({stage.name for stage, _, _ in jobs}, key=[j[0].name for j in jobs].index)
+    progress(f"[reproduce] {', '.join(names)} ... ({workers} processes)")
+    context = multiprocessing.get_context("spawn")    # never fork a process that ran an FMU
+    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context,
+                             initializer=fmu.leave_without_teardown_at_exit) as pool:
+        futures = {pool.submit(_execute, func, args): stage for stage, func, args in jobs}
+        for fut in as_completed(futures):
+            try:
+                outcome = fut.result()
+            except Exception as exc:   # the worker process died
+                outcome = {"status": "failed", "summary": "", "detail": None, "seconds": 0.0,
+                           "error": f"worker process: {type(exc).__name__}: {exc}"}
+            _record(futures[fut], outcome, progress)
+
+
+STAGES = ("fmu", "studies", "study_figures", "powerflow", "nonlinear", "bifurcation", "verify")
+
+
+def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
+              fmu_path: Optional[str | Path] = None, progress: Optional[Progress] = None,
+              verify_level: Optional[str] = None, model: str | Path = DEFAULT_MODEL,
+              studies_file: str | Path = DEFAULT_STUDIES, bars: bool = True,
+              stages: Optional[set] = None) -> dict:
+    """Run every stage into out_dir; returns the run record written to DIR/reproduce.json
+    ({"ok", "stages", "settings", "versions", "seconds", "report"}) after writing
+    DIR/report.html.
+
+    `quick` uses QUICK settings; `verify_level` overrides the verification level ("quick" or
+    "full"); `stages` restricts the run to some of STAGES (the others are "skipped" and the
+    report shows what DIR already holds); `bars` shows tqdm progress bars on stderr;
+    `progress(text)` receives one line per stage event (default: stderr).
+
+    Scheduling on `workers` cores: the studies (their own worker pool), then the one-core
+    stages side by side (study figures, power flow, nonlinear states, and a quick
+    verification), then the bifurcation diagram (two directions in parallel) and a full
+    verification (its own worker pool)."""
+    if int(workers) != workers or workers < 1:
+        raise ValueError(f"workers = {workers!r}: must be an integer >= 1")
+    s = QUICK if quick else FULL
+    level = verify_level or s.verify_level
+    if level not in ("quick", "full"):
+        raise ValueError(f"verify_level = {level!r}: expected quick or full")
+    if stages is not None and not set(stages) <= set(STAGES):
+        raise ValueError(f"stages {sorted(set(stages) - set(STAGES))}: expected some of "
+                         f"{', '.join(STAGES)}")
+    wanted = set(STAGES) if stages is None else set(stages)
+    if "studies" in wanted:
+        wanted.add("study_figures")          # new study results are always drawn
+    progress = progress or _stderr
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    model, studies_file = Path(model), Path(studies_file)
+    started = time.perf_counter()
+    record: dict = {"started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+                    "settings": {**asdict(s), "verify_level": level, "workers": workers,
+                                 "model": str(model), "studies": str(studies_file),
+                                 "fmu": str(fmu_path) if fmu_path else None,
+                                 "out": str(out)},
+                    "versions": versions()}
+    run = {n: Stage(n) for n in (*STAGES, "claims")}
+
+    # the FMU
+    fmu = None
+    if fmu_path is not None:
+        fmu = Path(fmu_path)
+        if fmu.is_file():
+            run["fmu"].status, run["fmu"].summary = "ok", f"given: {fmu}"
+        else:
+            run["fmu"].status, run["fmu"].error = "failed", f"{fmu}: no such FMU file"
+            fmu = None
+    elif "fmu" in wanted:
+        def build():
+            nonlocal fmu
+            fmu, text = _stage_fmu(out, model)
+            return text
+        _run_here(run["fmu"], build, (), progress)
+    elif (out / "CrossGearTrain.fmu").is_file():
+        fmu = out / "CrossGearTrain.fmu"
+
+    # the study protocol, shared by every FMU run
+    grid = plans = protocol = None
+    try:
+        grid, plans, protocol = load_protocol(studies_file, model, s)
+        record["settings"]["protocol"] = protocol
+        record["settings"]["grid"] = asdict(grid)
+    except Exception as exc:
+        record["protocol_error"] = f"{type(exc).__name__}: {exc}"
+
+    def ready(name: str, needs_protocol: bool = True) -> bool:
+        if name not in wanted:
+            return False
+        stage = run[name]
+        if fmu is None and name != "study_figures":
+            stage.status, stage.error = "failed", "no FMU (the fmu stage failed)"
+        elif needs_protocol and protocol is None:
+            stage.status = "failed"
+            stage.error = f"the study protocol could not be read: {record['protocol_error']}"
+        if stage.status == "failed":
+            progress(f"[reproduce] {name}: not run: {stage.error}")
+            return False
+        return True
+
+    if ready("studies"):
+        _run_here(run["studies"], _stage_studies, (fmu, out, grid, plans, workers, bars),
+                  progress)
+    one_core = []
+    if level == "quick" and ready("verify", needs_protocol=False):
+        one_core.append((run["verify"], _stage_verify, (fmu, out, level)))
+    if ready("nonlinear"):
+        one_core.append((run["nonlinear"], _stage_nonlinear, (fmu, out, protocol, s, False)))
+    if ready("powerflow"):
+        one_core.append((run["powerflow"], _stage_powerflow, (fmu, out, protocol, s, False)))
+    if ready("study_figures", needs_protocol=False):
+        folders = sorted((out / "studies").glob("*/summary.json"))
+        one_core += [(run["study_figures"], _study_figures, (f.parent,)) for f in folders]
+        if not folders:
+            run["study_figures"].status = "failed"
+            run["study_figures"].error = "no study results to draw"
+    _run_concurrently(one_core, workers, progress)
+    if ready("bifurcation"):
+        _run_here(run["bifurcation"], _stage_bifurcation, (fmu, out, protocol, s, workers, bars),
+                  progress)
+    if level == "full" and ready("verify", needs_protocol=False):
+        _run_here(run["verify"], _stage_verify, (fmu, out, level), progress)
+    _run_here(run["claims"], _stage_claims, (out,), progress)
+
+    record["stages"] = [st.as_dict() for st in run.values()]
+    record["ok"] = all(st.status != "failed" for st in run.values())
+    record["seconds"] = time.perf_counter() - started
+    (out / RUN_NAME).write_text(json.dumps(_plain(record), indent=1) + "\n")
+    from harness import report
+    t0 = time.perf_counter()
+    path = report.write_report(out)
+    record["report"] = str(path)
+    progress(f"[reproduce] report: {path} ({time.perf_counter() - t0:.1f} s); total "
+             f"{time.perf_counter() - started:.1f} s; "
+             + ("every stage ran" if record["ok"] else "FAILED: " + ", ".join(
+                 st.name for st in run.values() if st.status == "failed")))
+    return record
+
+
+def _plain(x):
+    if isinstance(x, float) and not math.isfinite(x):
+        return str(x)
+    if isinstance(x, dict):
+        return {str(k): _plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_plain(v) for v in x]
+    if isinstance(x, Path):
+        return str(x)
+    return x

@@ -1,0 +1,275 @@
+"""harness/report.py and harness/reproduce.py: report.html from a synthetic results directory
+(valid HTML, every claim id, every figure present and linked relatively, text escaped,
+failed and missing stages shown), failing stages recorded by reproduce() without losing the
+others; slow: `crossgear reproduce --quick` end to end and its report rendered in headless
+chromium."""
+from __future__ import annotations
+
+import html.parser
+import json
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from harness import claims as cl
+from harness import report
+from harness import reproduce as rp
+from harness import sweep as sw
+from tests.test_claims import nonlinear_doc, paper_like_studies, powerflow_points
+
+VOID = {"meta", "img", "br", "hr", "link", "input"}
+
+
+def _png(path: Path, seed: int) -> None:
+    import matplotlib.image
+    rng = np.random.default_rng(seed)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    matplotlib.image.imsave(path, rng.random((8, 12, 3)))
+
+
+def write_results(root: Path, label: str = "half backlash b (mm)") -> Path:
+    """A results directory as `crossgear reproduce` writes it, from the synthetic results of
+    test_claims, with small PNGs where the figures go."""
+    studies = paper_like_studies()
+    for name, s in studies.items():
+        folder = root / "studies" / name
+        folder.mkdir(parents=True)
+        for n, case in enumerate(s["cases"]):
+            sw.write_csv(case["rows"], folder / f"case{n + 1}.csv")
+        summary = dict(s["summary"], label=label if name == "backlash" else name)
+        (folder / "summary.json").write_text(json.dumps(summary))
+        for k, kind in enumerate(("mesh", "mesh_std", "twist", "twist_std")):
+            _png(folder / f"{name}_{kind}.png", k)
+    pf = powerflow_points()
+    for p in pf["points"]:
+        stem = f"powerflow_{p['f_mesh']:g}Hz_{p['branch']}"
+        p["figures"] = {k: f"{stem}_{k}.png" for k in ("forces", "power", "modes")}
+        for name in p["figures"].values():
+            _png(root / "powerflow" / name, 1)
+    (root / "powerflow" / "powerflow.json").write_text(json.dumps(pf))
+    nl = nonlinear_doc()
+    for p in nl["points"]:
+        name = f"state_{p['f_mesh']:g}Hz_{p['branch']}.png"      # one panel for all four keys
+        p["figures"] = {k: name for k in ("time", "phase", "poincare", "spectrum")}
+        _png(root / "nonlinear" / name, 2)
+    (root / "nonlinear" / "nonlinear.json").write_text(json.dumps(nl))
+    bif = {"grid": {"df": 100.0, "samples": 12},
+           "forward": {"f_mesh": [1000.0, 2000.0],
+                       "x1": [[0.95] * 12, list(np.linspace(0.8, 1.0, 12))]},
+           "backward": {"f_mesh": [2000.0, 1000.0], "x1": [[0.9, 1.0] * 6, [0.95] * 12]}}
+    (root / "bifurcation").mkdir()
+    (root / "bifurcation" / "bifurcation.json").write_text(json.dumps(bif))
+    _png(root / "bifurcation" / "bifurcation.png", 3)
+    (root / "verify").mkdir()
+    checks = [{"case": "periodic 550 Hz", "quantity": "rms_u[1]", "measured": 1e-7,
+               "tolerance": 1e-5, "unit": "rel", "passed": True, "note": "", "verdict": "PASS"},
+              {"case": "sweep default", "quantity": "jump frequency", "measured": 3.0,
+               "tolerance": 1.0, "unit": "grid steps", "passed": False, "note": "<off>",
+               "verdict": "FAIL"}]
+    (root / "verify" / "verify.json").write_text(json.dumps(
+        {"level": "quick", "passed": False, "seconds": 12.0, "checks": checks, "cases": {}}))
+    (root / "verify" / "verify.md").write_text("# verify\n")
+    (root / rp.RUN_NAME).write_text(json.dumps({
+        "started": "2025-01-01T00:00:00+00:00", "ok": False, "seconds": 42.0,
+        "settings": {"quick": True, "workers": 2}, "versions": {"numpy": np.__version__},
+        "stages": [{"name": "studies", "status": "ok", "seconds": 20.0, "summary": "5 studies",
+                    "error": None},
+                   {"name": "verify", "status": "failed", "seconds": 12.0, "summary": "",
+                    "error": "1 checks fail: sweep default: jump frequency"}]}))
+    cl.write_claims(cl.evaluate(cl.load_results(root)), root / "claims.json")
+    return root
+
+
+class Structure(html.parser.HTMLParser):
+    """Checks that every non-void tag is closed in order; collects links and images."""
+
+    def __init__(self):
+        super().__init__()
+        self.stack, self.errors, self.srcs, self.hrefs, self.text = [], [], [], [], []
+
+    def handle_starttag(self, tag, attrs):
+        attrs = dict(attrs)
+        if tag == "img":
+            self.srcs.append(attrs["src"])
+        if tag == "a" and "href" in attrs:
+            self.hrefs.append(attrs["href"])
+        if tag not in VOID:
+            self.stack.append(tag)
+
+    def handle_endtag(self, tag):
+        if not self.stack or self.stack[-1] != tag:
+            self.errors.append(f"</{tag}> closes {self.stack[-1:] or 'nothing'}")
+        else:
+            self.stack.pop()
+
+    def handle_data(self, data):
+        self.text.append(data)
+
+
+def parse(path: Path) -> Structure:
+    s = Structure()
+    s.feed(path.read_text(encoding="utf-8"))
+    s.close()
+    return s
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    root = write_results(tmp_path_factory.mktemp("results"), label="b <mm> & \"case\"")
+    return root, report.write_report(root)
+
+
+def test_report_is_well_formed_html_with_every_claim(synthetic):
+    root, path = synthetic
+    page = parse(path)
+    assert page.errors == [] and page.stack == []
+    text = path.read_text()
+    assert text.startswith("<!DOCTYPE html>")
+    claims = json.loads((root / "claims.json").read_text())["claims"]
+    assert len(claims) > 40
+    for c in claims:
+        assert f">{c['id']}<" in text, c["id"]
+    for verdict in (cl.HOLDS, cl.PARTLY, cl.FAILS):
+        assert f"class=\"{report.verdict_class(verdict)}\"" in text
+    assert "<script" not in text                      # no JavaScript needed
+
+
+def test_every_figure_exists_and_is_linked_relatively(synthetic):
+    root, path = synthetic
+    page = parse(path)
+    # 5 studies x 4, bifurcation, 3 nonlinear panels (one per point), 4 points x 3 power flow
+    assert len(page.srcs) == 20 + 1 + 3 + 12
+    for src in page.srcs + [h for h in page.hrefs if not h.startswith("#")]:
+        assert not Path(src).is_absolute() and ".." not in src, src
+        assert (root / src).is_file(), src
+    order = [s.split("/")[0] + "/" + s.split("/")[1] if s.startswith("studies") else
+             s.split("/")[0] for s in page.srcs]
+    # the paper's order: §2.1..§2.5, then the bifurcation and nonlinear states, then §3
+    assert list(dict.fromkeys(order)) == [
+        "studies/backlash", "studies/kappa", "studies/twist", "studies/helix",
+        "studies/torque", "bifurcation", "nonlinear", "powerflow"]
+    assert "Paper Figure 4" in path.read_text()
+
+
+def test_text_is_escaped(synthetic):
+    root, path = synthetic
+    text = path.read_text()
+    assert "b &lt;mm&gt; &amp; &quot;case&quot;" in text
+    assert "<mm>" not in text and "<off>" not in text
+    assert "&lt;off&gt;" in text                     # the failing check's note
+
+
+def test_failed_stage_and_failing_checks_are_shown(synthetic):
+    root, path = synthetic
+    text = path.read_text()
+    assert "a stage FAILED" in text
+    assert "<td class=\"failed\">failed</td>" in text
+    assert "1 checks fail: sweep default: jump frequency" in text
+    assert "Failing checks" in text and "1/2 checks pass" in text
+
+
+def test_missing_results_are_reported_not_hidden(tmp_path):
+    root = write_results(tmp_path)
+    shutil.rmtree(root / "powerflow")
+    (root / rp.RUN_NAME).unlink()
+    (root / "claims.json").unlink()               # evaluated from the files present
+    path = report.write_report(root)
+    page = parse(path)
+    assert page.errors == []
+    text = path.read_text()
+    assert "no power flow results" in text and "no reproduce.json" in text
+    assert "missing: powerflow.json (power flow stage)" in text
+    assert f"class=\"{report.verdict_class(cl.UNMEASURED)}\"" in text
+
+
+def test_reproduce_records_failing_stages_and_still_reports(tmp_path):
+    bogus = tmp_path / "bogus.fmu"
+    bogus.write_bytes(b"not a zip archive")
+    started = time.perf_counter()
+    record = rp.reproduce(tmp_path / "out", quick=True, workers=1, fmu_path=bogus, bars=False,
+                          progress=lambda text: None, stages={"studies", "powerflow"})
+    assert time.perf_counter() - started < 20      # nothing ran long: every FMU stage failed
+    assert record["ok"] is False
+    stages = {s["name"]: s for s in record["stages"]}
+    assert stages["fmu"]["status"] == "ok"
+    for name in ("studies", "powerflow"):
+        assert stages[name]["status"] == "failed" and stages[name]["error"], name
+    for name in ("nonlinear", "bifurcation", "verify"):
+        assert stages[name]["status"] == "skipped"
+    assert stages["claims"]["status"] == "ok"
+    out = tmp_path / "out"
+    doc = json.loads((out / rp.RUN_NAME).read_text())
+    assert doc["ok"] is False and doc["settings"]["quick"] is True
+    claims = json.loads((out / "claims.json").read_text())["claims"]
+    assert all(c["verdict"] == cl.UNMEASURED for c in claims)
+    text = (out / "report.html").read_text()
+    assert stages["studies"]["error"].split(":")[0] in text
+
+
+def test_reproduce_cli_usage_errors(tmp_path, capsys):
+    from harness import reproduce_cli
+    assert reproduce_cli.main(["--workers", "0", "-o", str(tmp_path)]) == 2
+    assert "--workers 0: must be >= 1" in capsys.readouterr().err
+    assert reproduce_cli.main(["--fmu", str(tmp_path / "none.fmu"), "-o", str(tmp_path)]) == 2
+    assert "no such FMU file" in capsys.readouterr().err
+
+
+# ---- end to end ----------------------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def quick_run(fmu_path, tmp_path_factory):
+    from harness import reproduce_cli
+    out = tmp_path_factory.mktemp("reproduce-quick")
+    started = time.perf_counter()
+    code = reproduce_cli.main(["--quick", "--workers", "2", "--fmu", str(fmu_path),
+                               "--no-progress", "-o", str(out)])
+    print(f"crossgear reproduce --quick: {time.perf_counter() - started:.1f} s")
+    return code, out
+
+
+@pytest.mark.slow
+def test_reproduce_quick_end_to_end(quick_run):
+    code, out = quick_run
+    doc = json.loads((out / rp.RUN_NAME).read_text())
+    assert code == 0, [s for s in doc["stages"] if s["status"] != "ok"]
+    assert all(s["status"] == "ok" for s in doc["stages"] if s["name"] != "fmu")
+    claims = json.loads((out / "claims.json").read_text())["claims"]
+    assert not [c["id"] for c in claims if c["verdict"] == cl.UNMEASURED]
+    page = parse(out / "report.html")
+    assert page.errors == []
+    assert len(page.srcs) >= 20 + 1 + 3 + 12
+    assert all((out / s).is_file() for s in page.srcs)
+    # the quick grid still resolves the jump region of the baseline: separation on both
+    # branches, the backward one reaching lower than the forward onset (hysteresis)
+    s = cl.load_results(out)["studies"]["torque"]
+    feats = cl.case_features(s)[1]
+    assert feats["separated_points"] > 0
+    assert feats["lowest_separated"] < feats["onset_forward"]
+
+
+@pytest.mark.slow
+def test_report_renders_in_headless_chromium(quick_run, tmp_path):
+    import matplotlib.image
+    _, out = quick_run
+    browser = shutil.which("chromium") or shutil.which("chromium-browser")
+    assert browser, "headless chromium is needed (Debian: apt-get install chromium)"
+    shot = tmp_path / "report.png"
+    subprocess.run([browser, "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic",
+                    "--no-first-run", "--disable-background-networking",
+                    "--disable-component-update", "--disable-sync",
+                    f"--user-data-dir={tmp_path / 'profile'}", f"--screenshot={shot}",
+                    "--window-size=1280,2400", (out / "report.html").resolve().as_uri()],
+                   check=True, capture_output=True, timeout=120)
+    img = matplotlib.image.imread(shot)[..., :3]
+    assert img.shape[:2] == (2400, 1280)
+    assert shot.stat().st_size > 50_000            # text and tables, not a blank page
+    colours = {tuple(c) for c in (img[::7, ::7] * 255).astype(int).reshape(-1, 3)}
+    assert len(colours) > 50
+    # the verdict colours of the claims table are rendered (green holds, red does not hold)
+    for css in ("d4f4d4", "f8d0d0"):
+        rgb = np.array([int(css[i:i + 2], 16) for i in (0, 2, 4)]) / 255
+        assert (np.abs(img - rgb).max(axis=2) < 2 / 255).sum() > 500, css
