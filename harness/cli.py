@@ -24,6 +24,7 @@ RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
 
 DEFAULT_MODEL = Path(__file__).resolve().parents[1] / "models" / "baseline.toml"
+DEFAULT_STUDIES = DEFAULT_MODEL.parent / "studies.toml"
 
 
 def fmu_from_args(args: argparse.Namespace, folder) -> Path:
@@ -36,6 +37,20 @@ def fmu_from_args(args: argparse.Namespace, folder) -> Path:
         return path
     from fmu_src.exporter import export
     return Path(export(getattr(args, "model", None) or DEFAULT_MODEL, folder))
+
+
+def protocol_values(studies: str | Path = DEFAULT_STUDIES,
+                    model: Optional[str | Path] = None) -> dict:
+    """The FMU values every sweep uses (studies file [protocol.set]), checked over the model."""
+    from fmu_src import model_file   # model-file tooling, CLI layer only
+    try:
+        base = model_file.load_model(model or DEFAULT_MODEL)
+        protocol, _ = model_file.load_studies(studies, base=base)
+    except model_file.ModelFileError as exc:
+        raise UsageError(str(exc)) from None
+    except OSError as exc:
+        raise UsageError(f"{exc.filename}: {exc.strerror}") from None
+    return dict(protocol.overrides)
 
 
 class UsageError(ValueError):
@@ -215,10 +230,12 @@ def _run_sweep(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="crossgear-sweep-") as tmp:
         path = fmu_from_args(args, tmp)
         md = fmu.model_description(path)
-        start_values = parse_assignments(args.set, md)
-        swept = sorted({"f_mesh", "stats_reset"} & set(start_values))
+        given = parse_assignments(args.set, md)
+        swept = sorted({"f_mesh", "stats_reset"} & set(given))
         if swept:
             raise UsageError(f"--set {swept[0]}: is driven by the sweep and cannot be set")
+        # the study protocol (models/studies.toml [protocol.set]) under the --set values
+        start_values = {**protocol_values(model=getattr(args, "model", None)), **given}
         f_var = fmu.lookup(fmu.variables_by_name(md), "f_mesh")
         for f in (freqs[0], freqs[-1]):
             try:

@@ -29,21 +29,6 @@ HELP = ("nonlinear state of operating points: time history, phase portrait, Poin
         "spectrum, largest Lyapunov exponent, classification")
 
 
-def protocol_values(studies: str | Path = DEFAULT_STUDIES,
-                    model: Optional[str | Path] = None) -> dict:
-    """The FMU values every sweep uses (studies file [protocol.set]), checked over the model."""
-    from fmu_src import model_file   # model-file tooling, CLI layer only
-    from harness.cli import UsageError
-    try:
-        base = model_file.load_model(model or DEFAULT_MODEL)
-        protocol, _ = model_file.load_studies(studies, base=base)
-    except model_file.ModelFileError as exc:
-        raise UsageError(str(exc)) from None
-    except OSError as exc:
-        raise UsageError(f"{exc.filename}: {exc.strerror}") from None
-    return dict(protocol.overrides)
-
-
 def add_source_options(p: argparse.ArgumentParser) -> None:
     """--fmu | --model, --studies, --set: shared with `crossgear bifurcation`."""
     src = p.add_mutually_exclusive_group()
@@ -66,6 +51,7 @@ def start_values(args: argparse.Namespace, fmu_path: Path) -> dict:
     driven = sorted(set(DRIVEN) & set(given))
     if driven:
         raise UsageError(f"--set {driven[0]}: is driven by the continuation and cannot be set")
+    from harness.cli import protocol_values
     return {**protocol_values(args.studies, args.model), **given}
 
 

@@ -53,7 +53,7 @@ def _fmt(value) -> str:
 def run(args: argparse.Namespace) -> int:
     import tempfile
     from harness import fmu
-    from harness.cli import UsageError, fmu_from_args, parse_assignments
+    from harness.cli import UsageError, fmu_from_args, parse_assignments, protocol_values
     freqs = args.freq if args.freq else list(pf.FREQS)
     if args.periods < 1:
         raise UsageError(f"--periods {args.periods}: must be >= 1")
@@ -71,11 +71,13 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="crossgear-powerflow-") as tmp:
         path = fmu_from_args(args, tmp)
         md = fmu.model_description(path)
-        start_values = parse_assignments(args.set, md)
-        driven = sorted({"f_mesh", "stats_reset", "mesh_phase_source"} & set(start_values))
+        given = parse_assignments(args.set, md)
+        driven = sorted({"f_mesh", "stats_reset", "mesh_phase_source"} & set(given))
         if driven:
             raise UsageError(f"--set {driven[0]}: is driven by the continuation and cannot "
                              "be set")
+        # the study protocol (prescribed mesh phase, symmetry-breaking imperfection) first
+        start_values = {**protocol_values(model=args.model), **given}
         try:
             points = pf.powerflow(path, freqs, args.periods, args.settle, args.df,
                                   args.coarse_df, start_values)

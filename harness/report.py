@@ -415,6 +415,40 @@ def _verify(page: Page, root: Path, verify: Optional[Mapping]) -> None:
              + "</details>")
 
 
+FULL_VERIFY_DIR = "verify_full"      # `crossgear verify --full -o DIR/verify_full/<case>`
+
+
+def _verify_full(page: Page, root: Path) -> None:
+    """One row per `crossgear verify --full` report found under DIR/verify_full/."""
+    reports = sorted((root / FULL_VERIFY_DIR).glob("*/verify.json"))
+    page.section("verify_full", "Full verification runs (crossgear verify --full)")
+    if not reports:
+        page.add(f"<p class=\"missing\">none found in {esc(FULL_VERIFY_DIR)}/: run "
+                 f"<code>crossgear verify --full -o {esc(FULL_VERIFY_DIR)}/baseline</code> "
+                 "(about 20 minutes on 2 cores) and write the report again.</p>")
+        return
+    rows, links = [], []
+    for path in reports:
+        data = json.loads(path.read_text())
+        checks = data.get("checks", [])
+        failed = [c for c in checks if not c.get("passed")]
+        values = data.get("cases", {}).get("_model_values", {})
+        rel = path.relative_to(root).parent
+        links.append(f"<a href=\"{esc(str(rel / 'verify.md'))}\">{esc(rel.name)}</a>")
+        rows.append([rel.name,
+                     ", ".join(f"{k} = {fmt(v)}" for k, v in values.items()),
+                     f"{len(checks) - len(failed)}/{len(checks)}",
+                     ("PASS", "ok") if checks and not failed else ("FAIL", "failed"),
+                     "; ".join(f"{c['case']}: {c['quantity']}" for c in failed[:4]),
+                     fmt(data.get("seconds"))])
+    page.add("<p>The whole default sweep both ways in both solvers, the chaotic point at "
+             "1650 Hz on the backward branch over 2000 mesh periods and the backward exit "
+             "frequency as a spread, on the baseline and on one extreme case of each study."
+             "</p>" + table(("run", "model values", "checks pass", "verdict", "failing",
+                             "seconds"), rows)
+             + "<p>Tables with every tolerance and its reason: " + ", ".join(links) + ".</p>")
+
+
 def _settings(page: Page, run: Optional[Mapping]) -> None:
     page.section("settings", "Settings and versions")
     if not run:
@@ -449,6 +483,7 @@ def write_report(out_dir: str | Path, results: Optional[Mapping] = None,
     _nonlinear(page, root, results)
     _powerflow(page, root, results)
     _verify(page, root, results.get("verify"))
+    _verify_full(page, root)
     _settings(page, run)
     target = root / REPORT_NAME
     target.write_text(page.html("CrossGearTrain: the paper reproduced"), encoding="utf-8")

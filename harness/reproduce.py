@@ -67,7 +67,11 @@ FULL = Settings(quick=False, study_df=None, study_settle=None, study_record=None
                 continuation_df=10.0, continuation_settle=200, powerflow_periods=1000,
                 nonlinear_periods=200,
                 bifurcation_df=10.0, bifurcation_samples=50, bifurcation_settle=200,
-                verify_level="full")
+                verify_level="quick")
+# The full run verifies at the quick level: `crossgear verify --full` (the whole default sweep
+# in both solvers) takes ~20 minutes on 2 cores, twice the run's 10-minute budget. Its reports,
+# written to DIR/verify_full/<case>/ by `crossgear verify --full -o DIR/verify_full/<case>`,
+# are shown in the report beside the quick level's (`--verify full` runs it here).
 # Quick: 50 Hz steps still show the baseline's jump region and hysteresis (measured: forward
 # onset 1750 Hz, backward separation down to 1400 Hz; the 10 Hz grid gives 1740 and 1380 Hz),
 # but its upper end comes out at 2350 instead of 2810 Hz: 50 Hz steps throw the continuation
@@ -231,13 +235,16 @@ def _study_figures(folder: Path) -> str:
     return f"{summary['study']}: {len(written)} figures"
 
 
-def _stage_verify(fmu_path: Path, out: Path, level: str) -> str:
+def _stage_verify(fmu_path: Path, out: Path, level: str, protocol: Mapping) -> str:
     from harness import verify as v
 
     def report(name, seconds, checks):
+        if checks is None:                    # a message from inside a long case
+            _stderr(f"    verify: {name}")
+            return
         bad = sum(not c.passed for c in checks)
         _stderr(f"    verify {name}: {len(checks) - bad}/{len(checks)} pass ({seconds:.1f} s)")
-    result = v.run_verify(fmu_path, level, progress=report)
+    result = v.run_verify(fmu_path, level, progress=report, model_values=protocol)
     v.write_reports(result, out / "verify")
     text = v.summary(result)
     if not result.passed:
@@ -441,7 +448,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
                   progress)
     one_core = []
     if level == "quick" and ready("verify", needs_protocol=False):
-        one_core.append((run["verify"], _stage_verify, (fmu, out, level)))
+        one_core.append((run["verify"], _stage_verify, (fmu, out, level, protocol)))
     if ready("nonlinear"):
         one_core.append((run["nonlinear"], _stage_nonlinear, (fmu, out, protocol, s, False)))
     if ready("powerflow"):

@@ -34,7 +34,8 @@ RNG_SEED = 5
 @pytest.fixture(scope="module")
 def protocol():
     """The study protocol's FMU values, read from models/studies.toml as the CLI does."""
-    return nonlinear_cli.protocol_values()
+    from harness.cli import protocol_values
+    return protocol_values()
 
 
 # ---- Poincaré sequences and classification --------------------------------------------------
