@@ -489,6 +489,25 @@ def _backlash(results):
     return study, case_features(study)
 
 
+# Why the backlash claims can fail in this model: on the drive flank the force law is
+# k (delta - b) and in the gap it is 0, so while no mesh reaches its back flank the equations
+# of delta_i - b_i contain no b at all: the motion relative to the drive flank, its onset,
+# band and impacts are the same for every b. b enters only through back-flank contact.
+NO_BACK_FLANK = ("no mesh reaches its back flank in any case (back_frac = 0): then the "
+                 "equations of delta - b contain no b (force k(delta - b) on the drive "
+                 "flank, 0 in the gap), so the motion relative to the drive flank is the same "
+                 "for every b (up to round-off, which the chaotic band amplifies into "
+                 "differences of a few per cent in its maxima); b matters only once "
+                 "back-flank contact occurs")
+
+
+def _backlash_note(feats, verdict: str, note: str = "") -> str:
+    """`note`, plus NO_BACK_FLANK when the claim fails and no case has back-flank contact."""
+    if verdict == HOLDS or any(f.get("back_frac_max", 0.0) > 0 for f in feats):
+        return note
+    return f"{note}; {NO_BACK_FLANK}" if note else NO_BACK_FLANK
+
+
 @rule("T2.onset", "Table 2",
       "onset frequency of nonlinearity: higher (b = 0.04 mm), medium (0.08), lower (0.12)",
       "forward-sweep onset (first frequency where a mesh separates) falls with b by at least "
@@ -499,7 +518,8 @@ def _t2_onset(results):
     measured = {"onset_forward_hz": _per_case(feats, "onset_forward"),
                 "lowest_separated_hz": _per_case(feats, "lowest_separated"),
                 "df_hz": _df(study)}
-    return measured, freq_trend(onsets, -1, _df(study)), ""
+    verdict = freq_trend(onsets, -1, _df(study))
+    return measured, verdict, _backlash_note(feats, verdict)
 
 
 @rule("T2.width", "Table 2",
@@ -512,7 +532,8 @@ def _t2_width(results):
     measured = {"separated_width_hz": _per_case(feats, "separated_width_hz"),
                 "separated_range_hz": _per_case(feats, "separated_range"),
                 "hysteresis_width_hz": _per_case(feats, "hysteresis_width_hz")}
-    return measured, freq_trend(widths, +1, _df(study)), ""
+    verdict = freq_trend(widths, +1, _df(study))
+    return measured, verdict, _backlash_note(feats, verdict)
 
 
 @rule("T2.amplitude", "Table 2",
@@ -562,8 +583,9 @@ def _t2_state(results):
         return measured, HOLDS, ""
     if _rises(feats[0], feats[-1]):
         return measured, PARTLY, ""
-    return measured, FAILS, ("the share does not depend on b" if feats[-1]["share_not_periodic"]
-                             > PREDOMINANT else "")
+    return measured, FAILS, _backlash_note(
+        feats, FAILS, "the share does not depend on b" if feats[-1]["share_not_periodic"]
+        > PREDOMINANT else "")
 
 
 @rule("T2.impacts", "Table 2 / Table 3",
@@ -574,7 +596,8 @@ def _t2_impacts(results):
     study, feats = _backlash(results)
     kd = [f["Kd_max"] for f in feats]
     measured = {"Kd_max": _per_case(feats, "Kd_max"), "impacts": _per_case(feats, "impacts")}
-    return measured, trend([b / a for a, b in zip(kd, kd[1:])], +1), ""
+    verdict = trend([b / a for a, b in zip(kd, kd[1:])], +1)
+    return measured, verdict, _backlash_note(feats, verdict)
 
 
 @rule("T2.double_sided", "Table 2",
