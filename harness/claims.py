@@ -749,7 +749,22 @@ def _load_suppress(results):
     feats = case_features(study)
     measured = {"lowest_separated_hz": _per_case(feats, "lowest_separated"),
                 "onset_forward_hz": _per_case(feats, "onset_forward")}
-    return measured, freq_trend([f["lowest_separated"] for f in feats], +1, _df(study)), ""
+    verdict = freq_trend([f["lowest_separated"] for f in feats], +1, _df(study))
+    if verdict != HOLDS and not any(f.get("back_frac_max", 0.0) > 0 for f in feats):
+        return measured, verdict, LOAD_HOMOGENEOUS
+    return measured, verdict, ""
+
+
+# Why load cannot move the separation here: with y = delta - b the drive-flank force is k y,
+# the gap force 0, damping and the stiffness variation are linear in y, and the static
+# deflection is proportional to the torques. Until a back flank (y = -2b) is reached, y(t) for
+# torques s*tau is exactly s times y(t) for tau: the same frequencies separate at every load,
+# and only the back flank (reached once s * the excursion exceeds 2b) breaks the scaling.
+LOAD_HOMOGENEOUS = ("no back-flank contact at any load: without it the equations of "
+                    "delta - b are homogeneous of degree 1 in the torques (drive-flank force "
+                    "k(delta - b), 0 in the gap, the static deflection proportional to the "
+                    "load), so the whole motion scales with tau_in and separation begins at "
+                    "the same frequencies for every load")
 
 
 @rule("S2.5.high_freq", "§2.5",
