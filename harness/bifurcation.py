@@ -14,10 +14,10 @@ The two directions run in two worker processes (sweep_directions).
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
 
+from harness.jsondata import jsonable
 from harness import poincare as pc
 from harness import sweep as sw
 
@@ -108,23 +108,13 @@ def _first_leave(f, p, direction) -> Optional[float]:
     return None
 
 
-def _jsonable(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    return x
-
-
 def write_bifurcation(result: Mapping, out_dir: str | Path, figure: bool = True) -> Path:
     """DIR/bifurcation.json (with the features) and DIR/bifurcation.png; the JSON's path."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     doc = {**result, "features": features(result)}
     target = out / "bifurcation.json"
-    target.write_text(json.dumps(_jsonable(doc), indent=1, allow_nan=False) + "\n")
+    target.write_text(json.dumps(jsonable(doc), indent=1, allow_nan=False) + "\n")
     if figure:
         from harness import nonlinear_plots
         nonlinear_plots.bifurcation_figure(result, out / "bifurcation.png")

@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import platform
 import sys
 import time
@@ -35,6 +34,8 @@ from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Callable, Mapping, Optional
+
+from harness.jsondata import jsonable
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_MODEL = ROOT / "models" / "baseline.toml"
@@ -470,7 +471,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
     record["stages"] = [st.as_dict() for st in run.values()]
     record["ok"] = all(st.status != "failed" for st in run.values())
     record["seconds"] = time.perf_counter() - started
-    (out / RUN_NAME).write_text(json.dumps(_plain(record), indent=1) + "\n")
+    (out / RUN_NAME).write_text(json.dumps(jsonable(record, str), indent=1) + "\n")
     from harness import report
     t0 = time.perf_counter()
     path = report.write_report(out)
@@ -480,15 +481,3 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
              + ("every stage ran" if record["ok"] else "FAILED: " + ", ".join(
                  st.name for st in run.values() if st.status == "failed")))
     return record
-
-
-def _plain(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return str(x)
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, Path):
-        return str(x)
-    return x

@@ -35,6 +35,7 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
+from harness.jsondata import jsonable
 from harness import fmu
 from harness import nonlinear as nl
 from harness import poincare as pc
@@ -416,18 +417,6 @@ def _progress(progress, wanted, df):
 
 # ---- JSON and figures ----------------------------------------------------------------------------
 
-def _jsonable(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    if isinstance(x, np.generic):
-        return _jsonable(x.item())
-    return x
-
-
 NOTES = {
     "kind": "periodic: Poincaré samples (x1..x7 once per mesh period) repeat with `period` "
             "within poincare.X_TOL; unsettled: λ < 0 but not yet repeating after the extra "
@@ -446,7 +435,7 @@ NOTES = {
 
 def to_json(points: Sequence[dict], settings: Optional[Mapping[str, Any]] = None) -> dict:
     clean = [{k: v for k, v in p.items() if k != "history"} for p in points]
-    return _jsonable({"points": clean, "notes": NOTES, "settings": dict(settings or {})})
+    return jsonable({"points": clean, "notes": NOTES, "settings": dict(settings or {})})
 
 
 def write_nonlinear(points: Sequence[dict], out_dir: str | Path,

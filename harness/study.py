@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional, Sequence
 
+from harness.jsondata import jsonable
 from harness import analysis
 from harness import fmu
 from harness import sweep as sw
@@ -229,16 +230,6 @@ def case_csv_name(index: int) -> str:
     return f"case{index + 1}.csv"
 
 
-def _jsonable(x):
-    if isinstance(x, float) and not math.isfinite(x):
-        return None
-    if isinstance(x, dict):
-        return {k: _jsonable(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_jsonable(v) for v in x]
-    return x
-
-
 def summary(result: StudyResult) -> dict:
     """The JSON summary of a study: per case the features of both directions' curves."""
     plan, grid = result.plan, result.grid
@@ -254,7 +245,7 @@ def summary(result: StudyResult) -> dict:
             "errors": case.errors,
             "curves": analysis.curve_summary(fw, bw),
         })
-    return _jsonable({
+    return jsonable({
         "schema": SUMMARY_SCHEMA,
         "study": plan.name,
         "label": plan.label,

@@ -33,6 +33,7 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 import numpy as np
 
 from harness import fmu
+from harness.jsondata import jsonable
 from harness import poincare as pc
 from harness import reference as ref
 from harness import sweep as sw
@@ -557,7 +558,7 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
                 progress(name, seconds, checks)
     report.seconds = time.perf_counter() - started
     report.cases["_tolerances"] = {k: asdict(v) for k, v in tol.items()}
-    report.cases["_model_values"] = {k: _plain(v) for k, v in both.items()}
+    report.cases["_model_values"] = {k: jsonable(v, str) for k, v in both.items()}
     return report
 
 
@@ -613,22 +614,10 @@ def to_markdown(report: Report) -> str:
     return "\n".join(out)
 
 
-def _plain(obj):
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, (np.floating, np.integer, np.bool_)):
-        return _plain(obj.item())
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return str(obj)
-    return obj
-
-
 def write_reports(report: Report, out_dir: str | Path) -> tuple[Path, Path]:
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     j, m = out / "verify.json", out / "verify.md"
-    j.write_text(json.dumps(_plain(to_json(report)), indent=2) + "\n")
+    j.write_text(json.dumps(jsonable(to_json(report), str), indent=2) + "\n")
     m.write_text(to_markdown(report))
     return j, m
