@@ -42,7 +42,10 @@ N_U, N_MESH = 7, 4
 U_NAMES = [f"u[{i}]" for i in range(1, N_U + 1)]
 F_NAMES = [f"F_mesh[{i}]" for i in range(1, N_MESH + 1)]
 PROTOCOL = {"mesh_phase_source": 0}          # SPEC §6: mesh phase prescribed by f_mesh
-POINCARE = sw.POINCARE                       # mesh periods sampled on the Poincaré section
+# Every recorded mesh period is sampled on the Poincaré section (the sweeps of the studies
+# sample the last 20): a point counts as periodic only if its whole statistics window is, so a
+# window that still holds the decay of a chaotic transient (the first points after a chaotic
+# stretch) is not compared point by point.
 CHAOTIC_WINDOW = 2000                        # mesh periods of the chaotic-point statistics
 HALVES = ("a1", "a2", "b1", "b2", "c1", "c2")
 
@@ -67,7 +70,10 @@ TOLERANCES: dict[str, Tolerance] = {
         "100 x the FMU's local error scale atol + rtol*max|delta| (1.5e-12 m at rtol 1e-8, "
         "atol 1e-12 m): an error-per-step controller's global error over the ~10^3 steps of "
         "20 mesh periods is 10-100x its local tolerance (measured 13x at 550 Hz, 28x at "
-        "1650 Hz where contact is lost and regained); the reference adds ~1e-15 m"),
+        "1650 Hz where contact is lost and regained); the reference adds ~1e-15 m. Times the "
+        "dynamics' own amplification of a state error up to each time, measured by a second "
+        "reference run from a perturbed start: ~1 at the baseline, but an impacting, chaotic "
+        "transient (kappa 0.3 at 1650 Hz: x1e6 in 12 ms) amplifies every local error alike"),
     "transient_tight": Tolerance(
         100.0, "abs",
         "the same 100 x (atol + rtol*max|delta|) rule at the FMU's rtol 1e-10, atol 1e-16 "
@@ -234,12 +240,30 @@ STAT_NAMES = ([f"rms_u[{i}]" for i in range(1, N_U + 1)]
 
 
 def _fmu_point(inst, f, settle, record) -> dict:
-    """The window statistics and the Poincaré period (key "period") of one sweep point."""
+    """The window statistics, the Poincaré period (key "period") and samples ("poincare",
+    K x 7 deltas in m) of one sweep point."""
     fmu.set_values(inst, {"f_mesh": f, "stats_reset": False})
     if settle:
         fmu.do_step(inst, settle / f)
-    samples = sw.record_window(inst, f, record, min(POINCARE, record))
-    return {**fmu.get_values(inst, STAT_NAMES), "period": _period(samples)}
+    samples = sw.record_window(inst, f, record, record)
+    return {**fmu.get_values(inst, STAT_NAMES), "period": _period(samples),
+            "poincare": np.asarray(samples)}
+
+
+# Two periodic motions are the same orbit when their Poincaré points coincide to SAME_ORBIT
+# (x = delta / b_c): 1e-4 is 1000x the solvers' measured disagreement on a shared orbit
+# (~1e-7) and far below the distance between coexisting attractors (1e-2 and more).
+SAME_ORBIT = 1e-4
+
+
+def orbit_distance(a, b, p: int) -> float:
+    """Distance between two period-p Poincaré sequences (m arrays K x 7) in x, over the p
+    cyclic shifts (the same orbit may be caught at another point of its cycle)."""
+    a, b = np.asarray(a) / sw.B_C, np.asarray(b) / sw.B_C
+    n = min(len(a), len(b)) - p
+    if n < 1:
+        return math.inf
+    return min(float(np.abs(a[k:k + n] - b[:n]).max()) for k in range(max(p, 1)))
 
 
 def _period(samples) -> int:
@@ -263,23 +287,45 @@ def _ref_stats(stats) -> dict:
 
 # ---- cases ----------------------------------------------------------------------------------
 
+PERTURBATION = 1e-12        # relative size of the state perturbation that measures growth
+
+
+def amplification(pb: Problem, f: float, t: np.ndarray, run) -> np.ndarray:
+    """How much the dynamics amplify a small error of the state by each time in t: a second
+    reference run from the static start with delta_1 moved by PERTURBATION * b_c, the
+    separation of the two relative to that move (>= 1). In contact near a stable orbit it stays
+    ~1; on an impacting, chaotic transient it grows exponentially, and a solver's local
+    errors grow with it, whatever the tolerance."""
+    eps = PERTURBATION * ref.B_C
+    delta0 = run.delta[0].copy()
+    delta0[0] += eps
+    start = ref.State(float(t[0]), 0.0, delta0, run.delta_rate[0].copy(), None)
+    moved = ref.simulate(pb.params, pb.inputs, f, float(t[-1]), t_eval=t, state0=start)
+    return np.maximum(1.0, np.abs(moved.delta - run.delta).max(axis=1) / eps)
+
+
 def case_transient(pb: Problem, f: float, periods: int = 20, per_period: int = 20,
                    tight: bool = False) -> list[Check]:
-    """All seven deltas point by point over `periods` mesh periods from the static start."""
+    """All seven deltas point by point over `periods` mesh periods from the static start;
+    the tolerance at each time is the rule of TOLERANCES['transient'] times the dynamics'
+    own amplification of errors up to that time (amplification())."""
     name = "transient_tight" if tight else "transient"
     t = np.arange(periods * per_period + 1) / (per_period * f)
     extra = {"rtol": 1e-10, "atol": 1e-16} if tight else None
     rtol, atol = (1e-10, 1e-16) if tight else (pb.rtol, pb.atol)
     got = fmu_trajectory(pb, f, t, extra)
     run = ref.simulate(pb.params, pb.inputs, f, float(t[-1]), t_eval=t)
+    growth = amplification(pb, f, t, run)
     diff = np.abs(got - run.delta)
-    tol = pb.tol[name].value * _fmu_scale(rtol, atol, np.abs(run.delta).max())
+    tol = pb.tol[name].value * _fmu_scale(rtol, atol, np.abs(run.delta).max()) * growth
     amp = np.abs(run.delta - run.delta[0]).max()
     checks = []
     for i in range(N_U):
-        k = int(np.argmax(diff[:, i]))
-        checks.append(_check(f"{name} {f:g} Hz", f"u[{i + 1}] max|diff|", diff[k, i], tol, "m",
-                             f"at t = {t[k] * 1e3:.3f} ms; dynamic amplitude {amp:.3g} m"))
+        k = int(np.argmax(diff[:, i] / tol))
+        checks.append(_check(f"{name} {f:g} Hz", f"u[{i + 1}] |diff| at worst ratio",
+                             diff[k, i], tol[k], "m",
+                             f"at t = {t[k] * 1e3:.3f} ms, amplification there {growth[k]:.3g}"
+                             f" (largest {growth.max():.3g}); dynamic amplitude {amp:.3g} m"))
     return checks
 
 
@@ -346,7 +392,7 @@ def case_sweep(pb: Problem, freqs, settle, record):
         fs = sorted(freqs, reverse=(direction == "backward"))
         rows = fmu_sweep(pb, fs, settle, record)
         pts = ref.sweep(pb.params, pb.inputs, fs, settle, record,
-                        poincare=min(POINCARE, record))
+                        poincare=record)
         c, info[direction] = compare_sweep(pb, direction, fs, rows, pts)
         checks += c
     return checks, info
@@ -364,8 +410,17 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
     ref_periods = [_period(p.poincare) for p in pts]
     compared, worst = 0, {q: (0.0, None, tol) for q in quantities}
     disagree = [f for f, got, p in zip(fs, rows, ref_periods) if got["period"] != p]
-    for f, got, want, p in zip(fs, rows, wants, ref_periods):
+    # Until the first point without a period the two sweeps share their history and must
+    # follow the same branch. After a chaotic stretch each lands on an attractor its own
+    # trajectory picks; where several periodic motions coexist they may pick different ones:
+    # such points are compared only when they are the same orbit, and counted otherwise.
+    shared_history, other_orbit = True, []
+    for f, got, want, p, pt in zip(fs, rows, wants, ref_periods, pts):
         if not (p >= 1 and got["period"] == p):
+            shared_history = False
+            continue
+        if not shared_history and orbit_distance(got["poincare"], pt.poincare, p) > SAME_ORBIT:
+            other_orbit.append(f)
             continue
         compared += 1
         for q in quantities:
@@ -376,7 +431,10 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
         d, f, t = worst[q]
         checks.append(_check(f"sweep {direction}", f"{q} worst point", d, t, "rel",
                              f"{compared}/{len(fs)} periodic points compared"
-                             + (f"; worst at {f:g} Hz" if f is not None else "")))
+                             + (f"; worst at {f:g} Hz" if f is not None else "")
+                             + (f"; {len(other_orbit)} after a chaotic stretch on different "
+                                f"coexisting orbits ({_span(other_orbit)})"
+                                if other_orbit else "")))
     checks.append(_check(f"sweep {direction}", "points classified differently",
                          len(disagree),
                          pb.tol["classification"].value * max(1, _n_jumps(rows)), "points",
@@ -398,8 +456,13 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
             "fmu_sep1": [r["sep_frac[1]"] for r in rows],
             "ref_sep1": [w["sep_frac[1]"] for w in wants],
             "fmu_period": [r["period"] for r in rows], "ref_period": ref_periods,
+            "other_orbit": other_orbit,
             "fmu_jump": jf, "ref_jump": jr}
     return checks, info
+
+
+def _span(freqs) -> str:
+    return f"{min(freqs):g}..{max(freqs):g} Hz" if freqs else "none"
 
 
 def _n_jumps(rows) -> int:

@@ -70,7 +70,7 @@ def sweep_direction(spec: Mapping[str, Any], direction: str, freqs: Sequence[flo
             tick(f)
     with _bar(bar, f"reference {direction}", len(fs)) as tick:
         points = ref.sweep(pb.params, pb.inputs, fs, settle, record,
-                           poincare=min(v.POINCARE, record),
+                           poincare=record,
                            progress=lambda i, n, point: tick(point.f_mesh))
     return {"direction": direction, "freqs": fs, "rows": rows, "fmu_states": states,
             "points": points}
