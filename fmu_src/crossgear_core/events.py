@@ -14,7 +14,7 @@ boundary by ~1e-11 m against b ~ 5e-5 m: far inside the tolerance.
 """
 from numba import njit
 
-from ._jit import CACHE
+from ._jit import JIT
 
 from .layout import C_ATOL, C_B, C_COSB, C_RTOL
 from .physics import PINION_HALF
@@ -26,26 +26,58 @@ MAX_ROOT_ITER = 100
 HYSTERESIS = 10.0
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def mesh_delta(y0, Q, h, theta, C, i):
     """delta_i on the dense output at theta (only the two coordinates it needs)."""
     x, z = GEAR_HALF[i], PINION_HALF[i]
-    ux = y0[x] + h * theta * (Q[x, 0] + theta * (Q[x, 1] + theta * (Q[x, 2] + theta * Q[x, 3])))
-    uz = y0[z] + h * theta * (Q[z, 0] + theta * (Q[z, 1] + theta * (Q[z, 2] + theta * Q[z, 3])))
+    ux = y0[x] + h * theta * (Q[0, x] + theta * (Q[1, x] + theta * (Q[2, x] + theta * Q[3, x])))
+    uz = y0[z] + h * theta * (Q[0, z] + theta * (Q[1, z] + theta * (Q[2, z] + theta * Q[3, z])))
     return (ux + uz) * C[C_COSB]
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def indicator(y0, Q, h, theta, C, i, sigma, target):
     return sigma * (mesh_delta(y0, Q, h, theta, C, i) - target) + hysteresis(C, i)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def hysteresis(C, i):
     return HYSTERESIS * (C[C_ATOL] + C[C_RTOL] * C[C_B + i])
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
+def sample_deltas(y0, Q, h, C, G):
+    """delta_1..4 on the dense output at theta = 0, 1/2, 1 into the rows of G (3 x 4), by
+    the same operations as mesh_delta() (so the same bits). Straight-line, for the screen."""
+    cb = C[C_COSB]
+    for row in range(3):
+        theta = 0.5 * row
+        for i in range(4):
+            x, z = GEAR_HALF[i], PINION_HALF[i]
+            ux = y0[x] + h * theta * (Q[0, x] + theta * (Q[1, x] + theta * (Q[2, x]
+                                                                             + theta * Q[3, x])))
+            uz = y0[z] + h * theta * (Q[0, z] + theta * (Q[1, z] + theta * (Q[2, z]
+                                                                             + theta * Q[3, z])))
+            G[row, i] = (ux + uz) * cb
+
+
+@njit(inline="always", **JIT)
+def may_leave(s_i, b, eps, d0, d_mid, d1):
+    """Whether a held contact state s_i sees any of its boundaries crossed at the samples
+    delta(0), delta(1/2), delta(1): the indicators of first_exit(), on scalars.
+
+    False means mesh_event() would find no event, so the common step (no mesh near a
+    boundary) costs three samples and a few comparisons per mesh, and mesh_event() runs
+    only for the meshes that pass this screen.
+    """
+    if s_i == 1:
+        return min(d0, d_mid, d1) - b + eps < 0.0
+    if s_i == -1:
+        return -(max(d0, d_mid, d1) - (-b)) + eps < 0.0
+    return (-(max(d0, d_mid, d1) - b) + eps < 0.0) or (min(d0, d_mid, d1) - (-b) + eps < 0.0)
+
+
+@njit(inline="always", **JIT)
 def first_exit(y0, Q, h, C, i, sigma, target):
     """First theta in [0, 1] at which the indicator turns negative, or NO_EVENT."""
     g0 = indicator(y0, Q, h, 0.0, C, i, sigma, target)
@@ -60,7 +92,7 @@ def first_exit(y0, Q, h, C, i, sigma, target):
     return NO_EVENT
 
 
-@njit(cache=CACHE)
+@njit(**JIT)
 def _root(y0, Q, h, C, i, sigma, target, ta, ga, tb, gb):
     """Illinois regula falsi on [ta, tb] with ga >= 0 > gb; returns the far-side end."""
     side = 0
@@ -85,7 +117,7 @@ def _root(y0, Q, h, C, i, sigma, target, ta, ga, tb, gb):
     return tb
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**JIT)
 def mesh_event(y0, Q, h, C, i, s_i):
     """(theta, new contact state) of mesh i's first event in the step, theta = NO_EVENT if none."""
     b = C[C_B + i]

@@ -11,14 +11,17 @@ Result codes (one enumeration, turned into messages at the Python boundary).
 import numpy as np
 from numba import njit
 
-from ._jit import CACHE
+from ._jit import JIT
 
-from .events import NO_EVENT, ROOT_TIME_TOL, mesh_event
-from .layout import (C_PITCH, C_W_N, N_Y, S_H, S_MODE, S_N_EVENTS, S_N_REJECT, S_N_RHS,
-                     S_N_STEPS, S_PHASE, S_PITCHES, S_ST_IMP, S_T, S_Y)
-from .physics import TWO_PI, rhs, scratch
+from .events import (NO_EVENT, ROOT_TIME_TOL, hysteresis, may_leave, mesh_event,
+                     sample_deltas)
+from .layout import (C_B, C_ENERGY_BOOKKEEPING, C_PITCH, C_W_N, N_Y, S_H, S_MODE, S_N_EVENTS,
+                     S_N_REJECT, S_N_RHS, S_N_STEPS, S_PHASE, S_PITCHES, S_ST_FMAX, S_ST_IMP,
+                     S_T, S_Y)
+from .physics import TWO_PI, power_flow_mode, rhs, scratch
 from .rk import ERROR_EXPONENT, dense_coefficients, error_norm, prescribed_rate, rk_step
-from .statistics import accumulate, force_rates
+from .statistics import accumulate, energy_bookkeeping as statistics_energy, force_rates, \
+    refined_peak
 
 OK = 0
 STEP_TOO_SMALL = 1
@@ -46,7 +49,7 @@ def status_message(status: int, S) -> str:
     return _MESSAGES.get(status, "integrator status {status}").format(t=S[S_T], status=status)
 
 
-@njit(cache=CACHE)
+@njit(**JIT)
 def _rebase(y, S, pitch):
     """Keep u bounded: shift the rigid-body mode by whole pinion pitches.
 
@@ -61,7 +64,7 @@ def _rebase(y, S, pitch):
         S[S_PITCHES] += sign
 
 
-@njit(cache=CACHE)
+@njit(**JIT)
 def advance(S, C, U, t_end):
     """Integrate the state S from S[S_T] to t_end under inputs U. Returns a result code."""
     for n in range(4):
@@ -72,94 +75,127 @@ def advance(S, C, U, t_end):
     s = np.empty(4, dtype=np.int64)
     for i in range(4):
         s[i] = int(S[S_MODE + i])
+    mode = power_flow_mode(s[0], s[1], s[2], s[3])
     phase = S[S_PHASE]
     w_phase = prescribed_rate(C, U)
     pitch = C[C_PITCH]
 
     K = np.empty((7, N_Y))
-    Q = np.empty((N_Y, 4))
+    Q = np.empty((4, N_Y))
     y_new = np.empty(N_Y)
     y_stage = np.empty(N_Y)
     e = np.empty(N_Y)
     buf = np.empty(N_Y)
     w = scratch()
     R0, R1, RE = np.empty((2, 7)), np.empty((2, 7)), np.empty((2, 7))
+    G = np.empty((3, 4))
     theta_mesh = np.empty(4)
+    peak_theta = np.empty(4)
     F0, dF0, F1, dF1 = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
     coef, vcoef = np.empty((5, 7)), np.empty((5, 7))
     next_state = np.empty(4, dtype=np.int64)
+    eps = np.empty(4)
+    for i in range(4):
+        eps[i] = hysteresis(C, i)
+    energy_bookkeeping = C[C_ENERGY_BOOKKEEPING] != 0.0
 
     h = S[S_H]
     if h <= 0.0:
         h = FIRST_STEP_PERIODS * TWO_PI / C[C_W_N]
-    rhs(y, s, C, U, phase, K[0], w)
-    force_rates(y, K[0], s, C, U, w, F0, dF0, R0)
+    rhs(y, s, C, U, phase, K, 0, w)
+    force_rates(y, K, 0, s, C, U, w, F0, dF0, R0, buf)
     n_rhs = 1
     status = OK
     steps = 0
+    # A step that finds an event is followed by a landing step of theta*h onto the boundary.
+    # The landing step runs through the same code as a trial step (landing = True skips the
+    # error test and the event search): one inlined copy of the step, not two.
+    landing = False
+    truncated = False
+    h_try = h
+    h_next = h
+    theta_event = NO_EVENT
+    theta_limit = 0.0
     while t < t_end:
-        remaining = t_end - t
-        if remaining <= 4e-16 * max(abs(t_end), 1.0):
-            break                                   # t_end reached up to round-off
-        steps += 1
-        if steps > MAX_STEPS_PER_CALL:
-            status = TOO_MANY_STEPS
-            break
-        truncated = h >= remaining
-        h_try = remaining if truncated else h
-        if h_try <= 1e-15 * max(abs(t), 1.0):
-            status = STEP_TOO_SMALL
-            break
+        if landing:
+            h_try = theta_event * h_try
+        else:
+            remaining = t_end - t
+            if remaining <= 4e-16 * max(abs(t_end), 1.0):
+                break                               # t_end reached up to round-off
+            steps += 1
+            if steps > MAX_STEPS_PER_CALL:
+                status = TOO_MANY_STEPS
+                break
+            truncated = h >= remaining
+            h_try = remaining if truncated else h
+            if h_try <= 1e-15 * max(abs(t), 1.0):
+                status = STEP_TOO_SMALL
+                break
         rk_step(y, s, C, U, phase, w_phase, h_try, K, y_new, y_stage, w)
-        force_rates(y_new, K[6], s, C, U, w, F1, dF1, R0)
+        force_rates(y_new, K, 6, s, C, U, w, F1, dF1, R0, buf)
         n_rhs += 6
-        err = error_norm(y, y_new, K, h_try, C, e, R0, R1, RE)
-        if not np.isfinite(err):
-            status = NOT_FINITE
-            break
-        if err > 1.0:
-            h = h_try * max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
-            S[S_N_REJECT] += 1.0
-            continue
-        factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR, SAFETY * err ** ERROR_EXPONENT)
-        h_next = h_try * factor
-        if truncated:
-            h_next = max(h_next, h)                 # a step cut short by t_end is no verdict
+        if not landing:
+            err = error_norm(y, y_new, K, h_try, C, e, R0, R1, RE)
+            if not np.isfinite(err):
+                status = NOT_FINITE
+                break
+            if err > 1.0:
+                h = h_try * max(MIN_FACTOR, SAFETY * err ** ERROR_EXPONENT)
+                S[S_N_REJECT] += 1.0
+                continue
+            factor = MAX_FACTOR if err == 0.0 else min(MAX_FACTOR,
+                                                       SAFETY * err ** ERROR_EXPONENT)
+            h_next = h_try * factor
+            if truncated:
+                h_next = max(h_next, h)             # a step cut short by t_end is no verdict
 
         dense_coefficients(K, Q)
-        theta_event = NO_EVENT
-        for i in range(4):
-            theta_mesh[i], next_state[i] = mesh_event(y, Q, h_try, C, i, s[i])
-            theta_event = min(theta_event, theta_mesh[i])
-        if theta_event == NO_EVENT:
-            accumulate(S, C, U, y, Q, h_try, s, phase, w_phase, F0, dF0, F1, dF1, coef, vcoef,
-                       buf, R0, w)
-            h_taken = h_try
-            y[:] = y_new
-            K[0, :] = K[6, :]                       # first same as last
-            F0[:] = F1
-            dF0[:] = dF1
-        else:
-            h_taken = theta_event * h_try
-            if h_taken > 0.0:                       # land on the boundary with a fresh step
-                rk_step(y, s, C, U, phase, w_phase, h_taken, K, y_new, y_stage, w)
-                force_rates(y_new, K[6], s, C, U, w, F1, dF1, R0)
-                n_rhs += 6
-                dense_coefficients(K, Q)
-                accumulate(S, C, U, y, Q, h_taken, s, phase, w_phase, F0, dF0, F1, dF1,
-                           coef, vcoef, buf, R0, w)
-                y[:] = y_new
-            _switch_contacts(S, C, y, s, theta_mesh, next_state,
-                             theta_event + ROOT_TIME_TOL / h_try)
+        if not landing:
+            # screen all four meshes on three samples; locate only where one has crossed
+            sample_deltas(y, Q, h_try, C, G)
+            theta_event = NO_EVENT
+            for i in range(4):
+                theta_mesh[i] = NO_EVENT
+                next_state[i] = 1 if s[i] == 0 else 0      # what mesh_event gives with none
+                if may_leave(s[i], C[C_B + i], eps[i], G[0, i], G[1, i], G[2, i]):
+                    theta_mesh[i], next_state[i] = mesh_event(y, Q, h_try, C, i, s[i])
+                theta_event = min(theta_event, theta_mesh[i])
+            if theta_event != NO_EVENT:
+                theta_limit = theta_event + ROOT_TIME_TOL / h_try
+                if theta_event > 0.0:               # land on the boundary with a fresh step
+                    landing = True
+                    continue
+        h_taken = h_try if theta_event == NO_EVENT or landing else 0.0
+        if h_taken > 0.0:
+            accumulate(S, C, U, y, Q, h_taken, s, mode, F0, dF0, F1, dF1, coef, vcoef, buf,
+                       R0, peak_theta)
+            for i in range(4):                      # before y moves on: measured from y, Q
+                if peak_theta[i] > 0.0:
+                    S[S_ST_FMAX + i] = max(S[S_ST_FMAX + i], refined_peak(
+                        C, y, Q, h_taken, s, phase, w_phase, i, peak_theta[i], buf, w))
+            if energy_bookkeeping:
+                statistics_energy(S, C, U, y, Q, h_taken, s, phase, w_phase, vcoef, buf, w)
+            for n in range(N_Y):
+                y[n] = y_new[n]
+                K[0, n] = K[6, n]                   # first same as last
+            for i in range(4):
+                F0[i] = F1[i]
+                dF0[i] = dF1[i]
+        landing = False
+        if theta_event != NO_EVENT:
+            _switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit)
+            mode = power_flow_mode(s[0], s[1], s[2], s[3])
             S[S_N_EVENTS] += 1.0
         t = t_end if (truncated and theta_event == NO_EVENT) else t + h_taken
         phase += w_phase * h_taken
         while phase >= TWO_PI:                      # less than a turn per step: no fmod
             phase -= TWO_PI
-        _rebase(y, S, pitch)
+        if y[3] > pitch or y[3] < -pitch:
+            _rebase(y, S, pitch)
         if theta_event != NO_EVENT:
-            rhs(y, s, C, U, phase, K[0], w)   # the force law changed: no FSAL
-            force_rates(y, K[0], s, C, U, w, F0, dF0, R0)
+            rhs(y, s, C, U, phase, K, 0, w)         # the force law changed: no FSAL
+            force_rates(y, K, 0, s, C, U, w, F0, dF0, R0, buf)
             n_rhs += 1
         h = h_next
         S[S_N_STEPS] += 1.0
@@ -174,12 +210,12 @@ def advance(S, C, U, t_end):
     return status
 
 
-@njit(cache=CACHE)
+@njit(**JIT)
 def _switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit):
     """Switch the meshes whose boundary lies at the event, and any other mesh that the
     landing step shows on the far side of its boundary (two boundaries met at one instant).
     """
-    no_step = np.zeros((N_Y, 4))
+    no_step = np.zeros((4, N_Y))
     for i in range(4):
         new_state = next_state[i]
         if theta_mesh[i] > theta_limit:

@@ -8,7 +8,7 @@ import math
 
 from numba import njit
 
-from ._jit import CACHE
+from ._jit import JIT
 
 from .layout import (C_COSB, C_PITCH, C_RA, C_RB, C_RC, O_BACK, O_CONTACT, O_F_MAX, O_F_MESH,
                      O_IMPACTS, O_K_MESH, O_KD, O_MEAN_U, O_MODE, O_MODE_FRAC, O_P_IN,
@@ -21,7 +21,7 @@ from .layout import (C_COSB, C_PITCH, C_RA, C_RB, C_RC, O_BACK, O_CONTACT, O_F_M
 from .physics import PINION_HALF, W_D, W_DD, W_F, W_K, forces_at_state, power_flow_mode
 
 
-@njit(cache=CACHE)
+@njit(**JIT)
 def fill_outputs(S, C, U, O):
     y = S[S_Y:S_Y + 12]
     s, W = forces_at_state(S, C)
@@ -42,14 +42,14 @@ def fill_outputs(S, C, U, O):
     for i in range(7):
         O[O_U + i] = W[W_D, i]
         O[O_V + i] = W[W_DD, i]
-    O[O_MODE] = power_flow_mode(s)
+    O[O_MODE] = power_flow_mode(s[0], s[1], s[2], s[3])
     O[O_P_IN] = U[U_TAU_IN] * O[O_W_IN]
     O[O_P_OUT1] = U[U_TAU_L1] * O[O_W_OUT1]
     O[O_P_OUT2] = U[U_TAU_L2] * O[O_W_OUT2]
     _fill_statistics(S, C, U, O, s, W)
 
 
-@njit(cache=CACHE)
+@njit(**JIT)
 def _fill_statistics(S, C, U, O, s, W):
     """Window statistics; an empty window reports the present instant."""
     T = S[S_ST_TIME]

@@ -12,7 +12,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._jit import CACHE
+from ._jit import JIT
 
 from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COS_PHI0, C_COS_PSI, C_COSB, C_CM, C_CU,
                      C_INV_MASS, C_INV_RA, C_INV_RB, C_INV_RC, C_K, C_KAPPA, C_KU, C_N_HARM,
@@ -29,7 +29,7 @@ W_D, W_DD, W_F, W_K, W_KS = 0, 1, 2, 3, 4
 PINION_HALF = (B1, B2, B1, B2)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def relative(y, C, R):
     """delta_1..7 into R[0] and their rates into R[1] (SPEC §2).
 
@@ -53,29 +53,46 @@ def relative(y, C, R):
     R[1, 6] = y[6 + C1] - y[6 + C2]
 
 
-@njit(cache=CACHE, inline="always")
-def pinion_phases(y, C, base_phase):
-    """Mesh phase of the pinion halves b1, b2 before each mesh's own phi0_i.
+# The helpers that branch take scalars, not arrays (see _jit: an array passed into
+# branching inlined code costs a reference-count pair that numba cannot prune).
 
-    Prescribed: the base phase integrated from f_mesh. Rotation: z_b * theta_b. In rotation
-    mode u is rebased by whole pinion pitches (integrator), which moves z_b*theta_b by whole
-    turns of 2*pi and so leaves every harmonic unchanged.
+@njit(inline="always", **JIT)
+def pinion_trig(source, teeth_per_radius, base_phase, u_b1, u_b2):
+    """cos and sin of the mesh phase of the pinion halves b1, b2 (before each mesh's phi0_i).
+
+    Prescribed (source 0): the base phase integrated from f_mesh, one sine and cosine for
+    both halves. Rotation: z_b * theta_b = (z_b / r_b) * u_b. In rotation mode u is rebased
+    by whole pinion pitches (integrator), which moves z_b*theta_b by whole turns of 2*pi and
+    so leaves every harmonic unchanged.
     """
-    if C[C_SOURCE] == 0.0:
-        return base_phase, base_phase
-    return C[C_ZB] * C[C_INV_RB] * y[B1], C[C_ZB] * C[C_INV_RB] * y[B2]
+    if source == 0.0:
+        c1, s1 = math.cos(base_phase), math.sin(base_phase)
+        c2, s2 = c1, s1
+    else:
+        c1, s1 = math.cos(teeth_per_radius * u_b1), math.sin(teeth_per_radius * u_b1)
+        c2, s2 = math.cos(teeth_per_radius * u_b2), math.sin(teeth_per_radius * u_b2)
+    return c1, s1, c2, s2
 
 
-@njit(cache=CACHE, inline="always")
-def mesh_phase_rate(y, C, U):
+@njit(inline="always", **JIT)
+def mesh_phase_rate(source, teeth_per_radius, f_mesh, v_b1, v_b2):
     """d(phi)/dt of the pinion halves (b1, b2): prescribed 2*pi*f_mesh or z_b*omega_b."""
-    if C[C_SOURCE] == 0.0:
-        w = TWO_PI * U[U_F_MESH]
-        return w, w
-    return C[C_ZB] * C[C_INV_RB] * y[6 + B1], C[C_ZB] * C[C_INV_RB] * y[6 + B2]
+    if source == 0.0:
+        w1 = TWO_PI * f_mesh
+        w2 = w1
+    else:
+        w1, w2 = teeth_per_radius * v_b1, teeth_per_radius * v_b2
+    return w1, w2
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
+def phase_rates(y, C, U):
+    """mesh_phase_rate() at the state y (straight-line: see the note above)."""
+    return mesh_phase_rate(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], U[U_F_MESH], y[6 + B1],
+                           y[6 + B2])
+
+
+@njit(inline="always", **JIT)
 def mesh_stiffness(C, i, cos_phi, sin_phi):
     """k_i = k_mean_i*(1 + sum_j kappa_j cos(j*phi + psi_j)) and dk_i/dphi, from cos/sin of
     phi; the harmonics j*phi come from the recurrence, not from more sines."""
@@ -91,7 +108,7 @@ def mesh_stiffness(C, i, cos_phi, sin_phi):
     return C[C_K + i] * total, C[C_K + i] * slope
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def backlash(delta, s, b):
     """Dead-zone deflection on the held contact state s."""
     if s == 0:
@@ -99,7 +116,7 @@ def backlash(delta, s, b):
     return delta - s * b
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def mesh_forces(y, s, C, base_phase, W):
     """Normal mesh forces F_i = k_i f(delta_i) + c_i d(delta_i)/dt.
 
@@ -107,12 +124,7 @@ def mesh_forces(y, s, C, base_phase, W):
     W_F mesh forces, W_K stiffnesses, W_KS dk/dphi.
     """
     relative(y, C, W)
-    phase_b1, phase_b2 = pinion_phases(y, C, base_phase)
-    c1, s1 = math.cos(phase_b1), math.sin(phase_b1)
-    if phase_b2 == phase_b1:
-        c2, s2 = c1, s1
-    else:
-        c2, s2 = math.cos(phase_b2), math.sin(phase_b2)
+    c1, s1, c2, s2 = pinion_trig(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], base_phase, y[B1], y[B2])
     for i in range(4):
         cb, sb = (c1, s1) if i == 0 or i == 2 else (c2, s2)
         c0, s0 = C[C_COS_PHI0 + i], C[C_SIN_PHI0 + i]
@@ -122,9 +134,13 @@ def mesh_forces(y, s, C, base_phase, W):
         W[W_F, i] = k * backlash(W[W_D, i], s[i], C[C_B + i]) + C[C_CM + i] * W[W_DD, i]
 
 
-@njit(cache=CACHE, inline="always")
-def rhs(y, s, C, U, base_phase, dy, W):
-    """dy/dt of SPEC §2 into dy; the scratch array W is filled as a by-product."""
+@njit(inline="always", **JIT)
+def rhs(y, s, C, U, base_phase, K, row, W):
+    """dy/dt of SPEC §2 into row `row` of the stage array K; the scratch array W is filled
+    as a by-product.
+
+    A row index, not the view K[row], which would cost a reference-count pair (see _jit).
+    """
     mesh_forces(y, s, C, base_phase, W)
     cb = C[C_COSB]
     g1 = C[C_KU] * W[W_D, 4] + C[C_CU] * W[W_DD, 4]
@@ -135,20 +151,20 @@ def rhs(y, s, C, U, base_phase, dy, W):
     q_b2 = U[U_TAU_IN] * C[C_INV_RB]
     q_c1 = U[U_TAU_L2] * C[C_INV_RC]
     for x in range(6):
-        dy[x] = y[6 + x]
-    dy[6 + A1] = (q_a1 - F0 * cb - g1) * C[C_INV_MASS + A1]
-    dy[6 + A2] = (g1 - F1 * cb) * C[C_INV_MASS + A2]
-    dy[6 + B1] = (-(F0 + F2) * cb - g2) * C[C_INV_MASS + B1]
-    dy[6 + B2] = (q_b2 - (F1 + F3) * cb + g2) * C[C_INV_MASS + B2]
-    dy[6 + C1] = (q_c1 - F2 * cb - g3) * C[C_INV_MASS + C1]
-    dy[6 + C2] = (g3 - F3 * cb) * C[C_INV_MASS + C2]
+        K[row, x] = y[6 + x]
+    K[row, 6 + A1] = (q_a1 - F0 * cb - g1) * C[C_INV_MASS + A1]
+    K[row, 6 + A2] = (g1 - F1 * cb) * C[C_INV_MASS + A2]
+    K[row, 6 + B1] = (-(F0 + F2) * cb - g2) * C[C_INV_MASS + B1]
+    K[row, 6 + B2] = (q_b2 - (F1 + F3) * cb + g2) * C[C_INV_MASS + B2]
+    K[row, 6 + C1] = (q_c1 - F2 * cb - g3) * C[C_INV_MASS + C1]
+    K[row, 6 + C2] = (g3 - F3 * cb) * C[C_INV_MASS + C2]
 
 
-@njit(cache=CACHE, inline="always")
-def power_flow_mode(s):
-    """SPEC §7 mode from the contact states (a mesh is in contact on either flank)."""
-    side_a = (s[0] != 0) + (s[1] != 0)
-    side_c = (s[2] != 0) + (s[3] != 0)
+@njit(inline="always", **JIT)
+def power_flow_mode(s1, s2, s3, s4):
+    """SPEC §7 mode from the contact states of meshes 1..4 (in contact on either flank)."""
+    side_a = (s1 != 0) + (s2 != 0)
+    side_c = (s3 != 0) + (s4 != 0)
     n = side_a + side_c
     if n == 0:
         return 0
@@ -161,13 +177,13 @@ def power_flow_mode(s):
     return 5
 
 
-@njit(cache=CACHE)
+@njit(**JIT)
 def scratch():
     """The work array of one force evaluation, rows W_D, W_DD, W_F, W_K, W_KS."""
     return np.zeros((5, 7))
 
 
-@njit(cache=CACHE)
+@njit(**JIT)
 def forces_at_state(S, C):
     """Contact states held in S and the force evaluation at S's present point: (s, W)."""
     s = np.empty(4, dtype=np.int64)

@@ -10,7 +10,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._jit import CACHE
+from ._jit import JIT
 
 from .layout import C_ATOL, C_ATOL_V, C_PITCH, C_RTOL, C_SOURCE, N_Y, U_F_MESH
 from .physics import TWO_PI, relative, rhs
@@ -39,32 +39,33 @@ RK_P = np.array([
 ERROR_EXPONENT = -1.0 / 5.0
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def rk_step(y, s, C, U, phase0, w_phase, h, K, y_new, y_stage, W):
     """One Dormand-Prince step from y (K[0] = f(y) on entry); y_new and K[1..6] filled.
 
     phase0 and w_phase give the prescribed base phase at stage times (phase0 + w*c*h).
-    Loops run over the state components innermost: independent operations that vectorize,
-    rather than one dependent chain of multiply-adds per component.
+    Each component's sum is kept in a local and stored once: numba cannot rule out that the
+    arrays overlap, so a sum kept in the array is stored and loaded again at every term (in
+    dense_coefficients() this took 88 ns a step, 70 ns with locals). No tests for zero
+    coefficients (the one zero weight, RK_B[1], adds an exact 0.0): branches in inlined code
+    cost more than the multiply-adds they save (see _jit).
     """
     for stage in range(1, N_STAGES):
-        y_stage[:] = y
-        for j in range(stage):
-            a = h * RK_A[stage, j]
-            if a != 0.0:
-                for n in range(N_Y):
-                    y_stage[n] += a * K[j, n]
-        rhs(y_stage, s, C, U, phase0 + w_phase * RK_C[stage] * h, K[stage], W)
-    y_new[:] = y
-    for j in range(N_STAGES):
-        b = h * RK_B[j]
-        if b != 0.0:
-            for n in range(N_Y):
-                y_new[n] += b * K[j, n]
-    rhs(y_new, s, C, U, phase0 + w_phase * h, K[N_STAGES], W)
+        for n in range(N_Y):
+            total = y[n]
+            for j in range(stage):
+                total += (h * RK_A[stage, j]) * K[j, n]
+            y_stage[n] = total
+        rhs(y_stage, s, C, U, phase0 + w_phase * RK_C[stage] * h, K, stage, W)
+    for n in range(N_Y):
+        total = y[n]
+        for j in range(N_STAGES):
+            total += (h * RK_B[j]) * K[j, n]
+        y_new[n] = total
+    rhs(y_new, s, C, U, phase0 + w_phase * h, K, N_STAGES, W)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def error_norm(y, y_new, K, h, C, e, R0, R1, RE):
     """RMS norm of the embedded error estimate, scaled by atol + rtol*|.|.
 
@@ -72,12 +73,11 @@ def error_norm(y, y_new, K, h, C, e, R0, R1, RE):
     rates, and the rigid-body position and speed of b2. Absolute positions u grow with the
     rotation; scaling errors by rtol*|u| would let the deflections (1e-5 m) drown.
     """
-    e[:] = 0.0
-    for j in range(N_STAGES + 1):
-        c = h * RK_E[j]
-        if c != 0.0:
-            for n in range(N_Y):
-                e[n] += c * K[j, n]
+    for n in range(N_Y):                   # sums in locals (see rk_step)
+        total = 0.0
+        for j in range(N_STAGES + 1):
+            total += (h * RK_E[j]) * K[j, n]
+        e[n] = total
     relative(y, C, R0)
     relative(y_new, C, R1)
     relative(e, C, RE)
@@ -95,26 +95,28 @@ def error_norm(y, y_new, K, h, C, e, R0, R1, RE):
     return math.sqrt(total / 16.0)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def dense_coefficients(K, Q):
-    """Q (12 x 4) with y(t + theta*h) = y + h * sum_k Q[:, k] theta^(k+1)."""
-    Q[:, :] = 0.0
-    for j in range(N_STAGES + 1):
-        for m in range(4):
-            p = RK_P[j, m]
-            if p != 0.0:
-                for n in range(N_Y):
-                    Q[n, m] += p * K[j, n]
+    """Q (4 x 12) with y(t + theta*h) = y + h * sum_m Q[m] theta^(m+1).
+
+    Rows, like K's, so the innermost loop runs over contiguous components.
+    """
+    for m in range(4):
+        for n in range(N_Y):                   # sums in locals (see rk_step)
+            total = 0.0
+            for j in range(N_STAGES + 1):
+                total += RK_P[j, m] * K[j, n]
+            Q[m, n] = total
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def dense_eval(y, Q, h, theta, out):
     for n in range(N_Y):
-        out[n] = y[n] + h * theta * (Q[n, 0] + theta * (Q[n, 1] + theta * (
-            Q[n, 2] + theta * Q[n, 3])))
+        out[n] = y[n] + h * theta * (Q[0, n] + theta * (Q[1, n] + theta * (
+            Q[2, n] + theta * Q[3, n])))
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def prescribed_rate(C, U):
     """2*pi*f_mesh: the base phase rate in prescribed mode (0 in rotation mode)."""
     return TWO_PI * U[U_F_MESH] if C[C_SOURCE] == 0.0 else 0.0

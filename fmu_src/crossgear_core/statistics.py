@@ -19,14 +19,14 @@ import math
 import numpy as np
 from numba import njit
 
-from ._jit import CACHE
+from ._jit import JIT
 
-from .layout import (C_B, C_CM, C_CU, C_ENERGY_BOOKKEEPING, C_INV_RA, C_INV_RB, C_INV_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
+from .layout import (C_B, C_CM, C_CU, C_INV_RA, C_INV_RB, C_INV_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
                      S_ST_DAMP, S_ST_FMAX, S_ST_MODE, S_ST_PARAM, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, U_TAU_IN,
                      U_TAU_L1, U_TAU_L2)
 from .physics import (W_D, W_F, W_K, W_KS, backlash, forces_at_state, mesh_forces,
-                      mesh_phase_rate, power_flow_mode, relative)
+                      phase_rates, relative)
 from .rk import dense_eval
 
 GAUSS2_THETA = np.array([0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0)])
@@ -38,7 +38,7 @@ MEAN_OF_POWER = np.array([1.0 / (m + 1) for m in range(N_COEF)])
 MEAN_OF_PRODUCT = np.array([[1.0 / (m + n + 1) for n in range(N_COEF)] for m in range(N_COEF)])
 
 
-@njit(cache=CACHE)
+@njit(**JIT)
 def reset_statistics(S, C):
     """Open a new window at the present state."""
     for n in range(S_ST_TIME, S_ST_PARAM + 1):
@@ -50,15 +50,17 @@ def reset_statistics(S, C):
         S[S_ST_FMAX + i] = W[W_F, i]
 
 
-@njit(cache=CACHE, inline="always")
-def force_rates(y, dy, s, C, U, W, F_out, rate_out, R):
+@njit(inline="always", **JIT)
+def force_rates(y, K, row, s, C, U, W, F_out, rate_out, R, dy):
     """Mesh forces and their time derivatives at y, from an rhs evaluation there.
 
-    W holds that evaluation's by-products and dy = f(y); R is scratch (2 x 7).
-    dF/dt = dk/dt f + k df/dt + c d2(delta)/dt2.
+    W holds that evaluation's by-products and K[row] = f(y); R (2 x 7) and dy (12) are
+    scratch. dF/dt = dk/dt f + k df/dt + c d2(delta)/dt2.
     """
+    for n in range(12):                   # a copy, not the view K[row] (see _jit)
+        dy[n] = K[row, n]
     relative(dy, C, R)                    # rates and accelerations of the deflections
-    w1, w2 = mesh_phase_rate(y, C, U)
+    w1, w2 = phase_rates(y, C, U)
     for i in range(4):
         phase_rate = w1 if i == 0 or i == 2 else w2
         f = backlash(W[W_D, i], s[i], C[C_B + i])
@@ -68,33 +70,30 @@ def force_rates(y, dy, s, C, U, W, F_out, rate_out, R):
                        + C[C_CM + i] * R[1, i])
 
 
-@njit(cache=CACHE, inline="always")
-def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R):
-    """Closed-form integrals of the delta moments, shaft powers and damping over the step."""
+@njit(inline="always", **JIT)
+def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R, buf):
+    """Closed-form integrals of the delta moments and shaft powers over the step; coef and
+    vcoef are left holding the polynomials of delta and its rate (energy_bookkeeping())."""
     relative(y0, C, R)
     for i in range(7):
         coef[0, i] = R[0, i] - S[S_ST_REF + i]
         vcoef[0, i] = R[1, i]
     for m in range(4):
-        relative(Q[:, m], C, R)
+        for n in range(12):               # a copy, not the view Q[m] (see _jit)
+            buf[n] = Q[m, n]
+        relative(buf, C, R)
         for i in range(7):
             coef[m + 1, i] = h * R[0, i]
             vcoef[m + 1, i] = h * R[1, i]
     for i in range(7):
         S[S_ST_D1 + i] += h * _mean_of_polynomial(coef, i)
         S[S_ST_D2 + i] += h * _mean_of_square(coef, i)
-    if C[C_ENERGY_BOOKKEEPING] != 0.0:      # the damping loss: only an energy balance needs it
-        damp = 0.0
-        for i in range(7):
-            damping = C[C_CM + i] if i < 4 else C[C_CU + i - 4]
-            damp += damping * _mean_of_square(vcoef, i)
-        S[S_ST_DAMP] += h * damp
     S[S_ST_W_IN] += h * U[U_TAU_IN] * C[C_INV_RB] * _mean_of(y0, Q, h, 9)
     S[S_ST_W_OUT1] -= h * U[U_TAU_L1] * C[C_INV_RA] * _mean_of(y0, Q, h, 6)
     S[S_ST_W_OUT2] -= h * U[U_TAU_L2] * C[C_INV_RC] * _mean_of(y0, Q, h, 10)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def _mean_of_polynomial(coef, i):
     """Mean over theta in [0, 1] of sum_m coef[m, i] theta^m."""
     total = 0.0
@@ -103,7 +102,7 @@ def _mean_of_polynomial(coef, i):
     return total
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def _mean_of_square(coef, i):
     """Mean over theta in [0, 1] of (sum_m coef[m, i] theta^m)^2."""
     total = 0.0
@@ -114,14 +113,27 @@ def _mean_of_square(coef, i):
     return total
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def _mean_of(y0, Q, h, n):
     """Mean over the step of component n of the dense output."""
-    return y0[n] + h * (Q[n, 0] * MEAN_OF_POWER[1] + Q[n, 1] * MEAN_OF_POWER[2]
-                        + Q[n, 2] * MEAN_OF_POWER[3] + Q[n, 3] * MEAN_OF_POWER[4])
+    return y0[n] + h * (Q[0, n] * MEAN_OF_POWER[1] + Q[1, n] * MEAN_OF_POWER[2]
+                        + Q[2, n] * MEAN_OF_POWER[3] + Q[3, n] * MEAN_OF_POWER[4])
 
 
-@njit(cache=CACHE, inline="always")
+@njit(**JIT)
+def energy_bookkeeping(S, C, U, y0, Q, h, s, phase0, w_phase, vcoef, buf, W):
+    """The damping loss and the work of the varying stiffness over the step, which only an
+    energy balance needs (C_ENERGY_BOOKKEEPING, off in the FMU). After accumulate(), whose
+    vcoef it reads. W is overwritten."""
+    damp = 0.0
+    for i in range(7):
+        damping = C[C_CM + i] if i < 4 else C[C_CU + i - 4]
+        damp += damping * _mean_of_square(vcoef, i)
+    S[S_ST_DAMP] += h * damp
+    _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, W)
+
+
+@njit(inline="always", **JIT)
 def _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, W):
     """Integral of 1/2 sum_i dk_i/dt f_i^2 over the step (2-point Gauss-Legendre)."""
     total = 0.0
@@ -129,43 +141,48 @@ def _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, W):
         theta = GAUSS2_THETA[g]
         dense_eval(y0, Q, h, theta, buf)
         mesh_forces(buf, s, C, phase0 + w_phase * theta * h, W)
-        w1, w2 = mesh_phase_rate(buf, C, U)
+        w1, w2 = phase_rates(buf, C, U)
         for i in range(4):
             f = backlash(W[W_D, i], s[i], C[C_B + i])
             total += 0.25 * W[W_KS, i] * (w1 if i == 0 or i == 2 else w2) * f * f
     S[S_ST_PARAM] += h * total
 
 
-@njit(cache=CACHE, inline="always")
-def accumulate(S, C, U, y0, Q, h, s, phase0, w_phase, F0, dF0, F1, dF1, coef, vcoef, buf,
-               R, W):
-    """Add the step [t, t+h] (state y0, dense Q, contact state s) to the window.
+@njit(inline="always", **JIT)
+def accumulate(S, C, U, y0, Q, h, s, mode, F0, dF0, F1, dF1, coef, vcoef, buf, R,
+               peak_theta):
+    """Add the step [t, t+h] (state y0, dense Q, contact state s, power-flow mode) to the
+    window.
 
     F0, dF0 and F1, dF1: mesh forces and their rates at the two ends of the step.
+    Straight-line code (see _jit): a mesh whose force may peak inside the step above the
+    running maximum gets the peak's theta in peak_theta (else -1), and the caller measures
+    it with refined_peak() before the step's start state is overwritten.
     """
-    _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R)
-    if C[C_ENERGY_BOOKKEEPING] != 0.0:      # a diagnostic no FMU output needs: off by default
-        _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, W)
+    _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R, buf)
     for i in range(4):
         theta = _hermite_peak(F0[i], h * dF0[i], F1[i], h * dF1[i])
-        if theta > 0.0:
-            peak = _hermite_value(F0[i], h * dF0[i], F1[i], h * dF1[i], theta)
-            if peak > S[S_ST_FMAX + i] - 1e-6 * abs(peak):
-                S[S_ST_FMAX + i] = max(S[S_ST_FMAX + i], _refined_peak(
-                    C, y0, Q, h, s, phase0, w_phase, i, theta, buf, W))
-        if F1[i] > S[S_ST_FMAX + i]:
-            S[S_ST_FMAX + i] = F1[i]
+        peak = _hermite_value(F0[i], h * dF0[i], F1[i], h * dF1[i], theta)
+        peak_theta[i] = _peak_to_refine(theta, peak, S[S_ST_FMAX + i])
+        S[S_ST_FMAX + i] = max(S[S_ST_FMAX + i], F1[i])
     S[S_ST_TIME] += h
     S[S_ST_TAU] += h * U[U_TAU_IN]
-    for i in range(4):
-        if s[i] == 0:
-            S[S_ST_SEP + i] += h
-        elif s[i] == -1:
-            S[S_ST_BACK + i] += h
-    S[S_ST_MODE + power_flow_mode(s)] += h
+    for i in range(4):                      # products, not branches: s is -1, 0 or 1
+        S[S_ST_SEP + i] += h * (s[i] == 0)
+        S[S_ST_BACK + i] += h * (s[i] == -1)
+    S[S_ST_MODE + mode] += h
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
+def _peak_to_refine(theta, peak, running_max):
+    """theta if the Hermite estimate of an interior peak could beat the running maximum
+    (with a margin: the estimate is only a cubic fit), else -1."""
+    if theta > 0.0 and peak > running_max - 1e-6 * abs(peak):
+        return theta
+    return -1.0
+
+
+@njit(inline="always", **JIT)
 def _hermite_value(f0, g0, f1, g1, t):
     """Cubic Hermite interpolant on [0, 1] (g = h * df/dt)."""
     t2 = t * t
@@ -174,7 +191,7 @@ def _hermite_value(f0, g0, f1, g1, t):
             + (t3 - t2) * g1)
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def _hermite_peak(f0, g0, f1, g1):
     """theta of an interior maximum of the Hermite cubic, or -1 if it rises or falls
     throughout (then the maximum is at an end, which the caller checks)."""
@@ -194,15 +211,15 @@ def _hermite_peak(f0, g0, f1, g1):
     return 0.5
 
 
-@njit(cache=CACHE, inline="always")
+@njit(inline="always", **JIT)
 def _force_at(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, W):
     dense_eval(y0, Q, h, theta, buf)
     mesh_forces(buf, s, C, phase0 + w_phase * theta * h, W)
     return W[W_F, i]
 
 
-@njit(cache=CACHE)
-def _refined_peak(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, W):
+@njit(**JIT)
+def refined_peak(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, W):
     """Peak of F_i on the dense output near theta: a parabola through three probes, then
     its vertex measured too."""
     lo = max(theta - PEAK_PROBE, 0.0)
