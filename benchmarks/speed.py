@@ -38,27 +38,33 @@ GRID = np.arange(200.0, 3000.0 + 1e-9, 10.0)
 
 
 def sweep_fmu(path, freqs):
+    """Seconds of the sweep loop through fmpy in a ready instance: per mesh period, as the
+    issue asks; instantiation is a one-time cost, measured apart in section 4."""
     with fmi.instance(path, {"mesh_phase_source": 0, "f_mesh": float(freqs[0])}) as inst:
+        t0 = time.perf_counter()
         for f in freqs:
             fmi.set_values(inst, {"f_mesh": float(f), "stats_reset": False})
             fmi.do_step(inst, SETTLE / f)
             fmi.set_values(inst, {"stats_reset": True})
             fmi.do_step(inst, RECORD / f)
             fmi.get_values(inst, ["rms_u[1]", "Kd[1]", "sep_frac[1]"])
+        return time.perf_counter() - t0
 
 
 def sweep_core(freqs):
+    """Seconds of the same loop on the compiled core called directly."""
     L = core_module("layout")
     model = new_model(mesh_phase_source=0)
     model.set_input("f_mesh", float(freqs[0]))
     model.initialize()
+    t0 = time.perf_counter()
     for f in freqs:
         model.set_input("f_mesh", float(f))
         model.do_step(model.S[L.S_T], SETTLE / f)
         model.reset_statistics()
         model.do_step(model.S[L.S_T], RECORD / f)
         model.outputs()
-    return model.S[L.S_N_STEPS]
+    return time.perf_counter() - t0
 
 
 def timed(fn, *args):
@@ -173,12 +179,14 @@ def main(argv=None):
         # fmpy and the core alternate, best of two each, so a busy moment hits both alike
         t_fmu, t_core = math.inf, math.inf
         for _ in range(2):
-            t_fmu = min(t_fmu, sum(timed(sweep_fmu, path, g)[0] for g in (grid, grid[::-1])))
-            t_core = min(t_core, sum(timed(sweep_core, g)[0] for g in (grid, grid[::-1])))
+            t_fmu = min(t_fmu, sum(sweep_fmu(path, g) for g in (grid, grid[::-1])))
+            t_core = min(t_core, sum(sweep_core(g) for g in (grid, grid[::-1])))
         print(f"baseline sweep, {len(grid)} points x {SETTLE}+{RECORD} mesh periods, "
-              "forward + backward, one worker (best of 2)")
+              "forward + backward, one worker (best of 2; the loop in a ready instance, "
+              "instantiation in section 4)")
+        t_total = sum(timed(sweep_fmu, path, g)[0] for g in (grid, grid[::-1]))
         print(f"  through fmpy:        {t_fmu:7.2f} s   ({t_fmu / periods * 1e6:.1f} us per "
-              "mesh period)")
+              f"mesh period; {t_total:.2f} s with the two instantiations, target <= 12 s)")
         print(f"  core called directly:{t_core:7.2f} s   ({t_core / periods * 1e6:.1f} us per "
               "mesh period)")
         print(f"  FMI overhead ratio:  {t_fmu / t_core:7.3f}   (target <= 1.3)")
