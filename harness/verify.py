@@ -104,10 +104,11 @@ TOLERANCES: dict[str, Tolerance] = {
         "from point to point in the periodic region"),
     "classification": Tolerance(
         2.0, "abs",
-        "points per change of the FMU's sweep between periodic and not periodic (at least one "
-        "change counted): next to a loss of stability a transient decays arbitrarily slowly, so "
-        "the point on either side of it may be settled in one solver and not yet in the other "
-        "after the same 200 + 100 periods; everywhere else both must find the same period"),
+        "points, counted while both sweeps share their history (up to the first point without "
+        "a period): next to the loss of stability a transient decays arbitrarily slowly, so the "
+        "point on either side of it may be settled in one solver and not yet in the other after "
+        "the same 200 + 100 periods; everywhere else both must find the same period. After it "
+        "the solvers may sit on different coexisting attractors: counted, not checked"),
     "jump": Tolerance(
         1.0, "abs",
         "issue 4: the jump-up frequency within one grid step (the unit is the grid step)"),
@@ -409,7 +410,15 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
     wants = [_ref_stats(p.stats) for p in pts]
     ref_periods = [_period(p.poincare) for p in pts]
     compared, worst = 0, {q: (0.0, None, tol) for q in quantities}
-    disagree = [f for f, got, p in zip(fs, rows, ref_periods) if got["period"] != p]
+    # classification: strict while the sweeps share their history (up to the first point
+    # where either has no period); after it they may sit on different coexisting attractors
+    # (branch choice by a chaotic transient), so disagreements there are only counted
+    disagree, later, shared = [], [], True
+    for f, got, p in zip(fs, rows, ref_periods):
+        if got["period"] != p:
+            (disagree if shared else later).append(f)
+        if got["period"] == 0 or p == 0:
+            shared = False
     # Until the first point without a period the two sweeps share their history and must
     # follow the same branch. After a chaotic stretch each lands on an attractor its own
     # trajectory picks; where several periodic motions coexist they may pick different ones:
@@ -437,10 +446,13 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
                                 if other_orbit else "")))
     checks.append(_check(f"sweep {direction}", "points classified differently",
                          len(disagree),
-                         pb.tol["classification"].value * max(1, _n_jumps(rows)), "points",
-                         "period 1..8 or none on the Poincaré section; at "
+                         pb.tol["classification"].value, "points",
+                         "period 1..8 or none on the Poincaré section, before the first "
+                         "point without a period; at "
                          + (", ".join(f"{f:g}" for f in disagree[:8]) or "none")
-                         + (" ..." if len(disagree) > 8 else "") + " Hz"))
+                         + (" ..." if len(disagree) > 8 else "") + " Hz"
+                         + (f"; after it {len(later)} points differ ({_span(later)}): "
+                            "different coexisting attractors" if later else "")))
     jf, jr = loss_of_periodicity(fs, [r["period"] for r in rows]), \
         loss_of_periodicity(fs, ref_periods)
     if jf is None and jr is None:
@@ -463,12 +475,6 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
 
 def _span(freqs) -> str:
     return f"{min(freqs):g}..{max(freqs):g} Hz" if freqs else "none"
-
-
-def _n_jumps(rows) -> int:
-    """Number of changes between periodic and not periodic along a sweep (FMU rows)."""
-    flags = [r["period"] >= 1 for r in rows]
-    return sum(a != b for a, b in zip(flags, flags[1:]))
 
 
 def case_static(pb: Problem) -> list[Check]:

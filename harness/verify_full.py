@@ -225,30 +225,48 @@ def case_exit_spread(pb: v.Problem, backward: dict, settle: int, record: int,
                          pb.tol["exit"].value, "grid steps",
                          "no fall-off the separated branch in either solver" if both else
                          f"only one falls off: FMU {fmu_exit}, reference {ref_exit}")], {}
-    k_exit = _index(fs, fmu_exit)
-    k0 = k_exit - 1                       # lowest separated point of the FMU
-    while k0 > 0 and fmu_flags[k0 - 1] and k_exit - k0 < EXIT_LEAD:
-        k0 -= 1
-    rest = fs[k0 + 1:]
+    # Each solver's runs start from its own state at the last point without a period above
+    # its exit: the fall-off is decided there, where the motion is still chaotic (a start on
+    # a periodic separated branch further down would only follow that branch). Without such
+    # a point, EXIT_LEAD grid steps above the exit.
+    fmu_periods = [r["period"] for r in backward["rows"]]
+    ref_periods = [v._period(p.poincare) for p in backward["points"]]
+    k_fmu = _spread_start(fmu_periods, fmu_flags, _index(fs, fmu_exit))
+    k_ref = _spread_start(ref_periods, ref_flags, _index(fs, ref_exit))
     fmu_exits = [fmu_exit]
     for k in range(1, N_FMU_RUNS):
-        fmu_exits.append(_continue_fmu(pb, rest, backward["fmu_states"][k0], k, settle, record))
+        fmu_exits.append(_continue_fmu(pb, fs[k_fmu + 1:], backward["fmu_states"][k_fmu], k,
+                                       settle, record))
         say(f"exit spread: FMU run {k}: {fmu_exits[-1]} Hz")
     ref_exits = [ref_exit]
-    if ref_flags[k0]:
-        for k in range(1, N_REF_RUNS):
-            ref_exits.append(_continue_ref(pb, rest, backward["points"][k0].final, k, settle,
-                                           record))
-            say(f"exit spread: reference run {k}: {ref_exits[-1]} Hz")
+    for k in range(1, N_REF_RUNS):
+        ref_exits.append(_continue_ref(pb, fs[k_ref + 1:], backward["points"][k_ref].final, k,
+                                       settle, record))
+        say(f"exit spread: reference run {k}: {ref_exits[-1]} Hz")
     known = [f for f in fmu_exits if f is not None]
     lo, hi = min(known), max(known)
     outside = max((max(lo - f, f - hi, 0.0) / df if f is not None else math.inf)
                   for f in ref_exits)
-    note = (f"from {fs[k0]:g} Hz down; FMU exits {_hz(fmu_exits)}; reference exits "
-            f"{_hz(ref_exits)}")
+    note = (f"FMU from {fs[k_fmu]:g} Hz down: exits {_hz(fmu_exits)}; reference from "
+            f"{fs[k_ref]:g} Hz down: exits {_hz(ref_exits)}")
     return ([v._check(case, "reference exit outside the FMU's spread", outside,
                       pb.tol["exit"].value, f"grid steps ({df:g} Hz)", note)],
-            {"start": fs[k0], "fmu_exits": fmu_exits, "ref_exits": ref_exits})
+            {"fmu_start": fs[k_fmu], "ref_start": fs[k_ref], "fmu_exits": fmu_exits,
+             "ref_exits": ref_exits})
+
+
+def _spread_start(periods, flags, k_exit: int) -> int:
+    """Index where a solver's exit runs start: its last separated point without a period
+    above the exit (in the contiguous separated stretch that ends at the exit), else
+    EXIT_LEAD steps above the exit within that stretch."""
+    k = k_exit - 1                       # lowest separated point
+    top = k
+    while top > 0 and flags[top - 1]:
+        top -= 1
+    for j in range(k, top - 1, -1):
+        if periods[j] == 0:
+            return j
+    return max(top, k - EXIT_LEAD + 1)
 
 
 def _hz(values) -> str:
