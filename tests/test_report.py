@@ -273,3 +273,24 @@ def test_report_renders_in_headless_chromium(quick_run, tmp_path):
     for css in ("d4f4d4", "f8d0d0"):
         rgb = np.array([int(css[i:i + 2], 16) for i in (0, 2, 4)]) / 255
         assert (np.abs(img - rgb).max(axis=2) < 2 / 255).sum() > 500, css
+
+
+def test_full_verification_runs_are_listed(tmp_path):
+    # `crossgear verify --full -o DIR/verify_full/<case>` reports appear in a table, a failing
+    # run as FAIL with its failing checks named, each linked to its verify.md
+    root = write_results(tmp_path / "r")
+    for name, passed in (("baseline", True), ("kappa_3", False)):
+        folder = root / report.FULL_VERIFY_DIR / name
+        folder.mkdir(parents=True)
+        checks = [{"case": "sweep forward", "quantity": "Kd[1] worst point", "measured": 1.0,
+                   "tolerance": 2.0 if passed else 0.5, "unit": "rel", "passed": passed}]
+        (folder / "verify.json").write_text(json.dumps(
+            {"level": "full", "checks": checks, "seconds": 900.0,
+             "cases": {"_model_values": {"kappa[1]": 0.3} if not passed else {}}}))
+        (folder / "verify.md").write_text("# table\n")
+    text = report.write_report(root).read_text()
+    assert "Full verification runs" in text
+    assert '<a href="verify_full/baseline/verify.md">baseline</a>' in text
+    assert "<td>kappa_3</td><td>kappa[1] = 0.3" in text.replace("0.300", "0.3")
+    assert "sweep forward: Kd[1] worst point" in text
+    assert text.count('<td class="failed">FAIL</td>') >= 1
