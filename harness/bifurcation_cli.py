@@ -28,12 +28,8 @@ def configure(p: argparse.ArgumentParser) -> None:
                         f"{bf.SAMPLES})")
     p.add_argument("--settle", metavar="N", type=int, default=bf.SETTLE,
                    help=f"mesh periods settled at each point first (default {bf.SETTLE})")
-    p.add_argument("--fmin", metavar="HZ", type=float, default=sw.F_MIN,
-                   help=f"lowest mesh frequency (default {sw.F_MIN:g})")
-    p.add_argument("--fmax", metavar="HZ", type=float, default=sw.F_MAX,
-                   help=f"highest mesh frequency (default {sw.F_MAX:g})")
-    p.add_argument("--df", metavar="HZ", type=float, default=sw.DF,
-                   help=f"frequency step (default {sw.DF:g})")
+    from harness.cli import add_frequency_grid
+    add_frequency_grid(p)
     p.add_argument("--workers", metavar="N", type=int, default=2,
                    help="processes, one direction each (default 2)")
     p.add_argument("--no-figure", action="store_true", help="write the JSON only")

@@ -186,6 +186,17 @@ register(Command("run", "simulate an FMU with fmpy and print a short summary", _
 
 # ---- sweep ------------------------------------------------------------------------------
 
+def add_frequency_grid(p: argparse.ArgumentParser) -> None:
+    """--fmin, --fmax, --df: the sweep grid of SPEC §6 (`sweep`, `bifurcation`)."""
+    from harness import sweep as sw
+    p.add_argument("--fmin", metavar="HZ", type=float, default=sw.F_MIN,
+                   help=f"lowest mesh frequency (default {sw.F_MIN:g})")
+    p.add_argument("--fmax", metavar="HZ", type=float, default=sw.F_MAX,
+                   help=f"highest mesh frequency (default {sw.F_MAX:g})")
+    p.add_argument("--df", metavar="HZ", type=float, default=sw.DF,
+                   help=f"frequency step (default {sw.DF:g})")
+
+
 def _configure_sweep(p: argparse.ArgumentParser) -> None:
     from harness import sweep as sw
     src = p.add_mutually_exclusive_group(required=True)
@@ -194,12 +205,7 @@ def _configure_sweep(p: argparse.ArgumentParser) -> None:
                      help="a model file: the FMU is built from it into a temporary folder")
     p.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
                    help="an FMU parameter or input start value in SI units (repeatable)")
-    p.add_argument("--fmin", metavar="HZ", type=float, default=sw.F_MIN,
-                   help=f"lowest mesh frequency (default {sw.F_MIN:g})")
-    p.add_argument("--fmax", metavar="HZ", type=float, default=sw.F_MAX,
-                   help=f"highest mesh frequency (default {sw.F_MAX:g})")
-    p.add_argument("--df", metavar="HZ", type=float, default=sw.DF,
-                   help=f"frequency step (default {sw.DF:g})")
+    add_frequency_grid(p)
     p.add_argument("--settle", metavar="N", type=int, default=sw.SETTLE,
                    help=f"mesh periods settled at each point (default {sw.SETTLE})")
     p.add_argument("--record", metavar="N", type=int, default=sw.RECORD,
