@@ -252,9 +252,15 @@ def _fmu_point(inst, f, settle, record) -> dict:
 
 
 # Two periodic motions are the same orbit when their Poincaré points coincide to SAME_ORBIT
-# (x = delta / b_c): 1e-4 is 1000x the solvers' measured disagreement on a shared orbit
-# (~1e-7) and far below the distance between coexisting attractors (1e-2 and more).
-SAME_ORBIT = 1e-4
+# (x = delta / b_c): 1e-6 is 10x the solvers' measured disagreement on a shared orbit
+# (~1e-7), moves a peak force by ~6e-5 of F_max (see SETTLED), and is far below the distance
+# between coexisting attractors (1e-2 and more).
+SAME_ORBIT = 1e-6
+# A periodic point is compared point by point only if both solvers' Poincaré returns repeat to
+# SETTLED (x): a motion periodic to poincare.X_TOL = 1e-5 (5e-10 m) may still carry a slow
+# transient, and k * 5e-10 m moves a peak force by ~6e-4 of F_max, more than the peak_force
+# tolerance (~2e-4). 1e-6 (5e-11 m) moves it by ~6e-5; settled orbits repeat to ~1e-8.
+SETTLED = 1e-6
 
 
 def orbit_distance(a, b, p: int) -> float:
@@ -424,9 +430,14 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
     # trajectory picks; where several periodic motions coexist they may pick different ones:
     # such points are compared only when they are the same orbit, and counted otherwise.
     shared_history, other_orbit = True, []
+    unsettled = []
     for f, got, want, p, pt in zip(fs, rows, wants, ref_periods, pts):
         if not (p >= 1 and got["period"] == p):
             shared_history = False
+            continue
+        if max(pc.return_error(got["poincare"] / sw.B_C, p),
+               pc.return_error(pt.poincare / sw.B_C, p)) > SETTLED:
+            unsettled.append(f)
             continue
         if not shared_history and orbit_distance(got["poincare"], pt.poincare, p) > SAME_ORBIT:
             other_orbit.append(f)
@@ -443,7 +454,9 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
                              + (f"; worst at {f:g} Hz" if f is not None else "")
                              + (f"; {len(other_orbit)} after a chaotic stretch on different "
                                 f"coexisting orbits ({_span(other_orbit)})"
-                                if other_orbit else "")))
+                                if other_orbit else "")
+                             + (f"; {len(unsettled)} periodic but not settled to {SETTLED:g} "
+                                f"({_span(unsettled)})" if unsettled else "")))
     checks.append(_check(f"sweep {direction}", "points classified differently",
                          len(disagree),
                          pb.tol["classification"].value, "points",
@@ -468,7 +481,7 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
             "fmu_sep1": [r["sep_frac[1]"] for r in rows],
             "ref_sep1": [w["sep_frac[1]"] for w in wants],
             "fmu_period": [r["period"] for r in rows], "ref_period": ref_periods,
-            "other_orbit": other_orbit,
+            "other_orbit": other_orbit, "unsettled": unsettled,
             "fmu_jump": jf, "ref_jump": jr}
     return checks, info
 
