@@ -489,6 +489,14 @@ def _backlash(results):
     return study, case_features(study)
 
 
+def _back_flank_in_last_case(feats):
+    """Double-sided impacts: back-flank contact (back_frac > 0) in the study's last case."""
+    if "back_frac_max" not in feats[-1]:
+        raise Missing("the back-flank share of the study sweep rows (no back_frac column)")
+    measured = {"back_frac_max": _per_case(feats, "back_frac_max")}
+    return measured, HOLDS if feats[-1]["back_frac_max"] > 0 else FAILS, ""
+
+
 # Why the backlash claims can fail in this model: on the drive flank the force law is
 # k (delta - b) and in the gap it is 0, so while no mesh reaches its back flank the equations
 # of delta_i - b_i contain no b at all: the motion relative to the drive flank, its onset,
@@ -605,10 +613,7 @@ def _t2_impacts(results):
       "back-flank contact anywhere in the b = 0.12 mm sweeps (back_frac > 0)")
 def _t2_double(results):
     study, feats = _backlash(results)
-    if "back_frac_max" not in feats[-1]:
-        raise Missing("the back-flank share of the study sweep rows (no back_frac column)")
-    measured = {"back_frac_max": _per_case(feats, "back_frac_max")}
-    return measured, HOLDS if feats[-1]["back_frac_max"] > 0 else FAILS, ""
+    return _back_flank_in_last_case(feats)
 
 
 # -- §2.2 kappa ---------------------------------------------------------------------------------
@@ -786,10 +791,7 @@ def _load_high(results):
 def _load_double(results):
     study = _study(results, "torque")
     feats = case_features(study)
-    if "back_frac_max" not in feats[-1]:
-        raise Missing("the back-flank share of the study sweep rows (no back_frac column)")
-    measured = {"back_frac_max": _per_case(feats, "back_frac_max")}
-    return measured, HOLDS if feats[-1]["back_frac_max"] > 0 else FAILS, ""
+    return _back_flank_in_last_case(feats)
 
 
 @rule("S2.5.amplitude", "§2.5",
