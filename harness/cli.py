@@ -186,6 +186,15 @@ register(Command("run", "simulate an FMU with fmpy and print a short summary", _
 
 # ---- sweep ------------------------------------------------------------------------------
 
+def add_fmu_source(p: argparse.ArgumentParser) -> None:
+    """--fmu PATH | --model TOML (default the baseline): what fmu_from_args reads."""
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--fmu", metavar="PATH", help="the CrossGearTrain.fmu to run")
+    src.add_argument("--model", metavar="TOML",
+                     help="a model file: the FMU is built from it into a temporary folder "
+                          "(default models/baseline.toml)")
+
+
 def add_frequency_grid(p: argparse.ArgumentParser) -> None:
     """--fmin, --fmax, --df: the sweep grid of SPEC §6 (`sweep`, `bifurcation`)."""
     from harness import sweep as sw

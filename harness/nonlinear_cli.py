@@ -31,11 +31,8 @@ HELP = ("nonlinear state of operating points: time history, phase portrait, Poin
 
 def add_source_options(p: argparse.ArgumentParser) -> None:
     """--fmu | --model, --studies, --set: shared with `crossgear bifurcation`."""
-    src = p.add_mutually_exclusive_group()
-    src.add_argument("--fmu", metavar="PATH", help="the CrossGearTrain.fmu to run")
-    src.add_argument("--model", metavar="TOML",
-                     help="a model file: the FMU is built from it into a temporary folder "
-                          "(default models/baseline.toml)")
+    from harness.cli import add_fmu_source
+    add_fmu_source(p)
     p.add_argument("--studies", metavar="TOML", default=str(DEFAULT_STUDIES),
                    help="the studies file whose [protocol.set] gives the sweep's FMU values "
                         "(default models/studies.toml)")

@@ -20,11 +20,8 @@ HELP = "power flow (Kd, contact modes, path powers) at operating points on both 
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    src = p.add_mutually_exclusive_group()
-    src.add_argument("--fmu", metavar="PATH", help="the CrossGearTrain.fmu to run")
-    src.add_argument("--model", metavar="TOML",
-                     help="a model file: the FMU is built from it into a temporary folder "
-                          "(default models/baseline.toml)")
+    from harness.cli import add_fmu_source
+    add_fmu_source(p)
     p.add_argument("--freq", metavar="HZ", type=float, nargs="+", action="extend",
                    default=None, help="operating points in Hz (default: "
                    + " ".join(f"{f:g}" for f in pf.FREQS) + ")")
