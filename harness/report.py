@@ -43,6 +43,7 @@ td.num { text-align: right; font-variant-numeric: tabular-nums; white-space: now
 .v-not-measured { background: #e4e4e4; }
 .ok { background: #d4f4d4; }
 .failed { background: #f8d0d0; font-weight: bold; }
+.coexist { background: #fff2c0; }
 .skipped { background: #e4e4e4; }
 figure { margin: 1em 0 1.6em 0; }
 figure img { max-width: 100%; border: 1px solid #ddd; }
@@ -408,11 +409,17 @@ def _verify(page: Page, root: Path, verify: Optional[Mapping]) -> None:
     def row(c):
         v = c.get("verdict", "PASS" if c.get("passed") else "FAIL")
         return [c["case"], c["quantity"], c["measured"], c["tolerance"], c["unit"],
-                (v, "ok" if c.get("passed") else "failed"), c.get("note", "")]
+                (v, _verdict_style(c)), c.get("note", "")]
     if failed:
         page.add("<h3>Failing checks</h3>" + table(header, [row(c) for c in failed]))
     page.add("<details><summary>all checks</summary>" + table(header, [row(c) for c in checks])
              + "</details>")
+
+
+def _verdict_style(check: Mapping) -> str:
+    if check.get("verdict") == "COEXIST":
+        return "coexist"
+    return "ok" if check.get("passed") else "failed"
 
 
 FULL_VERIFY_DIR = "verify_full"      # `crossgear verify --full -o DIR/verify_full/<case>`
@@ -432,6 +439,7 @@ def _verify_full(page: Page, root: Path) -> None:
         data = json.loads(path.read_text())
         checks = data.get("checks", [])
         failed = [c for c in checks if not c.get("passed")]
+        coexist = [c for c in checks if c.get("verdict") == "COEXIST"]
         values = data.get("cases", {}).get("_model_values", {})
         rel = path.relative_to(root).parent
         links.append(f"<a href=\"{esc(str(rel / 'verify.md'))}\">{esc(rel.name)}</a>")
@@ -440,13 +448,23 @@ def _verify_full(page: Page, root: Path) -> None:
                      f"{len(checks) - len(failed)}/{len(checks)}",
                      ("PASS", "ok") if checks and not failed else ("FAIL", "failed"),
                      "; ".join(f"{c['case']}: {c['quantity']}" for c in failed[:4]),
-                     fmt(data.get("seconds"))])
+                     _coexisting(coexist), fmt(data.get("seconds"))])
     page.add("<p>The whole default sweep both ways in both solvers, the chaotic point at "
              "1650 Hz on the backward branch over 2000 mesh periods and the backward exit "
-             "frequency as a spread, on the baseline and on one extreme case of each study."
-             "</p>" + table(("run", "model values", "checks pass", "verdict", "failing",
-                             "seconds"), rows)
+             "frequency as a spread, on the baseline and on one extreme case of each study. "
+             "COEXIST: the two solvers' own sweeps reached different coexisting attractors "
+             "while the reference, started from the FMU's state, reproduces the FMU (a shadow "
+             "check, which does count).</p>"
+             + table(("run", "model values", "checks pass", "verdict", "failing",
+                      "COEXIST (not failing)", "seconds"), rows)
              + "<p>Tables with every tolerance and its reason: " + ", ".join(links) + ".</p>")
+
+
+def _coexisting(checks) -> str:
+    if not checks:
+        return "none"
+    cases = sorted({c["case"] for c in checks})
+    return f"{len(checks)} in " + "; ".join(cases)
 
 
 def _settings(page: Page, run: Optional[Mapping]) -> None:

@@ -40,6 +40,7 @@ from harness import sweep as sw
 
 N_U, N_MESH = 7, 4
 U_NAMES = [f"u[{i}]" for i in range(1, N_U + 1)]
+V_NAMES = [f"v[{i}]" for i in range(1, N_U + 1)]
 F_NAMES = [f"F_mesh[{i}]" for i in range(1, N_MESH + 1)]
 PROTOCOL = {"mesh_phase_source": 0}          # SPEC §6: mesh phase prescribed by f_mesh
 # Every recorded mesh period is sampled on the Poincaré section (the sweeps of the studies
@@ -115,13 +116,22 @@ TOLERANCES: dict[str, Tolerance] = {
     "chaotic_rms": Tolerance(
         0.02, "rel",
         "issue 4: on a separating (chaotic) branch trajectories diverge after a few periods, "
-        "only statistics over a long window compare: RMS within 2%"),
+        "only statistics over a long window compare: RMS within 2%. Two comparisons: the "
+        "reference started from the FMU's own state (its deltas and rates at the end of the "
+        "FMU's sweep point; the mesh phase is 0 there after whole periods) against the FMU "
+        "over the same window, always checked; and each solver continuing its own sweep, "
+        "which may sit on a different coexisting attractor after a chaotic stretch: a failure "
+        "there is reported as COEXIST when the first comparison holds (the FMU's motion is "
+        "then a motion of the reference's equations), and fails otherwise"),
     "exit": Tolerance(
         1.0, "abs",
         "issue 4: where a sweep falls off a chaotic branch the exit frequency depends on the "
         "trajectory and on round-off, so it is a spread: the reference's exits (its sweep's own "
         "and a perturbed run) must lie within the FMU's exits over 6 runs with tiny "
-        "perturbations, one grid step either side (the unit is the grid step)"),
+        "perturbations, one grid step either side (the unit is the grid step). The reference "
+        "is also continued from the FMU's own state where the FMU's runs start: its exit must "
+        "lie within the FMU's spread, always checked. If only the reference's own exits lie "
+        "outside, its sweep reached another coexisting attractor: COEXIST (see chaotic_rms)"),
     "chaotic_mode": Tolerance(0.02, "abs", "issue 4: power-flow mode shares within 0.02"),
     "chaotic_kd": Tolerance(
         0.05, "rel", "issue 4: Kd (a maximum, the slowest statistic to converge) within 5%"),
@@ -150,11 +160,16 @@ class Check:
     measured: float          # |FMU - reference| (abs) or |FMU - reference| / |reference| (rel)
     tolerance: float         # in the same unit as measured
     unit: str
-    passed: bool
+    passed: bool             # False only for a failure: a COEXIST check does not fail
     note: str = ""
+    coexisting: bool = False  # outside its tolerance because the two solvers' own runs sit
+                              # on coexisting attractors, shown by a shadow check (see
+                              # verify_full): reported, not failed
 
     @property
     def verdict(self) -> str:
+        if self.coexisting:
+            return "COEXIST"
         return "PASS" if self.passed else "FAIL"
 
 
@@ -175,6 +190,14 @@ def _check(case, quantity, measured, tolerance, unit, note="") -> Check:
     measured = float(measured)
     ok = bool(math.isfinite(measured) and measured <= tolerance)
     return Check(case, quantity, measured, float(tolerance), unit, ok, note)
+
+
+def coexisting(check: Check, why: str) -> Check:
+    """A failed check explained by coexisting attractors (verdict COEXIST, not a failure)."""
+    if check.passed:
+        return check
+    return Check(check.case, check.quantity, check.measured, check.tolerance, check.unit,
+                 True, f"{check.note}; {why}" if check.note else why, coexisting=True)
 
 
 def _rel(a, b) -> float:
@@ -614,21 +637,10 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
     started = time.perf_counter()
     report = Report(level, str(fmu_path))
     with fmu.extracted(fmu_path) as folder:
-        md = fmu.model_description(folder)
-        params, inputs, rtol, atol = declared_problem(md)
-        variables = fmu.variables_by_name(md)
-        both = _checked(variables, model_values)
-        values = _checked(variables, fmu_start_values)
-        if float(both.get("mesh_phase_source", 0)) != 0:
-            raise ValueError("model_values: mesh_phase_source must be 0 (the reference "
-                             "prescribes the mesh phase, SPEC §8)")
-        params.update({k: float(v) for k, v in both.items() if k in ref.BASELINE})
-        inputs.update({k: float(v) for k, v in both.items() if k in ref.BASELINE_INPUTS})
-        rtol = float(values.get("rtol", both.get("rtol", rtol)))
-        atol = float(values.get("atol", both.get("atol", atol)))
-        pb = Problem(folder, md, params, inputs, both, values, rtol, atol, tol,
-                     say=(lambda text: progress(text, None, None)) if progress else
-                     (lambda text: None), bars=bars)
+        pb = make_problem(folder, fmu.model_description(folder), model_values,
+                          fmu_start_values, tol,
+                          say=(lambda text: progress(text, None, None)) if progress else
+                          (lambda text: None), bars=bars)
         for name, func in cases:
             t0 = time.perf_counter()
             out = func(pb)
@@ -640,8 +652,30 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
                 progress(name, seconds, checks)
     report.seconds = time.perf_counter() - started
     report.cases["_tolerances"] = {k: asdict(v) for k, v in tol.items()}
-    report.cases["_model_values"] = {k: jsonable(v, str) for k, v in both.items()}
+    report.cases["_model_values"] = {k: jsonable(v, str) for k, v in pb.model_values.items()}
     return report
+
+
+def make_problem(folder: Path, md, model_values: Optional[Mapping[str, Any]] = None,
+                 fmu_start_values: Optional[Mapping[str, Any]] = None,
+                 tol: Optional[Mapping[str, Tolerance]] = None,
+                 say: Callable[[str], None] = lambda text: None, bars: bool = False
+                 ) -> Problem:
+    """The Problem of an extracted FMU: its declared start values, `model_values` applied to
+    both solvers, `fmu_start_values` to the FMU alone (each checked against its declaration)."""
+    params, inputs, rtol, atol = declared_problem(md)
+    variables = fmu.variables_by_name(md)
+    both = _checked(variables, model_values)
+    values = _checked(variables, fmu_start_values)
+    if float(both.get("mesh_phase_source", 0)) != 0:
+        raise ValueError("model_values: mesh_phase_source must be 0 (the reference "
+                         "prescribes the mesh phase, SPEC §8)")
+    params.update({k: float(v) for k, v in both.items() if k in ref.BASELINE})
+    inputs.update({k: float(v) for k, v in both.items() if k in ref.BASELINE_INPUTS})
+    rtol = float(values.get("rtol", both.get("rtol", rtol)))
+    atol = float(values.get("atol", both.get("atol", atol)))
+    return Problem(folder, md, params, inputs, both, values, rtol, atol,
+                   dict(tol or TOLERANCES), say=say, bars=bars)
 
 
 def _checked(variables, values: Optional[Mapping[str, Any]]) -> dict:
@@ -670,8 +704,12 @@ def format_table(checks) -> str:
 
 def summary(report: Report) -> str:
     failed = [c for c in report.checks if not c.passed]
+    coexist = sum(c.coexisting for c in report.checks)
     return (f"verify {report.level}: {len(report.checks) - len(failed)}/{len(report.checks)} "
-            f"checks pass, {len(failed)} fail, {report.seconds:.1f} s")
+            f"checks pass, {len(failed)} fail"
+            + (f" ({coexist} of the passing are COEXIST: own runs on coexisting attractors, "
+               "the shadow checks hold)" if coexist else "")
+            + f", {report.seconds:.1f} s")
 
 
 def to_json(report: Report) -> dict:
@@ -692,7 +730,9 @@ def to_markdown(report: Report) -> str:
         out.append(f"- **{key}** ({t['value']:g}, {t['kind']}): {t['why']}")
     out += ["", "Chaotic points (backward branch) are compared by statistics over a long window, "
             "not point by point: trajectories on a separating branch diverge after a few "
-            "periods whatever the solver tolerance.", ""]
+            "periods whatever the solver tolerance. A shadow check starts the reference from "
+            "the FMU's own state there; a COEXIST verdict marks an own-run difference that the "
+            "shadow check explains (see chaotic_rms).", ""]
     return "\n".join(out)
 
 

@@ -7,13 +7,22 @@ backward sweep continue from it instead of sweeping down again:
 
 * the sweep itself: curves point by point where both find the same periodic motion, the
   jump-up frequencies (verify.case_sweep's rules, on the rows computed here);
-* the chaotic point (1650 Hz on the backward branch): statistics over a long window;
+* the chaotic point (1650 Hz on the backward branch): statistics over a long window, twice:
+  the reference started from the FMU's own state there (a shadow run: FMI gives the deltas
+  and rates as outputs) against the FMU, always checked; and each solver continuing its own
+  sweep. After a chaotic stretch the two sweeps may reach different coexisting attractors
+  (k_twist = 5e7: sep_frac 0.66 in the FMU, 0.30 in the reference); where the shadow run
+  reproduces the FMU, the FMU's motion is a motion of the reference's equations and a
+  difference between the own runs is reported as COEXIST, not as a failure. FMI 2.0 cannot
+  set an FMU's state vector, so the converse (the FMU from the reference's state) is not run;
 * the exit frequency of the backward branch (where it falls off the separated branch back
   into contact), compared as a spread: from a state on the separated branch a little above
   the exit, the FMU continues N_FMU_RUNS times with tiny, different perturbations and the
   reference N_REF_RUNS times; the reference's exits must lie within the FMU's spread, one grid
   step either side (issue 4: the exit depends on the trajectory and on round-off, so one
-  number would compare noise).
+  number would compare noise). The reference also continues from the FMU's state where the
+  FMU's runs start (shadow, always checked), and the own-run comparison becomes COEXIST when
+  only it fails.
 """
 from __future__ import annotations
 
@@ -60,20 +69,31 @@ def sweep_direction(spec: Mapping[str, Any], direction: str, freqs: Sequence[flo
     bar = a terminal line for a progress bar (None: silent)."""
     pb = problem(spec)
     fs = sorted(freqs, reverse=(direction == "backward"))
-    rows, states = [], []
+    rows, states, ends = [], [], []
     with _bar(bar, f"FMU {direction}", len(fs)) as tick, \
             fmu.instance(pb.folder, pb.start({"f_mesh": fs[0]}), model_description_=pb.md,
                          echo=None) as inst:
         for f in fs:
             rows.append(v._fmu_point(inst, f, settle, record))
             states.append(_saved(inst))
+            ends.append(fmu_end_state(inst))
             tick(f)
     with _bar(bar, f"reference {direction}", len(fs)) as tick:
         points = ref.sweep(pb.params, pb.inputs, fs, settle, record,
                            poincare=record,
                            progress=lambda i, n, point: tick(point.f_mesh))
     return {"direction": direction, "freqs": fs, "rows": rows, "fmu_states": states,
-            "points": points}
+            "fmu_ends": ends, "points": points}
+
+
+def fmu_end_state(inst: fmu.Instance) -> ref.State:
+    """The FMU's motion at the end of a sweep point as a reference start state, read from its
+    outputs (FMI gives no state vector): the seven deltas and rates at inst.time. The mesh
+    phase is 0: a point ends after whole mesh periods and the protocol's phase is 2 pi times
+    the integral of f_mesh (SPEC §6); phi0 is a parameter both solvers have."""
+    u = np.array(list(fmu.get_values(inst, v.U_NAMES).values()), dtype=float)
+    w = np.array(list(fmu.get_values(inst, v.V_NAMES).values()), dtype=float)
+    return ref.State(float(inst.time), 0.0, u, w, None)
 
 
 def _bar(position: Optional[int], label: str, total: int):
@@ -139,17 +159,42 @@ def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2,
 # ---- the chaotic point, continued from the backward sweep ---------------------------------
 
 def case_chaotic(pb: v.Problem, backward: dict, f_point: float, window: int):
+    """The chaotic point over `window` periods, continuing the backward sweep: the FMU from
+    its saved state; the reference from the FMU's state (shadow: always checked) and from its
+    own sweep's state (own: COEXIST where it differs and the shadow holds)."""
     k = _index(backward["freqs"], f_point)
     with _restored(pb, f_point, backward["fmu_states"][k]) as inst:
         fmu.set_values(inst, {"stats_reset": True})
         fmu.do_step(inst, window / f_point)
         got = fmu.get_values(inst, v.STAT_NAMES)
-    s0 = backward["points"][k].final
-    run = ref.simulate(pb.params, pb.inputs, f_point, s0.t + window / f_point, state0=s0)
-    want = run.stats.as_fmu_names()
+    shadow = _ref_window(pb, f_point, window, backward["fmu_ends"][k])
+    own = _ref_window(pb, f_point, window, backward["points"][k].final)
     case = f"chaotic {f_point:g} Hz (backward)"
-    note = (f"sep_frac[1] FMU {got['sep_frac[1]']:.3f}, reference {want['sep_frac[1]']:.3f};"
-            f" {window} periods")
+    shadow_checks = _chaotic_checks(
+        pb, f"{case}, reference from the FMU's state", got, shadow,
+        f"sep_frac[1] FMU {got['sep_frac[1]']:.3f}, reference {shadow['sep_frac[1]']:.3f}; "
+        f"{window} periods from the FMU's state at the end of its sweep point")
+    own_checks = _chaotic_checks(
+        pb, case, got, own,
+        f"sep_frac[1] FMU {got['sep_frac[1]']:.3f}, reference {own['sep_frac[1]']:.3f}; "
+        f"{window} periods, each continuing its own sweep")
+    if all(c.passed for c in shadow_checks):
+        own_checks = [v.coexisting(c, COEXIST_WHY) for c in own_checks]
+    return shadow_checks + own_checks, {"fmu": got, "reference": own,
+                                        "reference_from_fmu_state": shadow}
+
+
+COEXIST_WHY = ("the reference's own sweep sits on another coexisting attractor: from the "
+               "FMU's state it reproduces the FMU's motion")
+
+
+def _ref_window(pb: v.Problem, f: float, window: int, state0: ref.State) -> dict:
+    run = ref.simulate(pb.params, pb.inputs, f, state0.t + window / f, state0=state0)
+    return run.stats.as_fmu_names()
+
+
+def _chaotic_checks(pb: v.Problem, case: str, got: Mapping, want: Mapping, note: str):
+    """Issue 4's statistics of a chaotic window: RMS, mode shares, Kd."""
     checks = [v._check(case, f"rms_u[{i}]", v._rel(got[f"rms_u[{i}]"], want[f"rms_u[{i}]"]),
                        pb.tol["chaotic_rms"].value, "rel", note) for i in range(1, v.N_U + 1)]
     checks += [v._check(case, f"mode_frac[{m}]",
@@ -158,7 +203,7 @@ def case_chaotic(pb: v.Problem, backward: dict, f_point: float, window: int):
     checks += [v._check(case, f"Kd[{i}]", v._rel(got[f"Kd[{i}]"], want[f"Kd[{i}]"]),
                         pb.tol["chaotic_kd"].value, "rel", note)
                for i in range(1, v.N_MESH + 1)]
-    return checks, {"fmu": got, "reference": want}
+    return checks
 
 
 def _index(freqs: Sequence[float], f: float) -> int:
@@ -243,16 +288,35 @@ def case_exit_spread(pb: v.Problem, backward: dict, settle: int, record: int,
         ref_exits.append(_continue_ref(pb, fs[k_ref + 1:], backward["points"][k_ref].final, k,
                                        settle, record))
         say(f"exit spread: reference run {k}: {ref_exits[-1]} Hz")
-    known = [f for f in fmu_exits if f is not None]
-    lo, hi = min(known), max(known)
-    outside = max((max(lo - f, f - hi, 0.0) / df if f is not None else math.inf)
-                  for f in ref_exits)
-    note = (f"FMU from {fs[k_fmu]:g} Hz down: exits {_hz(fmu_exits)}; reference from "
-            f"{fs[k_ref]:g} Hz down: exits {_hz(ref_exits)}")
-    return ([v._check(case, "reference exit outside the FMU's spread", outside,
-                      pb.tol["exit"].value, f"grid steps ({df:g} Hz)", note)],
+    shadow_exit = _continue_ref(pb, fs[k_fmu + 1:], backward["fmu_ends"][k_fmu], 0,
+                                settle, record)
+    say(f"exit spread: reference from the FMU's state: {shadow_exit} Hz")
+    unit = f"grid steps ({df:g} Hz)"
+    fmu_note = f"FMU from {fs[k_fmu]:g} Hz down: exits {_hz(fmu_exits)}"
+    shadow_check = v._check(case, "reference from the FMU's state: exit outside its spread",
+                            _outside(fmu_exits, [shadow_exit], df), pb.tol["exit"].value,
+                            unit, f"{fmu_note}; reference from the FMU's state at "
+                            f"{fs[k_fmu]:g} Hz: exit {_hz([shadow_exit])}")
+    own_check = v._check(case, "reference exit outside the FMU's spread",
+                         _outside(fmu_exits, ref_exits, df), pb.tol["exit"].value, unit,
+                         f"{fmu_note}; reference from {fs[k_ref]:g} Hz down: exits "
+                         f"{_hz(ref_exits)}")
+    if shadow_check.passed:
+        own_check = v.coexisting(own_check, COEXIST_WHY)
+    return ([shadow_check, own_check],
             {"fmu_start": fs[k_fmu], "ref_start": fs[k_ref], "fmu_exits": fmu_exits,
-             "ref_exits": ref_exits})
+             "ref_exits": ref_exits, "ref_exit_from_fmu_state": shadow_exit})
+
+
+def _outside(fmu_exits, ref_exits, df: float) -> float:
+    """How far, in grid steps, the farthest reference exit lies outside the FMU's exits
+    (inf: a run without an exit)."""
+    known = [f for f in fmu_exits if f is not None]
+    if not known:
+        return math.inf
+    lo, hi = min(known), max(known)
+    return max((max(lo - f, f - hi, 0.0) / df if f is not None else math.inf)
+               for f in ref_exits)
 
 
 def _spread_start(periods, flags, k_exit: int) -> int:

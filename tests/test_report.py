@@ -279,11 +279,15 @@ def test_full_verification_runs_are_listed(tmp_path):
     # `crossgear verify --full -o DIR/verify_full/<case>` reports appear in a table, a failing
     # run as FAIL with its failing checks named, each linked to its verify.md
     root = write_results(tmp_path / "r")
+    coexist = {"case": "chaotic 1650 Hz (backward)", "quantity": "Kd[1]", "measured": 0.3,
+               "tolerance": 0.05, "unit": "rel", "passed": True, "verdict": "COEXIST",
+               "coexisting": True}
     for name, passed in (("baseline", True), ("kappa_3", False)):
         folder = root / report.FULL_VERIFY_DIR / name
         folder.mkdir(parents=True)
         checks = [{"case": "sweep forward", "quantity": "Kd[1] worst point", "measured": 1.0,
                    "tolerance": 2.0 if passed else 0.5, "unit": "rel", "passed": passed}]
+        checks += [coexist] if passed else []
         (folder / "verify.json").write_text(json.dumps(
             {"level": "full", "checks": checks, "seconds": 900.0,
              "cases": {"_model_values": {"kappa[1]": 0.3} if not passed else {}}}))
@@ -294,3 +298,5 @@ def test_full_verification_runs_are_listed(tmp_path):
     assert "<td>kappa_3</td><td>kappa[1] = 0.3" in text.replace("0.300", "0.3")
     assert "sweep forward: Kd[1] worst point" in text
     assert text.count('<td class="failed">FAIL</td>') >= 1
+    # a COEXIST check does not fail its run and is named in its own column
+    assert "<td>2/2</td>" in text and "1 in chaotic 1650 Hz (backward)" in text

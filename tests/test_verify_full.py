@@ -1,0 +1,113 @@
+"""verify --full's shadow checks: the reference started from the FMU's state follows the FMU's
+trajectory (so a shadow run compares the same motion), and the verdict logic that turns an
+own-run difference into COEXIST only when the shadow check holds."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from harness import fmu
+from harness import reference as ref
+from harness import verify as v
+from harness import verify_full as vf
+
+PROTOCOL = {"mesh_phase_source": 0, "phi0[3]": 1e-9}
+
+
+def _shadow_difference(fmu_path, f: float, fmu_values=None, phase: float = 0.0,
+                       settle: int = 30, periods: int = 10) -> tuple[float, float]:
+    """(max |u_FMU - delta_ref| over `periods` mesh periods after `settle`, the transient
+    tolerance 100 (atol + rtol max|delta|)): the reference starts from fmu_end_state."""
+    with fmu.extracted(fmu_path) as folder:
+        md = fmu.model_description(folder)
+        pb = v.make_problem(folder, md, PROTOCOL, fmu_values)
+        with fmu.instance(folder, pb.start({"f_mesh": f}), model_description_=md,
+                          echo=None) as inst:
+            fmu.do_step(inst, settle / f)
+            s0 = vf.fmu_end_state(inst)
+            got = []
+            for _ in range(periods):
+                fmu.do_step(inst, 1.0 / f)
+                got.append(list(fmu.get_values(inst, v.U_NAMES).values()))
+    s0 = ref.State(s0.t, phase, s0.delta, s0.delta_rate, None)
+    t = s0.t + np.arange(1, periods + 1) / f
+    run = ref.simulate(pb.params, pb.inputs, f, t[-1], state0=s0, t_eval=t)
+    got = np.asarray(got)
+    tol = v.TOLERANCES["transient"].value * (pb.atol + pb.rtol * np.abs(got).max())
+    return float(np.abs(got - run.delta).max()), tol
+
+
+@pytest.mark.parametrize("f", [550.0, 1650.0])
+def test_reference_from_the_fmus_state_follows_the_fmu(fmu_path, f):
+    diff, tol = _shadow_difference(fmu_path, f)
+    assert diff < tol
+
+
+def test_a_wrong_mesh_phase_or_a_perturbed_fmu_breaks_the_shadow(fmu_path):
+    # the checks above can fail: a quarter period of mesh phase, or 1 % more stiffness in the
+    # FMU alone, moves the trajectories apart by far more than the tolerance
+    diff, tol = _shadow_difference(fmu_path, 550.0, phase=math.pi / 2)
+    assert diff > 10 * tol
+    diff, tol = _shadow_difference(fmu_path, 550.0, fmu_values={"k_mean[1]": 1.01 * 5e8})
+    assert diff > 10 * tol
+
+
+def _check(passed: bool) -> v.Check:
+    return v.Check("c", "q", 0.5 if passed else 2.0, 1.0, "rel", passed, "n")
+
+
+def test_coexisting_marks_only_a_failed_check():
+    ok = v.coexisting(_check(True), "why")
+    assert ok.verdict == "PASS" and not ok.coexisting
+    other = v.coexisting(_check(False), "why")
+    assert other.verdict == "COEXIST" and other.passed and other.note == "n; why"
+    report = v.Report("full", "x", [ok, other])
+    assert report.passed
+    assert not v.Report("full", "x", [ok, _check(False)]).passed
+
+
+def test_outside_counts_grid_steps_beyond_the_fmus_exits():
+    assert vf._outside([1360.0, 1370.0], [1360.0], 10.0) == 0.0
+    assert vf._outside([1360.0, 1370.0], [1390.0], 10.0) == 2.0
+    assert vf._outside([1360.0, None], [1340.0], 10.0) == 2.0
+    assert vf._outside([1360.0], [None], 10.0) == math.inf
+    assert vf._outside([None], [1360.0], 10.0) == math.inf
+
+
+def _backward(freqs, fmu_sep, ref_sep):
+    """A backward sweep record: separated (sep_frac > 0) where flagged, no period anywhere."""
+    def stats(sep):
+        return {**{f"sep_frac[{i}]": 0.0 for i in range(1, 5)}, "sep_frac[1]": 0.1 * sep,
+                "period": 0}
+
+    class Point:
+        def __init__(self, sep, k):
+            self.stats = type("S", (), {"as_fmu_names": lambda _self: stats(sep)})()
+            self.poincare = np.zeros((0, 7))
+            self.final = ("ref", k)
+    return {"freqs": freqs, "rows": [stats(s) for s in fmu_sep],
+            "points": [Point(s, k) for k, s in enumerate(ref_sep)],
+            "fmu_states": [("fmu", k) for k in range(len(freqs))],
+            "fmu_ends": [("fmu_end", k) for k in range(len(freqs))]}
+
+
+@pytest.mark.parametrize("shadow_exit, verdicts", [
+    (1360.0, ["PASS", "COEXIST"]),      # the reference follows the FMU from its state
+    (1550.0, ["FAIL", "FAIL"]),         # it does not: both count as failures
+])
+def test_exit_spread_verdicts(monkeypatch, shadow_exit, verdicts):
+    # FMU separated down to 1370 Hz, the reference only down to 1560 Hz (k_twist 5e7)
+    freqs = [float(f) for f in range(1700, 1300, -10)]
+    backward = _backward(freqs, [f >= 1370 for f in freqs], [f >= 1560 for f in freqs])
+    monkeypatch.setattr(vf, "_continue_fmu", lambda pb, fs, saved, k, s, r: 1360.0)
+
+    def continue_ref(pb, fs, state, k, s, r):
+        return shadow_exit if state[0] == "fmu_end" else 1550.0
+    monkeypatch.setattr(vf, "_continue_ref", continue_ref)
+    pb = type("P", (), {"tol": dict(v.TOLERANCES)})()
+    checks, info = vf.case_exit_spread(pb, backward, 10, 10)
+    assert [c.verdict for c in checks] == verdicts
+    assert info["ref_exit_from_fmu_state"] == shadow_exit
+    assert info["fmu_exits"] == [1360.0] * vf.N_FMU_RUNS
