@@ -448,7 +448,7 @@ def _verify_full(page: Page, root: Path) -> None:
                      f"{len(checks) - len(failed)}/{len(checks)}",
                      ("PASS", "ok") if checks and not failed else ("FAIL", "failed"),
                      "; ".join(f"{c['case']}: {c['quantity']}" for c in failed[:4]),
-                     _coexisting(coexist), fmt(data.get("seconds"))])
+                     _closest(checks), _coexisting(coexist), fmt(data.get("seconds"))])
     page.add("<p>The whole default sweep both ways in both solvers, the chaotic point at "
              "1650 Hz on the backward branch over 2000 mesh periods and the backward exit "
              "frequency as a spread, on the baseline and on one extreme case of each study. "
@@ -456,8 +456,21 @@ def _verify_full(page: Page, root: Path) -> None:
              "while the reference, started from the FMU's state, reproduces the FMU (a shadow "
              "check, which does count).</p>"
              + table(("run", "model values", "checks pass", "verdict", "failing",
-                      "COEXIST (not failing)", "seconds"), rows)
+                      "closest to its tolerance", "COEXIST (not failing)", "seconds"), rows)
              + "<p>Tables with every tolerance and its reason: " + ", ".join(links) + ".</p>")
+
+
+def _closest(checks) -> str:
+    """The passing check nearest its tolerance (largest difference / tolerance)."""
+    def ratio(c):
+        t = float(c.get("tolerance") or 0.0)
+        return float(c["measured"]) / t if t > 0 else 0.0
+    passing = [c for c in checks if c.get("verdict", "PASS") == "PASS" and c.get("passed")]
+    if not passing:
+        return "none"
+    c = max(passing, key=ratio)
+    return (f"{c['case']}: {c['quantity']} {fmt(c['measured'])} of {fmt(c['tolerance'])} "
+            f"{c.get('unit', '')}".rstrip())
 
 
 def _coexisting(checks) -> str:

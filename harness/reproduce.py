@@ -127,7 +127,7 @@ def load_protocol(studies_file: Path = DEFAULT_STUDIES, model: Path = DEFAULT_MO
     args = argparse.Namespace(study="all", studies=str(studies_file), model=str(model),
                               fmin=None, fmax=None, df=settings.study_df,
                               settle=settings.study_settle, record=settings.study_record)
-    grid, plans = study_cli._load(args)
+    grid, plans = study_cli.load_plans(args)
     from fmu_src import model_file   # model-file tooling, as in study_cli (no FMU internals)
     protocol, _ = model_file.load_studies(studies_file, base=model_file.load_model(model))
     return grid, plans, dict(protocol.overrides)

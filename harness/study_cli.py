@@ -65,7 +65,7 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="output directory: DIR/<study>/ per study")
 
 
-def _load(args):
+def load_plans(args):
     """(grid, plans, protocol overrides) from the studies and model files."""
     from fmu_src import model_file   # model-file tooling, CLI layer only
     from harness import study as st
@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     from harness.cli import fmu_from_args
     if args.workers < 1:
         raise StudyUsageError(f"--workers {args.workers}: must be >= 1")
-    grid, plans = _load(args)
+    grid, plans = load_plans(args)
     out = Path(args.out)
     with tempfile.TemporaryDirectory(prefix="crossgear-study-") as tmp:
         path = fmu_from_args(args, tmp)

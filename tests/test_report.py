@@ -300,3 +300,4 @@ def test_full_verification_runs_are_listed(tmp_path):
     assert text.count('<td class="failed">FAIL</td>') >= 1
     # a COEXIST check does not fail its run and is named in its own column
     assert "<td>2/2</td>" in text and "1 in chaotic 1650 Hz (backward)" in text
+    assert "sweep forward: Kd[1] worst point 1" in text      # closest to its tolerance
