@@ -111,3 +111,43 @@ def test_exit_spread_verdicts(monkeypatch, shadow_exit, verdicts):
     assert [c.verdict for c in checks] == verdicts
     assert info["ref_exit_from_fmu_state"] == shadow_exit
     assert info["fmu_exits"] == [1360.0] * vf.N_FMU_RUNS
+
+
+@pytest.fixture(scope="module")
+def short_backward(fmu_path):
+    """A two-point backward sweep (1660, 1650 Hz, in contact) of FMU and reference, states
+    kept, as verify --full records it; 30 settle + 10 recorded periods per point."""
+    with fmu.extracted(fmu_path) as folder:
+        pb = v.make_problem(folder, fmu.model_description(folder), PROTOCOL)
+        yield pb, vf.sweep_direction(vf.problem_spec(pb), "backward", [1650.0, 1660.0], 30, 10)
+
+
+def test_chaotic_case_compares_shadow_and_own_runs(short_backward):
+    pb, backward = short_backward
+    assert backward["freqs"] == [1660.0, 1650.0] and len(backward["fmu_ends"]) == 2
+    checks, info = vf.case_chaotic(pb, backward, 1650.0, 40)
+    shadow = [c for c in checks if "from the FMU's state" in c.case]
+    assert len(shadow) == len(checks) // 2 == 17
+    # a periodic point in contact: both runs are the FMU's motion, far inside the tolerances
+    assert all(c.verdict == "PASS" and c.measured < 1e-3 * c.tolerance for c in checks)
+    assert info["reference_from_fmu_state"]["rms_u[1]"] == pytest.approx(
+        info["fmu"]["rms_u[1]"], rel=1e-6)
+
+
+@pytest.mark.parametrize("shadow_holds", [True, False])
+def test_chaotic_own_difference_is_coexist_only_if_the_shadow_holds(short_backward,
+                                                                    monkeypatch, shadow_holds):
+    pb, backward = short_backward
+    real = vf._ref_window
+
+    def ref_window(pb_, f, window, state0):
+        stats = dict(real(pb_, f, window, state0))
+        own = state0 is backward["points"][-1].final
+        if own or not shadow_holds:            # another attractor: Kd 20 % higher
+            stats.update({f"Kd[{i}]": 1.2 * stats[f"Kd[{i}]"] for i in range(1, 5)})
+        return stats
+    monkeypatch.setattr(vf, "_ref_window", ref_window)
+    checks, _ = vf.case_chaotic(pb, backward, 1650.0, 40)
+    kd = {c.case.endswith("state"): c.verdict for c in checks if c.quantity == "Kd[1]"}
+    assert kd == ({True: "PASS", False: "COEXIST"} if shadow_holds
+                  else {True: "FAIL", False: "FAIL"})
