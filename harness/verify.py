@@ -609,7 +609,7 @@ def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
         ("periodic 300 Hz", lambda pb: case_periodic(pb, 300.0)),
         ("periodic 550 Hz", lambda pb: case_periodic(pb, 550.0)),
         ("periodic 1000 Hz", lambda pb: case_periodic(pb, 1000.0)),
-        ("sweep default, chaotic 1650 Hz, exit spread",
+        ("sweep default, chaotic points, exit spread",
          lambda pb: vf.case_full_sweep(pb, sw.frequencies(), sw.SETTLE, sw.RECORD, 1650.0,
                                        CHAOTIC_WINDOW, workers=2, say=pb.say,
                                        bars=pb.bars)),

@@ -21,8 +21,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     level.add_argument("--quick", dest="level", action="store_const", const="quick",
                        help="the cases that fit in about a minute (default)")
     level.add_argument("--full", dest="level", action="store_const", const="full",
-                       help="adds 300 Hz, the default 200..3000 Hz sweep both ways and the "
-                            "chaotic 1650 Hz point of the backward branch (long)")
+                       help="adds 300 Hz, the default 200..3000 Hz sweep both ways, the "
+                            "chaotic points of both branches and the backward exit spread "
+                            "(15-20 min on 2 cores)")
     p.set_defaults(level="quick")
     src = p.add_mutually_exclusive_group()
     src.add_argument("--fmu", metavar="PATH", help="an existing CrossGearTrain.fmu")

@@ -7,7 +7,9 @@ backward sweep continue from it instead of sweeping down again:
 
 * the sweep itself: curves point by point where both find the same periodic motion, the
   jump-up frequencies (verify.case_sweep's rules, on the rows computed here);
-* the chaotic point (1650 Hz on the backward branch): statistics over a long window, twice:
+* the chaotic points: 1650 Hz on the backward branch, and on the forward branch 1650 Hz if
+  the forward sweep is chaotic there (SPEC §3 places it in the forward jump region), else its
+  first chaotic point above (1750 Hz at the baseline). Statistics over a long window, twice:
   the reference started from the FMU's own state there (a shadow run: FMI gives the deltas
   and rates as outputs) against the FMU, always checked; and each solver continuing its own
   sweep. After a chaotic stretch the two sweeps may reach different coexisting attractors
@@ -158,18 +160,19 @@ def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2,
 
 # ---- the chaotic point, continued from the backward sweep ---------------------------------
 
-def case_chaotic(pb: v.Problem, backward: dict, f_point: float, window: int):
-    """The chaotic point over `window` periods, continuing the backward sweep: the FMU from
-    its saved state; the reference from the FMU's state (shadow: always checked) and from its
-    own sweep's state (own: COEXIST where it differs and the shadow holds)."""
-    k = _index(backward["freqs"], f_point)
-    with _restored(pb, f_point, backward["fmu_states"][k]) as inst:
+def case_chaotic(pb: v.Problem, run: dict, f_point: float, window: int):
+    """A chaotic point over `window` periods, continuing a sweep (`run`, one direction of
+    run_directions): the FMU from its saved state; the reference from the FMU's state (shadow:
+    always checked) and from its own sweep's state (own: COEXIST where it differs and the
+    shadow holds)."""
+    k = _index(run["freqs"], f_point)
+    with _restored(pb, f_point, run["fmu_states"][k]) as inst:
         fmu.set_values(inst, {"stats_reset": True})
         fmu.do_step(inst, window / f_point)
         got = fmu.get_values(inst, v.STAT_NAMES)
-    shadow = _ref_window(pb, f_point, window, backward["fmu_ends"][k])
-    own = _ref_window(pb, f_point, window, backward["points"][k].final)
-    case = f"chaotic {f_point:g} Hz (backward)"
+    shadow = _ref_window(pb, f_point, window, run["fmu_ends"][k])
+    own = _ref_window(pb, f_point, window, run["points"][k].final)
+    case = f"chaotic {f_point:g} Hz ({run['direction']})"
     shadow_checks = _chaotic_checks(
         pb, f"{case}, reference from the FMU's state", got, shadow,
         f"sep_frac[1] FMU {got['sep_frac[1]']:.3f}, reference {shadow['sep_frac[1]']:.3f}; "
@@ -186,6 +189,17 @@ def case_chaotic(pb: v.Problem, backward: dict, f_point: float, window: int):
 
 COEXIST_WHY = ("the reference's own sweep sits on another coexisting attractor: from the "
                "FMU's state it reproduces the FMU's motion")
+
+
+def forward_chaotic_point(forward: dict, f_wanted: float) -> Optional[float]:
+    """The chaotic point of the forward branch: f_wanted (issue 4: 1650 Hz, which SPEC §3
+    places in the forward jump region) if the FMU's forward sweep has no period there, else
+    the first point above it without one (where this model's forward branch jumps: 1750 Hz
+    at the baseline); None if the forward sweep stays periodic above f_wanted."""
+    for f, row in sorted(zip(forward["freqs"], forward["rows"]), key=lambda p: p[0]):
+        if f >= f_wanted - 1e-9 and row["period"] == 0:
+            return float(f)
+    return None
 
 
 def _ref_window(pb: v.Problem, f: float, window: int, state0: ref.State) -> dict:
@@ -353,6 +367,15 @@ def case_full_sweep(pb: v.Problem, freqs, settle, record, f_chaotic: float, wind
         info[direction] = i
     c, info["chaotic"] = case_chaotic(pb, runs["backward"], f_chaotic, window)
     checks += c
-    say(f"chaotic {f_chaotic:g} Hz done")
+    say(f"chaotic {f_chaotic:g} Hz (backward) done")
+    f_forward = forward_chaotic_point(runs["forward"], f_chaotic)
+    info["forward_chaotic_point"] = f_forward
+    if f_forward is None:
+        say(f"the forward sweep is periodic at and above {f_chaotic:g} Hz: no forward chaotic "
+            "point")
+    else:
+        c, info["chaotic_forward"] = case_chaotic(pb, runs["forward"], f_forward, window)
+        checks += c
+        say(f"chaotic {f_forward:g} Hz (forward) done")
     c, info["exit"] = case_exit_spread(pb, runs["backward"], settle, record, say)
     return checks + c, info

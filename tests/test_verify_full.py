@@ -151,3 +151,25 @@ def test_chaotic_own_difference_is_coexist_only_if_the_shadow_holds(short_backwa
     kd = {c.case.endswith("state"): c.verdict for c in checks if c.quantity == "Kd[1]"}
     assert kd == ({True: "PASS", False: "COEXIST"} if shadow_holds
                   else {True: "FAIL", False: "FAIL"})
+
+
+def test_forward_chaotic_point_is_1650_or_the_first_chaotic_point_above():
+    freqs = [1630.0, 1640.0, 1650.0, 1660.0, 1670.0]
+    run = {"freqs": freqs, "rows": [{"period": p} for p in (1, 1, 1, 0, 0)]}
+    assert vf.forward_chaotic_point(run, 1650.0) == 1660.0
+    run["rows"][2]["period"] = 0
+    assert vf.forward_chaotic_point(run, 1650.0) == 1650.0
+    run["rows"] = [{"period": p} for p in (0, 1, 1, 2, 1)]       # chaos only below
+    assert vf.forward_chaotic_point(run, 1650.0) is None
+
+
+def test_full_sweep_case_runs_end_to_end_on_a_short_grid(short_backward):
+    # in contact at 1640..1660 Hz: no exit, no forward chaotic point, everything passes
+    pb, _ = short_backward
+    checks, info = vf.case_full_sweep(pb, [1640.0, 1650.0, 1660.0], 20, 10, 1650.0, 20,
+                                      workers=1)
+    assert checks and all(c.verdict == "PASS" for c in checks)
+    assert info["forward_chaotic_point"] is None and "chaotic_forward" not in info
+    assert {c.case for c in checks} >= {"sweep forward", "sweep backward",
+                                        "chaotic 1650 Hz (backward)",
+                                        "exit frequency (backward)"}
