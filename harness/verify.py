@@ -47,7 +47,11 @@ PROTOCOL = {"mesh_phase_source": 0}          # SPEC §6: mesh phase prescribed b
 # sample the last 20): a point counts as periodic only if its whole statistics window is, so a
 # window that still holds the decay of a chaotic transient (the first points after a chaotic
 # stretch) is not compared point by point.
-CHAOTIC_WINDOW = 2000                        # mesh periods of the chaotic-point statistics
+# Mesh periods of a chaotic point's statistics: over 8 FMU runs 1e-6 apart the mean of the
+# 100-period Kd spreads by up to 4.4 % over 2000 periods and 2.2 % over 10000 (baseline 1650 Hz
+# backward and 1750 Hz forward, k_twist 5e7 1770 Hz forward), against issue 4's 5 %
+# (harness/verify_full.py, CHAOTIC_BLOCK).
+CHAOTIC_WINDOW = 10000
 HALVES = ("a1", "a2", "b1", "b2", "c1", "c2")
 
 # ---- tolerances, each with its justification --------------------------------------------------
@@ -134,7 +138,11 @@ TOLERANCES: dict[str, Tolerance] = {
         "outside, its sweep reached another coexisting attractor: COEXIST (see chaotic_rms)"),
     "chaotic_mode": Tolerance(0.02, "abs", "issue 4: power-flow mode shares within 0.02"),
     "chaotic_kd": Tolerance(
-        0.05, "rel", "issue 4: Kd (a maximum, the slowest statistic to converge) within 5%"),
+        0.05, "rel",
+        "issue 4: Kd within 5%, on the mean of the 100-period Kd over the window: the "
+        "window's own maximum is an extreme value that does not settle (it spreads by up to "
+        "15 % between FMU runs 1e-6 apart, even over 10000 periods), the mean of the "
+        "100-period values by at most 2.2 %"),
     "static_forces": Tolerance(
         1e-9, "rel",
         "the FMU's t = 0 state is its static equilibrium (a linear solve, ~1e-15 relative); "

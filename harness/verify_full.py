@@ -41,6 +41,15 @@ from harness import verify as v
 N_FMU_RUNS = 6          # exit-frequency runs of the FMU: the sweep's own and 5 perturbed
 N_REF_RUNS = 2          # of the reference: the sweep's own and 1 perturbed (its runs are slow)
 EXIT_LEAD = 20          # start the exit runs this many grid steps above the FMU's exit
+# A chaotic point's statistics are taken in blocks of CHAOTIC_BLOCK periods (the length of
+# a sweep point's record window, SPEC §6) over verify.CHAOTIC_WINDOW periods. Kd, a window
+# maximum, is an extreme value that does not settle with the window: measured over 8 FMU runs
+# 1e-6 apart (tau_load1 pulse), the window's Kd spreads by 2-6 % at the baseline (1650 Hz
+# backward, 1750 Hz forward) and by 6-15 % at k_twist 5e7 (1770 Hz forward) even over 10000
+# periods, so a 5 % comparison of it would compare sampling noise. The mean of the 100-period
+# values spreads by at most 2.2 % over 10000 periods (0.4-2.2 % over the three points), so
+# issue 4's 5 % is checked on it; the window maximum is reported beside it.
+CHAOTIC_BLOCK = 100
 # Perturbations far below any physical tolerance and far above round-off (1e-16 relative):
 PULSE = 1e-6            # FMU: tau_load1 raised by PULSE x k for 1/20 mesh period, run k
 NUDGE = 1e-9            # reference: delta_1 moved by NUDGE x k x b_c, run k (~5e-14 m)
@@ -160,18 +169,20 @@ def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2,
 
 # ---- the chaotic point, continued from the backward sweep ---------------------------------
 
-def case_chaotic(pb: v.Problem, run: dict, f_point: float, window: int):
-    """A chaotic point over `window` periods, continuing a sweep (`run`, one direction of
-    run_directions): the FMU from its saved state; the reference from the FMU's state (shadow:
-    always checked) and from its own sweep's state (own: COEXIST where it differs and the
-    shadow holds)."""
+def case_chaotic(pb: v.Problem, run: dict, f_point: float, window: int,
+                 block: int = CHAOTIC_BLOCK):
+    """A chaotic point over `window` periods in blocks of `block`, continuing a sweep (`run`,
+    one direction of run_directions): the FMU from its saved state; the reference from the
+    FMU's state (shadow: always checked) and from its own sweep's state (own: COEXIST where it
+    differs and the shadow holds)."""
+    if block < 1 or window < block or window % block:
+        raise ValueError(f"window = {window} periods: must be a positive multiple of the "
+                         f"block, {block} periods")
     k = _index(run["freqs"], f_point)
     with _restored(pb, f_point, run["fmu_states"][k]) as inst:
-        fmu.set_values(inst, {"stats_reset": True})
-        fmu.do_step(inst, window / f_point)
-        got = fmu.get_values(inst, v.STAT_NAMES)
-    shadow = _ref_window(pb, f_point, window, run["fmu_ends"][k])
-    own = _ref_window(pb, f_point, window, run["points"][k].final)
+        got = window_stats(_fmu_blocks(inst, f_point, window, block))
+    shadow = window_stats(_ref_blocks(pb, f_point, window, block, run["fmu_ends"][k]))
+    own = window_stats(_ref_blocks(pb, f_point, window, block, run["points"][k].final))
     case = f"chaotic {f_point:g} Hz ({run['direction']})"
     shadow_checks = _chaotic_checks(
         pb, f"{case}, reference from the FMU's state", got, shadow,
@@ -191,6 +202,60 @@ COEXIST_WHY = ("the reference's own sweep sits on another coexisting attractor: 
                "FMU's state it reproduces the FMU's motion")
 
 
+def _fmu_blocks(inst: fmu.Instance, f: float, window: int, block: int) -> list[dict]:
+    """The FMU's statistics of each `block` periods of `window` (restarted per block)."""
+    out = []
+    for _ in range(window // block):
+        fmu.set_values(inst, {"stats_reset": True})
+        fmu.do_step(inst, block / f)
+        out.append(fmu.get_values(inst, v.STAT_NAMES))
+    return out
+
+
+def _ref_blocks(pb: v.Problem, f: float, window: int, block: int,
+                state: ref.State) -> list[dict]:
+    """The reference's statistics of each `block` periods of `window`, chained runs."""
+    out = []
+    for _ in range(window // block):
+        run = ref.simulate(pb.params, pb.inputs, f, state.t + block / f, state0=state)
+        out.append(run.stats.as_fmu_names())
+        state = run.final
+    return out
+
+
+def window_stats(blocks: Sequence[Mapping[str, float]]) -> dict:
+    """Window statistics from equal blocks: rms_u exactly (RMS includes the mean, SPEC §6, so
+    it is the root of the mean square), time shares as means, Kd[i] as the mean of the block
+    values (see CHAOTIC_BLOCK) and Kd_window[i] = the window's own Kd, their maximum."""
+    out = {}
+    for i in range(1, v.N_U + 1):
+        out[f"rms_u[{i}]"] = math.sqrt(np.mean([b[f"rms_u[{i}]"] ** 2 for b in blocks]))
+    for name in [f"mode_frac[{m}]" for m in range(6)] + \
+            [f"sep_frac[{i}]" for i in range(1, v.N_MESH + 1)]:
+        out[name] = float(np.mean([b[name] for b in blocks]))
+    for i in range(1, v.N_MESH + 1):
+        out[f"Kd[{i}]"] = float(np.mean([b[f"Kd[{i}]"] for b in blocks]))
+        out[f"Kd_window[{i}]"] = float(max(b[f"Kd[{i}]"] for b in blocks))
+    return out
+
+
+def _chaotic_checks(pb: v.Problem, case: str, got: Mapping, want: Mapping, note: str):
+    """Issue 4's statistics of a chaotic window: RMS, mode shares, Kd (block mean)."""
+    checks = [v._check(case, f"rms_u[{i}]", v._rel(got[f"rms_u[{i}]"], want[f"rms_u[{i}]"]),
+                       pb.tol["chaotic_rms"].value, "rel", note) for i in range(1, v.N_U + 1)]
+    checks += [v._check(case, f"mode_frac[{m}]",
+                        abs(got[f"mode_frac[{m}]"] - want[f"mode_frac[{m}]"]),
+                        pb.tol["chaotic_mode"].value, "abs", note) for m in range(6)]
+    kd_note = note + "; window maximum (not checked) FMU {}, reference {}"
+    checks += [v._check(case, f"Kd[{i}] (mean of {CHAOTIC_BLOCK}-period values)",
+                        v._rel(got[f"Kd[{i}]"], want[f"Kd[{i}]"]),
+                        pb.tol["chaotic_kd"].value, "rel",
+                        kd_note.format(f"{got[f'Kd_window[{i}]']:.3f}",
+                                       f"{want[f'Kd_window[{i}]']:.3f}"))
+               for i in range(1, v.N_MESH + 1)]
+    return checks
+
+
 def forward_chaotic_point(forward: dict, f_wanted: float) -> Optional[float]:
     """The chaotic point of the forward branch: f_wanted (issue 4: 1650 Hz, which SPEC §3
     places in the forward jump region) if the FMU's forward sweep has no period there, else
@@ -200,24 +265,6 @@ def forward_chaotic_point(forward: dict, f_wanted: float) -> Optional[float]:
         if f >= f_wanted - 1e-9 and row["period"] == 0:
             return float(f)
     return None
-
-
-def _ref_window(pb: v.Problem, f: float, window: int, state0: ref.State) -> dict:
-    run = ref.simulate(pb.params, pb.inputs, f, state0.t + window / f, state0=state0)
-    return run.stats.as_fmu_names()
-
-
-def _chaotic_checks(pb: v.Problem, case: str, got: Mapping, want: Mapping, note: str):
-    """Issue 4's statistics of a chaotic window: RMS, mode shares, Kd."""
-    checks = [v._check(case, f"rms_u[{i}]", v._rel(got[f"rms_u[{i}]"], want[f"rms_u[{i}]"]),
-                       pb.tol["chaotic_rms"].value, "rel", note) for i in range(1, v.N_U + 1)]
-    checks += [v._check(case, f"mode_frac[{m}]",
-                        abs(got[f"mode_frac[{m}]"] - want[f"mode_frac[{m}]"]),
-                        pb.tol["chaotic_mode"].value, "abs", note) for m in range(6)]
-    checks += [v._check(case, f"Kd[{i}]", v._rel(got[f"Kd[{i}]"], want[f"Kd[{i}]"]),
-                        pb.tol["chaotic_kd"].value, "rel", note)
-               for i in range(1, v.N_MESH + 1)]
-    return checks
 
 
 def _index(freqs: Sequence[float], f: float) -> int:
@@ -355,7 +402,7 @@ def _hz(values) -> str:
 
 def case_full_sweep(pb: v.Problem, freqs, settle, record, f_chaotic: float, window: int,
                     workers: int = 2, say: Callable[[str], None] = lambda text: None,
-                    bars: bool = False):
+                    bars: bool = False, block: int = CHAOTIC_BLOCK):
     """Sweep both ways, then the chaotic point and the exit spread from the backward sweep."""
     runs = run_directions(pb, freqs, settle, record, workers, bars)
     say(f"default sweep done ({len(freqs)} points each way)")
@@ -365,7 +412,7 @@ def case_full_sweep(pb: v.Problem, freqs, settle, record, f_chaotic: float, wind
         c, i = v.compare_sweep(pb, direction, run["freqs"], run["rows"], run["points"])
         checks += c
         info[direction] = i
-    c, info["chaotic"] = case_chaotic(pb, runs["backward"], f_chaotic, window)
+    c, info["chaotic"] = case_chaotic(pb, runs["backward"], f_chaotic, window, block)
     checks += c
     say(f"chaotic {f_chaotic:g} Hz (backward) done")
     f_forward = forward_chaotic_point(runs["forward"], f_chaotic)
@@ -374,7 +421,8 @@ def case_full_sweep(pb: v.Problem, freqs, settle, record, f_chaotic: float, wind
         say(f"the forward sweep is periodic at and above {f_chaotic:g} Hz: no forward chaotic "
             "point")
     else:
-        c, info["chaotic_forward"] = case_chaotic(pb, runs["forward"], f_forward, window)
+        c, info["chaotic_forward"] = case_chaotic(pb, runs["forward"], f_forward, window,
+                                                  block)
         checks += c
         say(f"chaotic {f_forward:g} Hz (forward) done")
     c, info["exit"] = case_exit_spread(pb, runs["backward"], settle, record, say)

@@ -125,7 +125,7 @@ def short_backward(fmu_path):
 def test_chaotic_case_compares_shadow_and_own_runs(short_backward):
     pb, backward = short_backward
     assert backward["freqs"] == [1660.0, 1650.0] and len(backward["fmu_ends"]) == 2
-    checks, info = vf.case_chaotic(pb, backward, 1650.0, 40)
+    checks, info = vf.case_chaotic(pb, backward, 1650.0, 40, block=10)
     shadow = [c for c in checks if "from the FMU's state" in c.case]
     assert len(shadow) == len(checks) // 2 == 17
     # a periodic point in contact: both runs are the FMU's motion, far inside the tolerances
@@ -138,17 +138,19 @@ def test_chaotic_case_compares_shadow_and_own_runs(short_backward):
 def test_chaotic_own_difference_is_coexist_only_if_the_shadow_holds(short_backward,
                                                                     monkeypatch, shadow_holds):
     pb, backward = short_backward
-    real = vf._ref_window
+    real = vf._ref_blocks
 
-    def ref_window(pb_, f, window, state0):
-        stats = dict(real(pb_, f, window, state0))
+    def ref_blocks(pb_, f, window, block, state0):
+        blocks = [dict(b) for b in real(pb_, f, window, block, state0)]
         own = state0 is backward["points"][-1].final
         if own or not shadow_holds:            # another attractor: Kd 20 % higher
-            stats.update({f"Kd[{i}]": 1.2 * stats[f"Kd[{i}]"] for i in range(1, 5)})
-        return stats
-    monkeypatch.setattr(vf, "_ref_window", ref_window)
-    checks, _ = vf.case_chaotic(pb, backward, 1650.0, 40)
-    kd = {c.case.endswith("state"): c.verdict for c in checks if c.quantity == "Kd[1]"}
+            for b in blocks:
+                b.update({f"Kd[{i}]": 1.2 * b[f"Kd[{i}]"] for i in range(1, 5)})
+        return blocks
+    monkeypatch.setattr(vf, "_ref_blocks", ref_blocks)
+    checks, _ = vf.case_chaotic(pb, backward, 1650.0, 40, block=10)
+    kd = {c.case.endswith("state"): c.verdict for c in checks
+          if c.quantity.startswith("Kd[1]")}
     assert kd == ({True: "PASS", False: "COEXIST"} if shadow_holds
                   else {True: "FAIL", False: "FAIL"})
 
@@ -167,9 +169,27 @@ def test_full_sweep_case_runs_end_to_end_on_a_short_grid(short_backward):
     # in contact at 1640..1660 Hz: no exit, no forward chaotic point, everything passes
     pb, _ = short_backward
     checks, info = vf.case_full_sweep(pb, [1640.0, 1650.0, 1660.0], 20, 10, 1650.0, 20,
-                                      workers=1)
+                                      workers=1, block=10)
     assert checks and all(c.verdict == "PASS" for c in checks)
     assert info["forward_chaotic_point"] is None and "chaotic_forward" not in info
     assert {c.case for c in checks} >= {"sweep forward", "sweep backward",
                                         "chaotic 1650 Hz (backward)",
                                         "exit frequency (backward)"}
+
+
+def test_window_stats_combine_equal_blocks():
+    def block(rms, sep, kd):
+        return {**{f"rms_u[{i}]": rms for i in range(1, 8)},
+                **{f"mode_frac[{m}]": sep / 2 for m in range(6)},
+                **{f"sep_frac[{i}]": sep for i in range(1, 5)},
+                **{f"Kd[{i}]": kd for i in range(1, 5)}}
+    w = vf.window_stats([block(3.0, 0.2, 2.0), block(4.0, 0.4, 5.0)])
+    assert w["rms_u[1]"] == pytest.approx(math.sqrt(12.5))     # RMS includes the mean
+    assert w["sep_frac[2]"] == pytest.approx(0.3) and w["mode_frac[0]"] == pytest.approx(0.15)
+    assert w["Kd[3]"] == pytest.approx(3.5) and w["Kd_window[3]"] == 5.0
+
+
+def test_chaotic_window_must_be_whole_blocks(short_backward):
+    pb, backward = short_backward
+    with pytest.raises(ValueError, match="multiple of the block"):
+        vf.case_chaotic(pb, backward, 1650.0, 45, block=10)
