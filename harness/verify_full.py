@@ -170,19 +170,20 @@ def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2,
 # ---- the chaotic point, continued from the backward sweep ---------------------------------
 
 def case_chaotic(pb: v.Problem, run: dict, f_point: float, window: int,
-                 block: int = CHAOTIC_BLOCK):
+                 block: int = CHAOTIC_BLOCK, workers: int = 1):
     """A chaotic point over `window` periods in blocks of `block`, continuing a sweep (`run`,
     one direction of run_directions): the FMU from its saved state; the reference from the
     FMU's state (shadow: always checked) and from its own sweep's state (own: COEXIST where it
-    differs and the shadow holds)."""
+    differs and the shadow holds). workers >= 2: the two reference runs in two processes."""
     if block < 1 or window < block or window % block:
         raise ValueError(f"window = {window} periods: must be a positive multiple of the "
                          f"block, {block} periods")
     k = _index(run["freqs"], f_point)
-    with _restored(pb, f_point, run["fmu_states"][k]) as inst:
-        got = window_stats(_fmu_blocks(inst, f_point, window, block))
-    shadow = window_stats(_ref_blocks(pb, f_point, window, block, run["fmu_ends"][k]))
-    own = window_stats(_ref_blocks(pb, f_point, window, block, run["points"][k].final))
+    starts = (run["fmu_ends"][k], run["points"][k].final)       # shadow, own
+    with _reference_runs(pb, f_point, window, block, starts, workers) as results:
+        with _restored(pb, f_point, run["fmu_states"][k]) as inst:
+            got = window_stats(_fmu_blocks(inst, f_point, window, block))
+        shadow, own = (window_stats(blocks) for blocks in results())
     case = f"chaotic {f_point:g} Hz ({run['direction']})"
     shadow_checks = _chaotic_checks(
         pb, f"{case}, reference from the FMU's state", got, shadow,
@@ -212,12 +213,37 @@ def _fmu_blocks(inst: fmu.Instance, f: float, window: int, block: int) -> list[d
     return out
 
 
+def _reference_runs(pb: v.Problem, f: float, window: int, block: int, starts, workers: int):
+    """A context manager giving results(): the _ref_blocks of each start state; with
+    workers >= 2 they run in a process pool while the body runs (the FMU's part)."""
+    from contextlib import contextmanager
+
+    @contextmanager
+    def runs():
+        if workers <= 1:
+            yield lambda: [_ref_blocks(pb, f, window, block, s) for s in starts]
+            return
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+        with ProcessPoolExecutor(max_workers=min(workers, len(starts)),
+                                 mp_context=multiprocessing.get_context("spawn")) as pool:
+            jobs = [pool.submit(_ref_blocks_job, pb.params, pb.inputs, f, window, block, s)
+                    for s in starts]
+            yield lambda: [job.result() for job in jobs]
+    return runs()
+
+
 def _ref_blocks(pb: v.Problem, f: float, window: int, block: int,
                 state: ref.State) -> list[dict]:
+    return _ref_blocks_job(pb.params, pb.inputs, f, window, block, state)
+
+
+def _ref_blocks_job(params: Mapping, inputs: Mapping, f: float, window: int, block: int,
+                    state: ref.State) -> list[dict]:
     """The reference's statistics of each `block` periods of `window`, chained runs."""
     out = []
     for _ in range(window // block):
-        run = ref.simulate(pb.params, pb.inputs, f, state.t + block / f, state0=state)
+        run = ref.simulate(params, inputs, f, state.t + block / f, state0=state)
         out.append(run.stats.as_fmu_names())
         state = run.final
     return out
@@ -412,7 +438,8 @@ def case_full_sweep(pb: v.Problem, freqs, settle, record, f_chaotic: float, wind
         c, i = v.compare_sweep(pb, direction, run["freqs"], run["rows"], run["points"])
         checks += c
         info[direction] = i
-    c, info["chaotic"] = case_chaotic(pb, runs["backward"], f_chaotic, window, block)
+    c, info["chaotic"] = case_chaotic(pb, runs["backward"], f_chaotic, window, block,
+                                      workers)
     checks += c
     say(f"chaotic {f_chaotic:g} Hz (backward) done")
     f_forward = forward_chaotic_point(runs["forward"], f_chaotic)
@@ -422,7 +449,7 @@ def case_full_sweep(pb: v.Problem, freqs, settle, record, f_chaotic: float, wind
             "point")
     else:
         c, info["chaotic_forward"] = case_chaotic(pb, runs["forward"], f_forward, window,
-                                                  block)
+                                                  block, workers)
         checks += c
         say(f"chaotic {f_forward:g} Hz (forward) done")
     c, info["exit"] = case_exit_spread(pb, runs["backward"], settle, record, say)

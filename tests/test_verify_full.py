@@ -193,3 +193,11 @@ def test_chaotic_window_must_be_whole_blocks(short_backward):
     pb, backward = short_backward
     with pytest.raises(ValueError, match="multiple of the block"):
         vf.case_chaotic(pb, backward, 1650.0, 45, block=10)
+
+
+def test_chaotic_case_is_the_same_with_its_reference_runs_in_two_processes(short_backward):
+    pb, backward = short_backward
+    one = vf.case_chaotic(pb, backward, 1650.0, 20, block=10, workers=1)
+    two = vf.case_chaotic(pb, backward, 1650.0, 20, block=10, workers=2)
+    assert one[1] == two[1]                           # bit for bit: the same computation
+    assert [c.measured for c in one[0]] == [c.measured for c in two[0]]
