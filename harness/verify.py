@@ -736,7 +736,7 @@ def to_markdown(report: Report) -> str:
     out += ["", "## Tolerances", ""]
     for key, t in report.cases["_tolerances"].items():
         out.append(f"- **{key}** ({t['value']:g}, {t['kind']}): {t['why']}")
-    out += ["", "Chaotic points (backward branch) are compared by statistics over a long window, "
+    out += ["", "Chaotic points are compared by statistics over a long window, "
             "not point by point: trajectories on a separating branch diverge after a few "
             "periods whatever the solver tolerance. A shadow check starts the reference from "
             "the FMU's own state there; a COEXIST verdict marks an own-run difference that the "
