@@ -450,8 +450,9 @@ def _verify_full(page: Page, root: Path) -> None:
                      "; ".join(f"{c['case']}: {c['quantity']}" for c in failed[:4]),
                      _closest(checks), _coexisting(coexist), fmt(data.get("seconds"))])
     page.add("<p>The whole default sweep both ways in both solvers, the chaotic points "
-             "(1650 Hz on the backward branch; on the forward branch its first chaotic point "
-             "at or above 1650 Hz) over 10000 mesh periods and the backward exit "
+             "(1650 Hz on the backward branch; on the forward branch the middle of its first "
+             "chaotic stretch above 1650 Hz) over 10000 mesh periods, each as a spread over 8 "
+             "FMU runs, and the backward exit "
              "frequency as a spread, on the baseline and on one extreme case of each study. "
              "COEXIST: the two solvers' own sweeps reached different coexisting attractors "
              "while the reference, started from the FMU's state, reproduces the FMU (a shadow "

@@ -50,7 +50,7 @@ PROTOCOL = {"mesh_phase_source": 0}          # SPEC §6: mesh phase prescribed b
 # Mesh periods of a chaotic point's statistics: over 8 FMU runs 1e-6 apart the mean of the
 # 100-period Kd spreads by up to 4.4 % over 2000 periods and 2.2 % over 10000 (baseline 1650 Hz
 # backward and 1750 Hz forward, k_twist 5e7 1770 Hz forward), against issue 4's 5 %
-# (harness/verify_full.py, CHAOTIC_BLOCK).
+# (harness/verify_full.py, CHAOTIC_BLOCK, N_CHAOTIC_RUNS).
 CHAOTIC_WINDOW = 10000
 HALVES = ("a1", "a2", "b1", "b2", "c1", "c2")
 
@@ -120,7 +120,11 @@ TOLERANCES: dict[str, Tolerance] = {
     "chaotic_rms": Tolerance(
         0.02, "rel",
         "issue 4: on a separating (chaotic) branch trajectories diverge after a few periods, "
-        "only statistics over a long window compare: RMS within 2%. Two comparisons: the "
+        "only statistics over a long window compare: RMS within 2%. A window statistic of a "
+        "chaotic motion is itself a random variable of the trajectory, so, as for the exit "
+        "frequency, the FMU runs 8 times 1e-6 apart and the reference's value must lie within "
+        "the FMU's range extended by the tolerance (the FMU's measured spread is printed in "
+        "each note). Two comparisons: the "
         "reference started from the FMU's own state (its deltas and rates at the end of the "
         "FMU's sweep point; the mesh phase is 0 there after whole periods) against the FMU "
         "over the same window, always checked; and each solver continuing its own sweep, "
@@ -139,10 +143,11 @@ TOLERANCES: dict[str, Tolerance] = {
     "chaotic_mode": Tolerance(0.02, "abs", "issue 4: power-flow mode shares within 0.02"),
     "chaotic_kd": Tolerance(
         0.05, "rel",
-        "issue 4: Kd within 5%, on the mean of the 100-period Kd over the window: the "
-        "window's own maximum is an extreme value that does not settle (it spreads by up to "
-        "15 % between FMU runs 1e-6 apart, even over 10000 periods), the mean of the "
-        "100-period values by at most 2.2 %"),
+        "issue 4: Kd within 5% (outside the FMU's spread, see chaotic_rms), twice: the "
+        "window's own maximum, an extreme value that does not settle (it spreads by up to "
+        "15 % between FMU runs 1e-6 apart, even over 10000 periods), and the mean of the "
+        "100-period values, which spreads by 0.4-2.5 % at most points, so that check is the "
+        "sensitive one"),
     "static_forces": Tolerance(
         1e-9, "rel",
         "the FMU's t = 0 state is its static equilibrium (a linear solve, ~1e-15 relative); "

@@ -7,9 +7,10 @@ backward sweep continue from it instead of sweeping down again:
 
 * the sweep itself: curves point by point where both find the same periodic motion, the
   jump-up frequencies (verify.case_sweep's rules, on the rows computed here);
-* the chaotic points: 1650 Hz on the backward branch, and on the forward branch 1650 Hz if
-  the forward sweep is chaotic there (SPEC §3 places it in the forward jump region), else its
-  first chaotic point above (1750 Hz at the baseline). Statistics over a long window, twice:
+* the chaotic points: 1650 Hz on the backward branch, and on the forward branch the middle of
+  its first chaotic stretch at or above 1650 Hz (see forward_chaotic_point). Statistics over
+  a long window, as a spread: the FMU runs 8 times from its sweep state, 1e-6 apart, and the
+  reference's value must lie within the FMU's range extended by issue 4's tolerance. Twice:
   the reference started from the FMU's own state there (a shadow run: FMI gives the deltas
   and rates as outputs) against the FMU, always checked; and each solver continuing its own
   sweep. After a chaotic stretch the two sweeps may reach different coexisting attractors
@@ -50,6 +51,12 @@ EXIT_LEAD = 20          # start the exit runs this many grid steps above the FMU
 # values spreads by at most 2.2 % over 10000 periods (0.4-2.2 % over the three points), so
 # issue 4's 5 % is checked on it; the window maximum is reported beside it.
 CHAOTIC_BLOCK = 100
+# Even so a chaotic statistic is a random variable of the trajectory: the FMU runs
+# N_CHAOTIC_RUNS times from the same state with tiny perturbations (PULSE), and the
+# reference's value must lie within the FMU's spread extended by issue 4's tolerance, as for
+# the exit frequency. Measured spreads of the 100-period Kd mean over 10000 periods: 0.4-2.5 %
+# at most points, 7-9 % for the rarely impacting meshes 2 and 4 at k_twist 5e7 (1910 Hz).
+N_CHAOTIC_RUNS = 8
 # Perturbations far below any physical tolerance and far above round-off (1e-16 relative):
 PULSE = 1e-6            # FMU: tau_load1 raised by PULSE x k for 1/20 mesh period, run k
 NUDGE = 1e-9            # reference: delta_1 moved by NUDGE x k x b_c, run k (~5e-14 m)
@@ -170,33 +177,49 @@ def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2,
 # ---- the chaotic point, continued from the backward sweep ---------------------------------
 
 def case_chaotic(pb: v.Problem, run: dict, f_point: float, window: int,
-                 block: int = CHAOTIC_BLOCK, workers: int = 1):
+                 block: int = CHAOTIC_BLOCK, workers: int = 1, n_fmu: int = N_CHAOTIC_RUNS):
     """A chaotic point over `window` periods in blocks of `block`, continuing a sweep (`run`,
-    one direction of run_directions): the FMU from its saved state; the reference from the
-    FMU's state (shadow: always checked) and from its own sweep's state (own: COEXIST where it
-    differs and the shadow holds). workers >= 2: the two reference runs in two processes."""
+    one direction of run_directions). The FMU runs n_fmu times from its saved state (run k
+    perturbed by a tau_load1 pulse PULSE x k): the spread of its statistics. The reference
+    runs from the FMU's state (shadow: always checked) and from its own sweep's state (own:
+    COEXIST where it fails and the shadow holds); each statistic of each must lie within the
+    FMU's spread, extended by issue 4's tolerance. workers >= 2: the two reference runs in
+    two processes while the FMU runs."""
     if block < 1 or window < block or window % block:
         raise ValueError(f"window = {window} periods: must be a positive multiple of the "
                          f"block, {block} periods")
     k = _index(run["freqs"], f_point)
     starts = (run["fmu_ends"][k], run["points"][k].final)       # shadow, own
     with _reference_runs(pb, f_point, window, block, starts, workers) as results:
-        with _restored(pb, f_point, run["fmu_states"][k]) as inst:
-            got = window_stats(_fmu_blocks(inst, f_point, window, block))
+        fmu_runs = [_fmu_window(pb, f_point, run["fmu_states"][k], window, block, r)
+                    for r in range(n_fmu)]
         shadow, own = (window_stats(blocks) for blocks in results())
     case = f"chaotic {f_point:g} Hz ({run['direction']})"
-    shadow_checks = _chaotic_checks(
-        pb, f"{case}, reference from the FMU's state", got, shadow,
-        f"sep_frac[1] FMU {got['sep_frac[1]']:.3f}, reference {shadow['sep_frac[1]']:.3f}; "
-        f"{window} periods from the FMU's state at the end of its sweep point")
-    own_checks = _chaotic_checks(
-        pb, case, got, own,
-        f"sep_frac[1] FMU {got['sep_frac[1]']:.3f}, reference {own['sep_frac[1]']:.3f}; "
-        f"{window} periods, each continuing its own sweep")
+    where = f"{window} periods; FMU: {n_fmu} runs 1e-6 apart from its sweep state"
+    shadow_checks = _chaotic_checks(pb, f"{case}, reference from the FMU's state", fmu_runs,
+                                    shadow, where)
+    own_checks = _chaotic_checks(pb, case, fmu_runs, own,
+                                 where + "; reference from its own sweep state")
     if all(c.passed for c in shadow_checks):
         own_checks = [v.coexisting(c, COEXIST_WHY) for c in own_checks]
-    return shadow_checks + own_checks, {"fmu": got, "reference": own,
-                                        "reference_from_fmu_state": shadow}
+    return shadow_checks + own_checks, {"fmu": fmu_runs[0], "fmu_runs": fmu_runs,
+                                        "reference": own, "reference_from_fmu_state": shadow}
+
+
+def _fmu_window(pb: v.Problem, f: float, saved, window: int, block: int, k: int) -> dict:
+    """The FMU's window statistics from a saved state; run k > 0 perturbed first."""
+    with _restored(pb, f, saved) as inst:
+        if k:
+            _pulse(pb, inst, f, k)
+        return window_stats(_fmu_blocks(inst, f, window, block))
+
+
+def _pulse(pb: v.Problem, inst: fmu.Instance, f: float, k: int) -> None:
+    """Perturbation k: tau_load1 raised by PULSE x k for 1/20 mesh period."""
+    tau = pb.start().get("tau_load1", pb.inputs["tau_load1"])
+    fmu.set_values(inst, {"tau_load1": tau * (1.0 + PULSE * k)})
+    fmu.do_step(inst, 0.05 / f)
+    fmu.set_values(inst, {"tau_load1": tau})
 
 
 COEXIST_WHY = ("the reference's own sweep sits on another coexisting attractor: from the "
@@ -265,32 +288,58 @@ def window_stats(blocks: Sequence[Mapping[str, float]]) -> dict:
     return out
 
 
-def _chaotic_checks(pb: v.Problem, case: str, got: Mapping, want: Mapping, note: str):
-    """Issue 4's statistics of a chaotic window: RMS, mode shares, Kd (block mean)."""
-    checks = [v._check(case, f"rms_u[{i}]", v._rel(got[f"rms_u[{i}]"], want[f"rms_u[{i}]"]),
-                       pb.tol["chaotic_rms"].value, "rel", note) for i in range(1, v.N_U + 1)]
-    checks += [v._check(case, f"mode_frac[{m}]",
-                        abs(got[f"mode_frac[{m}]"] - want[f"mode_frac[{m}]"]),
-                        pb.tol["chaotic_mode"].value, "abs", note) for m in range(6)]
-    kd_note = note + "; window maximum (not checked) FMU {}, reference {}"
-    checks += [v._check(case, f"Kd[{i}] (mean of {CHAOTIC_BLOCK}-period values)",
-                        v._rel(got[f"Kd[{i}]"], want[f"Kd[{i}]"]),
-                        pb.tol["chaotic_kd"].value, "rel",
-                        kd_note.format(f"{got[f'Kd_window[{i}]']:.3f}",
-                                       f"{want[f'Kd_window[{i}]']:.3f}"))
-               for i in range(1, v.N_MESH + 1)]
+CHAOTIC_QUANTITIES = (
+    [(f"rms_u[{i}]", "chaotic_rms") for i in range(1, v.N_U + 1)]
+    + [(f"mode_frac[{m}]", "chaotic_mode") for m in range(6)]
+    + [(f"Kd_window[{i}]", "chaotic_kd") for i in range(1, v.N_MESH + 1)]
+    + [(f"Kd[{i}]", "chaotic_kd") for i in range(1, v.N_MESH + 1)])
+
+
+def _chaotic_checks(pb: v.Problem, case: str, fmu_runs: Sequence[Mapping], want: Mapping,
+                    where: str):
+    """Issue 4's statistics of a chaotic window (RMS, mode shares, Kd): the reference's value
+    outside the FMU runs' range [lo, hi], in the tolerance's unit (0 inside)."""
+    checks = []
+    for name, key in CHAOTIC_QUANTITIES:
+        values = [r[name] for r in fmu_runs]
+        lo, hi, x = min(values), max(values), want[name]
+        outside = max(lo - x, x - hi, 0.0)
+        tol = pb.tol[key]
+        measured = v._rel(x + outside, x) if tol.kind == "rel" else outside
+        checks.append(v._check(case, _chaotic_label(name), measured, tol.value,
+                               f"{tol.kind}, outside the FMU's spread",
+                               f"reference {x:.4g}, FMU {lo:.4g}..{hi:.4g}; {where}"))
     return checks
 
 
-def forward_chaotic_point(forward: dict, f_wanted: float) -> Optional[float]:
-    """The chaotic point of the forward branch: f_wanted (issue 4: 1650 Hz, which SPEC §3
-    places in the forward jump region) if the FMU's forward sweep has no period there, else
-    the first point above it without one (where this model's forward branch jumps: 1750 Hz
-    at the baseline); None if the forward sweep stays periodic above f_wanted."""
-    for f, row in sorted(zip(forward["freqs"], forward["rows"]), key=lambda p: p[0]):
-        if f >= f_wanted - 1e-9 and row["period"] == 0:
-            return float(f)
-    return None
+def _chaotic_label(name: str) -> str:
+    if name.startswith("Kd_window"):
+        return name.replace("Kd_window", "Kd") + " (window maximum)"
+    if name.startswith("Kd"):
+        return f"{name} (mean of {CHAOTIC_BLOCK}-period values)"
+    return name
+
+
+def forward_chaotic_point(forward: dict, f_from: float) -> Optional[float]:
+    """The chaotic point of the forward branch: the middle grid point of the FMU's first
+    stretch of points without a period at or above f_from (1650 Hz). Issue 4 asks for 1650 Hz
+    reached by the forward sweep, which SPEC §3 places in the forward jump region; in this
+    model the forward branch is still period 1 there (the sweep case compares it) and jumps
+    at 1750 Hz at the baseline. At the jump itself the motion has laminar phases lasting
+    thousands of periods (b = 0.12 mm, 1750 Hz: sep_frac[1] over 10000 periods 0.52..0.58
+    across 8 FMU runs 1e-6 apart, the 100-period Kd means spread by 16-18 %), so its
+    statistics do not settle; in the middle of the stretch they do (<= 2.5 % at the baseline,
+    b = 0.12 mm, kappa = 0.3, beta = 25 deg). None if there is no such stretch."""
+    pts = sorted(zip(forward["freqs"], forward["rows"]), key=lambda p: p[0])
+    stretch = []
+    for f, row in pts:
+        if f < f_from - 1e-9:
+            continue
+        if row["period"] == 0:
+            stretch.append(float(f))
+        elif stretch:
+            break
+    return stretch[len(stretch) // 2] if stretch else None
 
 
 def _index(freqs: Sequence[float], f: float) -> int:
@@ -320,10 +369,7 @@ def _continue_fmu(pb, fs, saved, k, settle, record) -> Optional[float]:
     """Continue the FMU down `fs` from `saved`, run k perturbed; its exit frequency."""
     with _restored(pb, fs[0], saved) as inst:
         if k:
-            tau = pb.start().get("tau_load1", pb.inputs["tau_load1"])
-            fmu.set_values(inst, {"tau_load1": tau * (1.0 + PULSE * k)})
-            fmu.do_step(inst, 0.05 / fs[0])
-            fmu.set_values(inst, {"tau_load1": tau})
+            _pulse(pb, inst, fs[0], k)
         for f in fs:
             if not separated(v._fmu_point(inst, f, settle, record)):
                 return f

@@ -127,7 +127,8 @@ def test_chaotic_case_compares_shadow_and_own_runs(short_backward):
     assert backward["freqs"] == [1660.0, 1650.0] and len(backward["fmu_ends"]) == 2
     checks, info = vf.case_chaotic(pb, backward, 1650.0, 40, block=10)
     shadow = [c for c in checks if "from the FMU's state" in c.case]
-    assert len(shadow) == len(checks) // 2 == 17
+    assert len(shadow) == len(checks) // 2 == 21
+    assert len(info["fmu_runs"]) == vf.N_CHAOTIC_RUNS
     # a periodic point in contact: both runs are the FMU's motion, far inside the tolerances
     assert all(c.verdict == "PASS" and c.measured < 1e-3 * c.tolerance for c in checks)
     assert info["reference_from_fmu_state"]["rms_u[1]"] == pytest.approx(
@@ -155,14 +156,32 @@ def test_chaotic_own_difference_is_coexist_only_if_the_shadow_holds(short_backwa
                   else {True: "FAIL", False: "FAIL"})
 
 
-def test_forward_chaotic_point_is_1650_or_the_first_chaotic_point_above():
-    freqs = [1630.0, 1640.0, 1650.0, 1660.0, 1670.0]
-    run = {"freqs": freqs, "rows": [{"period": p} for p in (1, 1, 1, 0, 0)]}
-    assert vf.forward_chaotic_point(run, 1650.0) == 1660.0
+def test_forward_chaotic_point_is_the_middle_of_the_first_chaotic_stretch():
+    freqs = [1630.0 + 10 * k for k in range(8)]
+    run = {"freqs": freqs, "rows": [{"period": p} for p in (0, 1, 1, 0, 0, 0, 1, 0)]}
+    assert vf.forward_chaotic_point(run, 1650.0) == 1670.0     # of 1660..1680
     run["rows"][2]["period"] = 0
-    assert vf.forward_chaotic_point(run, 1650.0) == 1650.0
-    run["rows"] = [{"period": p} for p in (0, 1, 1, 2, 1)]       # chaos only below
+    assert vf.forward_chaotic_point(run, 1650.0) == 1670.0     # of 1650..1680
+    run["rows"] = [{"period": p} for p in (0, 1, 1, 2, 1, 1, 1, 1)]   # chaos only below
     assert vf.forward_chaotic_point(run, 1650.0) is None
+
+
+def test_chaotic_checks_measure_the_reference_outside_the_fmus_spread():
+    pb = type("P", (), {"tol": dict(v.TOLERANCES)})()
+    def stats(x):
+        return {name: x for name, _ in vf.CHAOTIC_QUANTITIES}
+    runs = [stats(1.00), stats(1.04), stats(0.98)]
+    inside = vf._chaotic_checks(pb, "c", runs, stats(1.03), "")
+    assert all(c.passed and c.measured == 0.0 for c in inside)
+    above = {c.quantity: c for c in vf._chaotic_checks(pb, "c", runs, stats(1.10), "")}
+    assert above["rms_u[1]"].measured == pytest.approx(0.06 / 1.10)     # rel: 2 % -> fails
+    assert not above["rms_u[1]"].passed
+    assert above["mode_frac[0]"].measured == pytest.approx(0.06)         # abs: 0.02 -> fails
+    kd = above["Kd[1] (mean of 100-period values)"]
+    assert kd.measured == pytest.approx(0.06 / 1.10) and not kd.passed   # 5 % -> fails
+    assert "Kd[1] (window maximum)" in above
+    near = {c.quantity: c for c in vf._chaotic_checks(pb, "c", runs, stats(1.07), "")}
+    assert near["Kd[2] (window maximum)"].passed and not near["rms_u[2]"].passed
 
 
 def test_full_sweep_case_runs_end_to_end_on_a_short_grid(short_backward):
