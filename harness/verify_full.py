@@ -326,10 +326,11 @@ def forward_chaotic_point(forward: dict, f_from: float) -> Optional[float]:
     reached by the forward sweep, which SPEC §3 places in the forward jump region; in this
     model the forward branch is still period 1 there (the sweep case compares it) and jumps
     at 1750 Hz at the baseline. At the jump itself the motion has laminar phases lasting
-    thousands of periods (b = 0.12 mm, 1750 Hz: sep_frac[1] over 10000 periods 0.52..0.58
-    across 8 FMU runs 1e-6 apart, the 100-period Kd means spread by 16-18 %), so its
+    thousands of periods (b = 0.12 mm, 1750 Hz: sep_frac[1] over 10000 periods 0.50..0.58
+    across 8 FMU runs 1e-6 apart, the 100-period Kd means spread by 16-21 %), so its
     statistics do not settle; in the middle of the stretch they do (<= 2.5 % at the baseline,
-    b = 0.12 mm, kappa = 0.3, beta = 25 deg). None if there is no such stretch."""
+    b = 0.12 mm, kappa = 0.3, beta = 25 deg). Measured with benchmarks/chaotic_statistics.py.
+    None if there is no such stretch."""
     pts = sorted(zip(forward["freqs"], forward["rows"]), key=lambda p: p[0])
     stretch = []
     for f, row in pts:
