@@ -305,7 +305,7 @@ def _chaotic_checks(pb: v.Problem, case: str, fmu_runs: Sequence[Mapping], want:
         lo, hi, x = min(values), max(values), want[name]
         outside = max(lo - x, x - hi, 0.0)
         tol = pb.tol[key]
-        measured = v._rel(x + outside, x) if tol.kind == "rel" else outside
+        measured = outside / abs(x) if tol.kind == "rel" and x != 0.0 else outside
         checks.append(v._check(case, _chaotic_label(name), measured, tol.value,
                                f"{tol.kind}, outside the FMU's spread",
                                f"reference {x:.4g}, FMU {lo:.4g}..{hi:.4g}; {where}"))
