@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from contextlib import contextmanager
 from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
@@ -114,23 +115,19 @@ def fmu_end_state(inst: fmu.Instance) -> ref.State:
     return ref.State(float(inst.time), 0.0, u, w, None)
 
 
+@contextmanager
 def _bar(position: Optional[int], label: str, total: int):
-    """A context manager giving tick(f_mesh): a tqdm bar on line `position`, or nothing."""
-    from contextlib import contextmanager
-
-    @contextmanager
-    def bar():
-        if position is None:
-            yield lambda f: None
-            return
-        from tqdm import tqdm
-        with tqdm(total=total, desc=f"{label:18s}", unit="pt", position=position,
-                  leave=False) as handle:
-            def tick(f):
-                handle.set_postfix_str(f"{f:g} Hz", refresh=False)
-                handle.update(1)
-            yield tick
-    return bar()
+    """Gives tick(f_mesh): a tqdm bar on line `position`, or nothing."""
+    if position is None:
+        yield lambda f: None
+        return
+    from tqdm import tqdm
+    with tqdm(total=total, desc=f"{label:18s}", unit="pt", position=position,
+              leave=False) as handle:
+        def tick(f):
+            handle.set_postfix_str(f"{f:g} Hz", refresh=False)
+            handle.update(1)
+        yield tick
 
 
 def _saved(inst: fmu.Instance) -> tuple[bytes, float]:
@@ -141,19 +138,15 @@ def _saved(inst: fmu.Instance) -> tuple[bytes, float]:
         fmu.free_state(inst, state)
 
 
+@contextmanager
 def _restored(pb: v.Problem, f: float, saved: tuple[bytes, float]):
-    """A new FMU instance continuing from a saved state (a context manager)."""
-    from contextlib import contextmanager
-
-    @contextmanager
-    def run():
-        with fmu.instance(pb.folder, pb.start({"f_mesh": f}), model_description_=pb.md,
-                          echo=None) as inst:
-            state = fmu.deserialize_state(inst, saved[0], saved[1])
-            fmu.set_state(inst, state)
-            fmu.free_state(inst, state)
-            yield inst
-    return run()
+    """A new FMU instance continuing from a saved state."""
+    with fmu.instance(pb.folder, pb.start({"f_mesh": f}), model_description_=pb.md,
+                      echo=None) as inst:
+        state = fmu.deserialize_state(inst, saved[0], saved[1])
+        fmu.set_state(inst, state)
+        fmu.free_state(inst, state)
+        yield inst
 
 
 def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2,
@@ -236,24 +229,20 @@ def _fmu_blocks(inst: fmu.Instance, f: float, window: int, block: int) -> list[d
     return out
 
 
+@contextmanager
 def _reference_runs(pb: v.Problem, f: float, window: int, block: int, starts, workers: int):
-    """A context manager giving results(): the _ref_blocks of each start state; with
-    workers >= 2 they run in a process pool while the body runs (the FMU's part)."""
-    from contextlib import contextmanager
-
-    @contextmanager
-    def runs():
-        if workers <= 1:
-            yield lambda: [_ref_blocks(pb, f, window, block, s) for s in starts]
-            return
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-        with ProcessPoolExecutor(max_workers=min(workers, len(starts)),
-                                 mp_context=multiprocessing.get_context("spawn")) as pool:
-            jobs = [pool.submit(_ref_blocks_job, pb.params, pb.inputs, f, window, block, s)
-                    for s in starts]
-            yield lambda: [job.result() for job in jobs]
-    return runs()
+    """Gives results(): the _ref_blocks of each start state; with workers >= 2 they run in
+    a process pool while the body runs (the FMU's part)."""
+    if workers <= 1:
+        yield lambda: [_ref_blocks(pb, f, window, block, s) for s in starts]
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(max_workers=min(workers, len(starts)),
+                             mp_context=multiprocessing.get_context("spawn")) as pool:
+        jobs = [pool.submit(_ref_blocks_job, pb.params, pb.inputs, f, window, block, s)
+                for s in starts]
+        yield lambda: [job.result() for job in jobs]
 
 
 def _ref_blocks(pb: v.Problem, f: float, window: int, block: int,
