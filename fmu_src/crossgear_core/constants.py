@@ -29,8 +29,8 @@ def derive_constants(P: np.ndarray) -> np.ndarray:
     radius_of_half = (r[0], r[0], r[1], r[1], r[2], r[2])
     C = np.zeros(L.N_C)
     m = np.array([P[j] / radius_of_half[x] ** 2 for x, j in enumerate(L.P_J)])
-    C[L.C_MASS:L.C_MASS + 6] = m
-    C[L.C_INV_MASS:L.C_INV_MASS + 6] = 1.0 / m
+    C[L.C_MASS:L.C_MASS + L.N_DOF] = m
+    C[L.C_INV_MASS:L.C_INV_MASS + L.N_DOF] = 1.0 / m
     C[L.C_COSB] = math.cos(P[L.P_BETA])
     zeta_m, zeta_t = P[L.P_ZETA_MESH], P[L.P_ZETA_TWIST]
     for i, pair in enumerate(MESH_HALVES):
@@ -43,14 +43,14 @@ def derive_constants(P: np.ndarray) -> np.ndarray:
         k = P[L.P_K_TWIST[j]]
         C[L.C_KU + j] = k
         C[L.C_CU + j] = 2.0 * zeta_t * math.sqrt(k * _reduced_mass(m, pair))
-    C[L.C_KAPPA:L.C_KAPPA + 5] = kappa
+    C[L.C_KAPPA:L.C_KAPPA + L.N_HARM] = kappa
     psi = P[list(L.P_PSI)]
-    C[L.C_PSI:L.C_PSI + 5] = psi
-    C[L.C_COS_PSI:L.C_COS_PSI + 5] = np.cos(psi)
-    C[L.C_SIN_PSI:L.C_SIN_PSI + 5] = np.sin(psi)
-    phi0 = C[L.C_PHI0:L.C_PHI0 + 4]
-    C[L.C_COS_PHI0:L.C_COS_PHI0 + 4] = np.cos(phi0)
-    C[L.C_SIN_PHI0:L.C_SIN_PHI0 + 4] = np.sin(phi0)
+    C[L.C_PSI:L.C_PSI + L.N_HARM] = psi
+    C[L.C_COS_PSI:L.C_COS_PSI + L.N_HARM] = np.cos(psi)
+    C[L.C_SIN_PSI:L.C_SIN_PSI + L.N_HARM] = np.sin(psi)
+    phi0 = C[L.C_PHI0:L.C_PHI0 + L.N_MESH]
+    C[L.C_COS_PHI0:L.C_COS_PHI0 + L.N_MESH] = np.cos(phi0)
+    C[L.C_SIN_PHI0:L.C_SIN_PHI0 + L.N_MESH] = np.sin(phi0)
     nonzero = np.nonzero(kappa)[0]
     C[L.C_N_HARM] = 0 if len(nonzero) == 0 else nonzero[-1] + 1
     C[L.C_RA], C[L.C_RB], C[L.C_RC] = r

@@ -1,12 +1,10 @@
-"""Linear algebra of the train: mass and mean-stiffness matrices, the static equilibrium
-start of SPEC §4, and the linear modal frequencies.
+"""Linear algebra of the train: mass and mean-stiffness matrices and the static equilibrium
+start of SPEC §4.
 
 The cross-connection is statically indeterminate (the pinion halves are joined by a
 torsional coupling), so the static mesh forces come from solving K u = Q, not from a torque
 split by hand.
 """
-import math
-
 import numpy as np
 
 from . import layout as L
@@ -18,7 +16,7 @@ RIGID_MODE = np.array([1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
 
 def mesh_directions(C: np.ndarray) -> np.ndarray:
     """4x6 matrix N with delta_mesh = N u (cos(beta) included)."""
-    N = np.zeros((4, 6))
+    N = np.zeros((L.N_MESH, L.N_DOF))
     for i, (x, y) in enumerate(MESH_HALVES):
         N[i, x] = N[i, y] = C[L.C_COSB]
     return N
@@ -26,37 +24,29 @@ def mesh_directions(C: np.ndarray) -> np.ndarray:
 
 def twist_directions() -> np.ndarray:
     """3x6 matrix T with delta_twist = T u."""
-    T = np.zeros((3, 6))
+    T = np.zeros((L.N_TWIST, L.N_DOF))
     for j, (x, y) in enumerate(TWIST_HALVES):
         T[j, x], T[j, y] = 1.0, -1.0
     return T
 
 
 def mass_matrix(C: np.ndarray) -> np.ndarray:
-    return np.diag(C[L.C_MASS:L.C_MASS + 6])
+    return np.diag(C[L.C_MASS:L.C_MASS + L.N_DOF])
 
 
 def stiffness_matrix(C: np.ndarray, in_contact=(True, True, True, True)) -> np.ndarray:
     """Mean-stiffness matrix with the given meshes in contact."""
     N, T = mesh_directions(C), twist_directions()
-    k = C[L.C_K:L.C_K + 4] * np.asarray(in_contact, dtype=float)
-    return N.T @ np.diag(k) @ N + T.T @ np.diag(C[L.C_KU:L.C_KU + 3]) @ T
+    k = C[L.C_K:L.C_K + L.N_MESH] * np.asarray(in_contact, dtype=float)
+    return N.T @ np.diag(k) @ N + T.T @ np.diag(C[L.C_KU:L.C_KU + L.N_TWIST]) @ T
 
 
 def generalized_loads(C: np.ndarray, U: np.ndarray) -> np.ndarray:
-    Q = np.zeros(6)
+    Q = np.zeros(L.N_DOF)
     Q[L.A1] = U[L.U_TAU_L1] / C[L.C_RA]
     Q[L.B2] = U[L.U_TAU_IN] / C[L.C_RB]
     Q[L.C1] = U[L.U_TAU_L2] / C[L.C_RC]
     return Q
-
-
-def modal_frequencies(C: np.ndarray) -> np.ndarray:
-    """The five elastic natural frequencies [Hz] of the linear train, all meshes in contact."""
-    M, K = mass_matrix(C), stiffness_matrix(C)
-    m_inv_sqrt = np.diag(1.0 / np.sqrt(np.diag(M)))
-    w2 = np.linalg.eigvalsh(m_inv_sqrt @ K @ m_inv_sqrt)
-    return np.sqrt(np.clip(np.sort(w2)[1:], 0.0, None)) / (2.0 * math.pi)
 
 
 def static_state(C: np.ndarray, U: np.ndarray, w_in_start: float):
@@ -73,8 +63,8 @@ def static_state(C: np.ndarray, U: np.ndarray, w_in_start: float):
     accel = (RIGID_MODE @ Q) / (RIGID_MODE @ M @ RIGID_MODE)
     Q_rel = Q - accel * (M @ RIGID_MODE)
     N = mesh_directions(C)
-    b = C[L.C_B:L.C_B + 4]
-    modes = np.full(4, -1 if U[L.U_TAU_IN] < 0 else 1, dtype=np.int64)
+    b = C[L.C_B:L.C_B + L.N_MESH]
+    modes = np.full(L.N_MESH, -1 if U[L.U_TAU_IN] < 0 else 1, dtype=np.int64)
     for _ in range(16):
         u = _solve_with_flanks(C, N, Q_rel, modes)
         delta = N @ u
@@ -86,8 +76,8 @@ def static_state(C: np.ndarray, U: np.ndarray, w_in_start: float):
             break
         modes = consistent
     y = np.zeros(L.N_Y)
-    y[:6] = u
-    y[6:] = -RIGID_MODE * w_in_start * C[L.C_RB]
+    y[:L.N_DOF] = u
+    y[L.N_DOF:] = -RIGID_MODE * w_in_start * C[L.C_RB]
     return y, modes
 
 
@@ -95,30 +85,32 @@ def _solve_with_flanks(C, N, Q_rel, modes):
     """K u = Q + sum_i k_i s_i b_i N_i  with u_b2 = 0 (the rigid-body offset)."""
     in_contact = modes != 0
     K = stiffness_matrix(C, in_contact)
-    k = C[L.C_K:L.C_K + 4] * in_contact
-    rhs = Q_rel + N.T @ (k * modes * C[L.C_B:L.C_B + 4])
-    A = np.zeros((7, 7))
-    A[:6, :6] = K
-    A[6, L.B2] = A[L.B2, 6] = 1.0
+    n = L.N_DOF                     # one row and column more: the constraint u_b2 = 0
+    k = C[L.C_K:L.C_K + L.N_MESH] * in_contact
+    rhs = Q_rel + N.T @ (k * modes * C[L.C_B:L.C_B + L.N_MESH])
+    A = np.zeros((n + 1, n + 1))
+    A[:n, :n] = K
+    A[n, L.B2] = A[L.B2, n] = 1.0
     sol = np.linalg.solve(A, np.append(rhs, 0.0))
-    return sol[:6]
+    return sol[:n]
 
 
 def static_mesh_forces(C: np.ndarray, U: np.ndarray) -> np.ndarray:
     """Normal mesh forces of the static state (with mean stiffness)."""
     y, modes = static_state(C, U, 0.0)
-    delta = mesh_directions(C) @ y[:6]
-    b = C[L.C_B:L.C_B + 4]
-    return C[L.C_K:L.C_K + 4] * np.where(modes != 0, delta - modes * b, 0.0)
+    delta = mesh_directions(C) @ y[:L.N_DOF]
+    b = C[L.C_B:L.C_B + L.N_MESH]
+    return C[L.C_K:L.C_K + L.N_MESH] * np.where(modes != 0, delta - modes * b, 0.0)
 
 
 def energy(C: np.ndarray, y: np.ndarray, modes, k_now: np.ndarray) -> float:
     """Kinetic plus strain energy at state y with the present mesh stiffnesses k_now."""
-    m = C[L.C_MASS:L.C_MASS + 6]
-    kinetic = 0.5 * np.sum(m * y[6:] ** 2)
-    delta = mesh_directions(C) @ y[:6]
-    b = C[L.C_B:L.C_B + 4]
+    m = C[L.C_MASS:L.C_MASS + L.N_DOF]
+    kinetic = 0.5 * np.sum(m * y[L.N_DOF:] ** 2)
+    delta = mesh_directions(C) @ y[:L.N_DOF]
+    b = C[L.C_B:L.C_B + L.N_MESH]
     f = np.where(np.asarray(modes) != 0, delta - np.asarray(modes) * b, 0.0)
-    twist = twist_directions() @ y[:6]
-    strain = 0.5 * np.sum(k_now * f ** 2) + 0.5 * np.sum(C[L.C_KU:L.C_KU + 3] * twist ** 2)
+    twist = twist_directions() @ y[:L.N_DOF]
+    strain = (0.5 * np.sum(k_now * f ** 2)
+              + 0.5 * np.sum(C[L.C_KU:L.C_KU + L.N_TWIST] * twist ** 2))
     return float(kinetic + strain)

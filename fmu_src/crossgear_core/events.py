@@ -16,11 +16,11 @@ from numba import njit
 
 from ._jit import JIT
 
-from .layout import C_ATOL, C_B, C_COSB, C_RTOL
+from .layout import A1, A2, C1, C2, C_ATOL, C_B, C_COSB, C_RTOL, N_MESH
 from .physics import PINION_HALF
 
 NO_EVENT = 2.0
-GEAR_HALF = (0, 1, 4, 5)          # the other half of each mesh: a1, a2, c1, c2
+GEAR_HALF = (A1, A2, C1, C2)      # the other half of each mesh
 ROOT_TIME_TOL = 1e-13             # s; far below any mesh period (>= 1e-5 s)
 MAX_ROOT_ITER = 100
 HYSTERESIS = 10.0
@@ -52,7 +52,7 @@ def sample_deltas(y0, Q, h, C, G):
     cb = C[C_COSB]
     for row in range(3):
         theta = 0.5 * row
-        for i in range(4):
+        for i in range(N_MESH):
             x, z = GEAR_HALF[i], PINION_HALF[i]
             ux = y0[x] + h * theta * (Q[0, x] + theta * (Q[1, x] + theta * (Q[2, x]
                                                                              + theta * Q[3, x])))

@@ -15,13 +15,14 @@ from ._jit import JIT
 
 from .events import (NO_EVENT, ROOT_TIME_TOL, hysteresis, may_leave, mesh_event,
                      sample_deltas)
-from .layout import (C_B, C_ENERGY_BOOKKEEPING, C_PITCH, C_W_N, N_Y, S_H, S_MODE, S_N_EVENTS,
-                     S_N_REJECT, S_N_RHS, S_N_STEPS, S_PHASE, S_PITCHES, S_ST_FMAX, S_ST_IMP,
-                     S_T, S_Y)
+from .layout import (B2, C_B, C_ENERGY_BOOKKEEPING, C_PITCH, C_W_N, N_DOF, N_MESH, N_REL, N_Y,
+                     S_H, S_MODE, S_N_EVENTS, S_N_REJECT, S_N_RHS, S_N_STEPS, S_PHASE, S_PITCHES,
+                     S_ST_FMAX, S_ST_IMP, S_T, S_Y)
 from .physics import TWO_PI, power_flow_mode, rhs, scratch
-from .rk import ERROR_EXPONENT, dense_coefficients, error_norm, prescribed_rate, rk_step
-from .statistics import accumulate, energy_bookkeeping as statistics_energy, force_rates, \
-    refined_peak
+from .rk import (ERROR_EXPONENT, N_DENSE, N_STAGES, dense_coefficients, error_norm,
+                 prescribed_rate, rk_step)
+from .statistics import N_COEF, accumulate, energy_bookkeeping as statistics_energy, \
+    force_rates, refined_peak
 
 OK = 0
 STEP_TOO_SMALL = 1
@@ -57,9 +58,9 @@ def _rebase(y, S, pitch):
     rotation mode (z_b * theta_b moves by whole turns); S_PITCHES keeps the count so the
     absolute shaft angles are restored in the outputs.
     """
-    while y[3] > pitch or y[3] < -pitch:
-        sign = 1.0 if y[3] > pitch else -1.0
-        for x in range(6):
+    while y[B2] > pitch or y[B2] < -pitch:
+        sign = 1.0 if y[B2] > pitch else -1.0
+        for x in range(N_DOF):
             y[x] += sign * RIGID_MODE[x] * pitch
         S[S_PITCHES] += sign
 
@@ -67,35 +68,35 @@ def _rebase(y, S, pitch):
 @njit(**JIT)
 def advance(S, C, U, t_end):
     """Integrate the state S from S[S_T] to t_end under inputs U. Returns a result code."""
-    for n in range(4):
+    for n in range(4):                  # the Real inputs tau_in..f_mesh (not the meshes)
         if not np.isfinite(U[n]):
             return BAD_INPUT
     t = S[S_T]
     y = S[S_Y:S_Y + N_Y].copy()
-    s = np.empty(4, dtype=np.int64)
-    for i in range(4):
+    s = np.empty(N_MESH, dtype=np.int64)
+    for i in range(N_MESH):
         s[i] = int(S[S_MODE + i])
     mode = power_flow_mode(s[0], s[1], s[2], s[3])
     phase = S[S_PHASE]
     w_phase = prescribed_rate(C, U)
     pitch = C[C_PITCH]
 
-    K = np.empty((7, N_Y))
-    Q = np.empty((4, N_Y))
+    K = np.empty((N_STAGES + 1, N_Y))
+    Q = np.empty((N_DENSE, N_Y))
     y_new = np.empty(N_Y)
     y_stage = np.empty(N_Y)
     e = np.empty(N_Y)
     buf = np.empty(N_Y)
     w = scratch()
-    R0, R1, RE = np.empty((2, 7)), np.empty((2, 7)), np.empty((2, 7))
-    G = np.empty((3, 4))
-    theta_mesh = np.empty(4)
-    peak_theta = np.empty(4)
-    F0, dF0, F1, dF1 = np.empty(4), np.empty(4), np.empty(4), np.empty(4)
-    coef, vcoef = np.empty((5, 7)), np.empty((5, 7))
-    next_state = np.empty(4, dtype=np.int64)
-    eps = np.empty(4)
-    for i in range(4):
+    R0, R1, RE = np.empty((2, N_REL)), np.empty((2, N_REL)), np.empty((2, N_REL))
+    G = np.empty((3, N_MESH))
+    theta_mesh = np.empty(N_MESH)
+    peak_theta = np.empty(N_MESH)
+    F0, dF0, F1, dF1 = np.empty(N_MESH), np.empty(N_MESH), np.empty(N_MESH), np.empty(N_MESH)
+    coef, vcoef = np.empty((N_COEF, N_REL)), np.empty((N_COEF, N_REL))
+    next_state = np.empty(N_MESH, dtype=np.int64)
+    eps = np.empty(N_MESH)
+    for i in range(N_MESH):
         eps[i] = hysteresis(C, i)
     energy_bookkeeping = C[C_ENERGY_BOOKKEEPING] != 0.0
 
@@ -133,8 +134,8 @@ def advance(S, C, U, t_end):
                 status = STEP_TOO_SMALL
                 break
         rk_step(y, s, C, U, phase, w_phase, h_try, K, y_new, y_stage, w)
-        force_rates(y_new, K, 6, s, C, U, w, F1, dF1, R0, buf)
-        n_rhs += 6
+        force_rates(y_new, K, N_STAGES, s, C, U, w, F1, dF1, R0, buf)
+        n_rhs += N_STAGES
         if not landing:
             err = error_norm(y, y_new, K, h_try, C, e, R0, R1, RE)
             if not np.isfinite(err):
@@ -155,7 +156,7 @@ def advance(S, C, U, t_end):
             # screen all four meshes on three samples; locate only where one has crossed
             sample_deltas(y, Q, h_try, C, G)
             theta_event = NO_EVENT
-            for i in range(4):
+            for i in range(N_MESH):
                 theta_mesh[i] = NO_EVENT
                 next_state[i] = 1 if s[i] == 0 else 0      # what mesh_event gives with none
                 if may_leave(s[i], C[C_B + i], eps[i], G[0, i], G[1, i], G[2, i]):
@@ -170,7 +171,7 @@ def advance(S, C, U, t_end):
         if h_taken > 0.0:
             accumulate(S, C, U, y, Q, h_taken, s, mode, F0, dF0, F1, dF1, coef, vcoef, buf,
                        R0, peak_theta)
-            for i in range(4):                      # before y moves on: measured from y, Q
+            for i in range(N_MESH):                 # before y moves on: measured from y, Q
                 if peak_theta[i] > 0.0:
                     S[S_ST_FMAX + i] = max(S[S_ST_FMAX + i], refined_peak(
                         C, y, Q, h_taken, s, phase, w_phase, i, peak_theta[i], buf, w))
@@ -178,8 +179,8 @@ def advance(S, C, U, t_end):
                 statistics_energy(S, C, U, y, Q, h_taken, s, phase, w_phase, vcoef, buf, w)
             for n in range(N_Y):
                 y[n] = y_new[n]
-                K[0, n] = K[6, n]                   # first same as last
-            for i in range(4):
+                K[0, n] = K[N_STAGES, n]            # first same as last
+            for i in range(N_MESH):
                 F0[i] = F1[i]
                 dF0[i] = dF1[i]
         landing = False
@@ -191,7 +192,7 @@ def advance(S, C, U, t_end):
         phase += w_phase * h_taken
         while phase >= TWO_PI:                      # less than a turn per step: no fmod
             phase -= TWO_PI
-        if y[3] > pitch or y[3] < -pitch:
+        if y[B2] > pitch or y[B2] < -pitch:
             _rebase(y, S, pitch)
         if theta_event != NO_EVENT:
             rhs(y, s, C, U, phase, K, 0, w)         # the force law changed: no FSAL
@@ -202,7 +203,7 @@ def advance(S, C, U, t_end):
 
     S[S_T] = t
     S[S_Y:S_Y + N_Y] = y
-    for i in range(4):
+    for i in range(N_MESH):
         S[S_MODE + i] = s[i]
     S[S_PHASE] = phase
     S[S_H] = h
@@ -215,8 +216,8 @@ def _switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit):
     """Switch the meshes whose boundary lies at the event, and any other mesh that the
     landing step shows on the far side of its boundary (two boundaries met at one instant).
     """
-    no_step = np.zeros((4, N_Y))
-    for i in range(4):
+    no_step = np.zeros((N_DENSE, N_Y))
+    for i in range(N_MESH):
         new_state = next_state[i]
         if theta_mesh[i] > theta_limit:
             theta_i, new_state = mesh_event(y, no_step, 1.0, C, i, s[i])

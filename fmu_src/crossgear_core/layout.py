@@ -15,13 +15,13 @@ from .variables import slot
 
 # ---- generalized coordinates: u = [a1, a2, b1, b2, c1, c2] (base-circle displacement) ----
 A1, A2, B1, B2, C1, C2 = 0, 1, 2, 3, 4, 5
-N_DOF = 6
+N_DOF = 6           # gear halves = coordinates u; v_x is y[N_DOF + x]
 N_Y = 12            # y = [u(6), v(6)]
-N_MESH = 4
-N_TWIST = 3
+N_MESH = 4          # meshes 1..4 (contact states, forces, stiffnesses)
+N_TWIST = 3         # torsional couplings a1-a2, b1-b2, c1-c2
 N_REL = 7           # delta_1..4 (meshes), delta_5..7 (twists)
-N_HARM = 5
-N_MODE = 6
+N_HARM = 5          # stiffness harmonics kappa_j, psi_j
+N_MODE = 6          # power-flow modes 0..5
 
 # ---- inputs ----
 U_TAU_IN = slot("tau_in")

@@ -10,7 +10,8 @@ from numba import njit
 
 from ._jit import JIT
 
-from .layout import (C_COSB, C_PITCH, C_RA, C_RB, C_RC, O_BACK, O_CONTACT, O_F_MAX, O_F_MESH,
+from .layout import (A1, B2, C1, C_COSB, C_PITCH, C_RA, C_RB, C_RC, N_DOF, N_MESH, N_MODE, N_REL,
+                     N_Y, O_BACK, O_CONTACT, O_F_MAX, O_F_MESH,
                      O_IMPACTS, O_K_MESH, O_KD, O_MEAN_U, O_MODE, O_MODE_FRAC, O_P_IN,
                      O_P_MEAN_IN, O_P_MEAN_OUT1, O_P_MEAN_OUT2, O_P_MESH, O_P_OUT1, O_P_OUT2,
                      O_PHI_IN, O_PHI_OUT1, O_PHI_OUT2, O_RMS_U, O_SEP, O_STAT_TIME, O_U, O_V,
@@ -23,23 +24,23 @@ from .physics import PINION_HALF, W_D, W_DD, W_F, W_K, forces_at_state, power_fl
 
 @njit(**JIT)
 def fill_outputs(S, C, U, O):
-    y = S[S_Y:S_Y + 12]
+    y = S[S_Y:S_Y + N_Y]
     s, W = forces_at_state(S, C)
     r_a, r_b, r_c = C[C_RA], C[C_RB], C[C_RC]
     turned = S[S_PITCHES] * C[C_PITCH]     # rigid-body displacement removed by rebasing
 
-    O[O_W_IN] = y[9] / r_b
-    O[O_W_OUT1] = -y[6] / r_a
-    O[O_W_OUT2] = -y[10] / r_c
-    O[O_PHI_IN] = (y[3] + turned) / r_b
-    O[O_PHI_OUT1] = -(y[0] - turned) / r_a
-    O[O_PHI_OUT2] = -(y[4] - turned) / r_c
-    for i in range(4):
+    O[O_W_IN] = y[N_DOF + B2] / r_b
+    O[O_W_OUT1] = -y[N_DOF + A1] / r_a
+    O[O_W_OUT2] = -y[N_DOF + C1] / r_c
+    O[O_PHI_IN] = (y[B2] + turned) / r_b
+    O[O_PHI_OUT1] = -(y[A1] - turned) / r_a
+    O[O_PHI_OUT2] = -(y[C1] - turned) / r_c
+    for i in range(N_MESH):
         O[O_F_MESH + i] = W[W_F, i]
         O[O_K_MESH + i] = W[W_K, i]
         O[O_CONTACT + i] = s[i]
-        O[O_P_MESH + i] = W[W_F, i] * C[C_COSB] * y[6 + PINION_HALF[i]]
-    for i in range(7):
+        O[O_P_MESH + i] = W[W_F, i] * C[C_COSB] * y[N_DOF + PINION_HALF[i]]
+    for i in range(N_REL):
         O[O_U + i] = W[W_D, i]
         O[O_V + i] = W[W_DD, i]
     O[O_MODE] = power_flow_mode(s[0], s[1], s[2], s[3])
@@ -54,7 +55,7 @@ def _fill_statistics(S, C, U, O, s, W):
     """Window statistics; an empty window reports the present instant."""
     T = S[S_ST_TIME]
     O[O_STAT_TIME] = T
-    for i in range(7):
+    for i in range(N_REL):
         if T > 0.0:
             ref = S[S_ST_REF + i]
             m1 = S[S_ST_D1 + i] / T
@@ -66,13 +67,13 @@ def _fill_statistics(S, C, U, O, s, W):
             O[O_RMS_U + i] = abs(W[W_D, i])
     tau_mean = S[S_ST_TAU] / T if T > 0.0 else U[U_TAU_IN]
     f_nom = tau_mean / (4.0 * C[C_RB] * C[C_COSB])
-    for i in range(4):
+    for i in range(N_MESH):
         O[O_F_MAX + i] = S[S_ST_FMAX + i]
         O[O_KD + i] = S[S_ST_FMAX + i] / f_nom if f_nom != 0.0 else 0.0
         O[O_SEP + i] = S[S_ST_SEP + i] / T if T > 0.0 else (1.0 if s[i] == 0 else 0.0)
         O[O_BACK + i] = S[S_ST_BACK + i] / T if T > 0.0 else (1.0 if s[i] == -1 else 0.0)
         O[O_IMPACTS + i] = S[S_ST_IMP + i]
-    for m in range(6):
+    for m in range(N_MODE):
         O[O_MODE_FRAC + m] = S[S_ST_MODE + m] / T if T > 0.0 else 0.0
     if T > 0.0:
         O[O_P_MEAN_IN] = S[S_ST_W_IN] / T

@@ -17,13 +17,14 @@ from ._jit import JIT
 from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COS_PHI0, C_COS_PSI, C_COSB, C_CM, C_CU,
                      C_INV_MASS, C_INV_RA, C_INV_RB, C_INV_RC, C_K, C_KAPPA, C_KU, C_N_HARM,
                      C_SIN_PHI0,
-                     C_SIN_PSI, C_SOURCE, C_ZB, S_MODE, S_PHASE, S_Y, U_F_MESH, U_TAU_IN,
-                     U_TAU_L1, U_TAU_L2)
+                     C_SIN_PSI, C_SOURCE, C_ZB, N_DOF, N_MESH, N_REL, N_Y, S_MODE, S_PHASE, S_Y,
+                     U_F_MESH, U_TAU_IN, U_TAU_L1, U_TAU_L2)
 
 TWO_PI = 2.0 * math.pi
 
 # rows of the scratch array of a force evaluation
 W_D, W_DD, W_F, W_K, W_KS = 0, 1, 2, 3, 4
+N_W = 5
 
 # pinion half of each mesh: meshes 1, 3 on b1; meshes 2, 4 on b2
 PINION_HALF = (B1, B2, B1, B2)
@@ -44,13 +45,13 @@ def relative(y, C, R):
     R[0, 4] = y[A1] - y[A2]
     R[0, 5] = y[B1] - y[B2]
     R[0, 6] = y[C1] - y[C2]
-    R[1, 0] = (y[6 + A1] + y[6 + B1]) * cb
-    R[1, 1] = (y[6 + A2] + y[6 + B2]) * cb
-    R[1, 2] = (y[6 + B1] + y[6 + C1]) * cb
-    R[1, 3] = (y[6 + B2] + y[6 + C2]) * cb
-    R[1, 4] = y[6 + A1] - y[6 + A2]
-    R[1, 5] = y[6 + B1] - y[6 + B2]
-    R[1, 6] = y[6 + C1] - y[6 + C2]
+    R[1, 0] = (y[N_DOF + A1] + y[N_DOF + B1]) * cb
+    R[1, 1] = (y[N_DOF + A2] + y[N_DOF + B2]) * cb
+    R[1, 2] = (y[N_DOF + B1] + y[N_DOF + C1]) * cb
+    R[1, 3] = (y[N_DOF + B2] + y[N_DOF + C2]) * cb
+    R[1, 4] = y[N_DOF + A1] - y[N_DOF + A2]
+    R[1, 5] = y[N_DOF + B1] - y[N_DOF + B2]
+    R[1, 6] = y[N_DOF + C1] - y[N_DOF + C2]
 
 
 # The helpers that branch take scalars, not arrays (see _jit: an array passed into
@@ -88,8 +89,8 @@ def mesh_phase_rate(source, teeth_per_radius, f_mesh, v_b1, v_b2):
 @njit(inline="always", **JIT)
 def phase_rates(y, C, U):
     """mesh_phase_rate() at the state y (straight-line: see the note above)."""
-    return mesh_phase_rate(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], U[U_F_MESH], y[6 + B1],
-                           y[6 + B2])
+    return mesh_phase_rate(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], U[U_F_MESH], y[N_DOF + B1],
+                           y[N_DOF + B2])
 
 
 @njit(inline="always", **JIT)
@@ -125,7 +126,7 @@ def mesh_forces(y, s, C, base_phase, W):
     """
     relative(y, C, W)
     c1, s1, c2, s2 = pinion_trig(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], base_phase, y[B1], y[B2])
-    for i in range(4):
+    for i in range(N_MESH):
         cb, sb = (c1, s1) if i == 0 or i == 2 else (c2, s2)
         c0, s0 = C[C_COS_PHI0 + i], C[C_SIN_PHI0 + i]
         k, k_slope = mesh_stiffness(C, i, cb * c0 - sb * s0, sb * c0 + cb * s0)
@@ -150,14 +151,14 @@ def rhs(y, s, C, U, base_phase, K, row, W):
     q_a1 = U[U_TAU_L1] * C[C_INV_RA]
     q_b2 = U[U_TAU_IN] * C[C_INV_RB]
     q_c1 = U[U_TAU_L2] * C[C_INV_RC]
-    for x in range(6):
-        K[row, x] = y[6 + x]
-    K[row, 6 + A1] = (q_a1 - F0 * cb - g1) * C[C_INV_MASS + A1]
-    K[row, 6 + A2] = (g1 - F1 * cb) * C[C_INV_MASS + A2]
-    K[row, 6 + B1] = (-(F0 + F2) * cb - g2) * C[C_INV_MASS + B1]
-    K[row, 6 + B2] = (q_b2 - (F1 + F3) * cb + g2) * C[C_INV_MASS + B2]
-    K[row, 6 + C1] = (q_c1 - F2 * cb - g3) * C[C_INV_MASS + C1]
-    K[row, 6 + C2] = (g3 - F3 * cb) * C[C_INV_MASS + C2]
+    for x in range(N_DOF):
+        K[row, x] = y[N_DOF + x]
+    K[row, N_DOF + A1] = (q_a1 - F0 * cb - g1) * C[C_INV_MASS + A1]
+    K[row, N_DOF + A2] = (g1 - F1 * cb) * C[C_INV_MASS + A2]
+    K[row, N_DOF + B1] = (-(F0 + F2) * cb - g2) * C[C_INV_MASS + B1]
+    K[row, N_DOF + B2] = (q_b2 - (F1 + F3) * cb + g2) * C[C_INV_MASS + B2]
+    K[row, N_DOF + C1] = (q_c1 - F2 * cb - g3) * C[C_INV_MASS + C1]
+    K[row, N_DOF + C2] = (g3 - F3 * cb) * C[C_INV_MASS + C2]
 
 
 @njit(inline="always", **JIT)
@@ -180,15 +181,15 @@ def power_flow_mode(s1, s2, s3, s4):
 @njit(**JIT)
 def scratch():
     """The work array of one force evaluation, rows W_D, W_DD, W_F, W_K, W_KS."""
-    return np.zeros((5, 7))
+    return np.zeros((N_W, N_REL))
 
 
 @njit(**JIT)
 def forces_at_state(S, C):
     """Contact states held in S and the force evaluation at S's present point: (s, W)."""
-    s = np.empty(4, dtype=np.int64)
-    for i in range(4):
+    s = np.empty(N_MESH, dtype=np.int64)
+    for i in range(N_MESH):
         s[i] = int(S[S_MODE + i])
     w = scratch()
-    mesh_forces(S[S_Y:S_Y + 12], s, C, S[S_PHASE], w)
+    mesh_forces(S[S_Y:S_Y + N_Y], s, C, S[S_PHASE], w)
     return s, w

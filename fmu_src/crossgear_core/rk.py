@@ -12,10 +12,12 @@ from numba import njit
 
 from ._jit import JIT
 
-from .layout import C_ATOL, C_ATOL_V, C_PITCH, C_RTOL, C_SOURCE, N_Y, U_F_MESH
+from .layout import B2, C_ATOL, C_ATOL_V, C_PITCH, C_RTOL, C_SOURCE, N_DOF, N_REL, N_Y, U_F_MESH
 from .physics import TWO_PI, relative, rhs
 
-N_STAGES = 6
+N_STAGES = 6                      # stages of a step; K has N_STAGES + 1 rows (FSAL)
+N_DENSE = 4                       # rows of Q: dense output y + h*sum_m Q[m] theta^(m+1)
+N_NORM = 2 * N_REL + 2            # terms of the error norm: delta, rate, u_b2 and v_b2
 RK_C = np.array([0.0, 1 / 5, 3 / 10, 4 / 5, 8 / 9, 1.0])
 RK_A = np.array([
     [0.0, 0.0, 0.0, 0.0, 0.0],
@@ -83,16 +85,16 @@ def error_norm(y, y_new, K, h, C, e, R0, R1, RE):
     relative(e, C, RE)
     rtol, atol, atol_v = C[C_RTOL], C[C_ATOL], C[C_ATOL_V]
     total = 0.0
-    for i in range(7):
+    for i in range(N_REL):
         sc = atol + rtol * max(abs(R0[0, i]), abs(R1[0, i]))
         total += (RE[0, i] / sc) ** 2
         sc = atol_v + rtol * max(abs(R0[1, i]), abs(R1[1, i]))
         total += (RE[1, i] / sc) ** 2
     sc = atol + rtol * C[C_PITCH]
-    total += (e[3] / sc) ** 2
-    sc = atol_v + rtol * max(abs(y[9]), abs(y_new[9]))
-    total += (e[9] / sc) ** 2
-    return math.sqrt(total / 16.0)
+    total += (e[B2] / sc) ** 2
+    sc = atol_v + rtol * max(abs(y[N_DOF + B2]), abs(y_new[N_DOF + B2]))
+    total += (e[N_DOF + B2] / sc) ** 2
+    return math.sqrt(total / N_NORM)
 
 
 @njit(inline="always", **JIT)
@@ -101,7 +103,7 @@ def dense_coefficients(K, Q):
 
     Rows, like K's, so the innermost loop runs over contiguous components.
     """
-    for m in range(4):
+    for m in range(N_DENSE):
         for n in range(N_Y):                   # sums in locals (see rk_step)
             total = 0.0
             for j in range(N_STAGES + 1):

@@ -21,17 +21,17 @@ from numba import njit
 
 from ._jit import JIT
 
-from .layout import (C_B, C_CM, C_CU, C_INV_RA, C_INV_RB, C_INV_RC, S_ST_BACK, S_ST_D1, S_ST_D2,
-                     S_ST_DAMP, S_ST_FMAX, S_ST_MODE, S_ST_PARAM, S_ST_REF, S_ST_SEP,
-                     S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, U_TAU_IN,
-                     U_TAU_L1, U_TAU_L2)
+from .layout import (A1, B2, C1, C_B, C_CM, C_CU, C_INV_RA, C_INV_RB, C_INV_RC, N_DOF, N_MESH,
+                     N_REL, N_Y, S_ST_BACK, S_ST_D1, S_ST_D2, S_ST_DAMP, S_ST_FMAX, S_ST_MODE,
+                     S_ST_PARAM, S_ST_REF, S_ST_SEP, S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1,
+                     S_ST_W_OUT2, U_TAU_IN, U_TAU_L1, U_TAU_L2)
 from .physics import (W_D, W_F, W_K, W_KS, backlash, forces_at_state, mesh_forces,
                       phase_rates, relative)
-from .rk import dense_eval
+from .rk import N_DENSE, dense_eval
 
 GAUSS2_THETA = np.array([0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0)])
 PEAK_PROBE = 0.02                 # half-spacing (in steps) of the parabolic peak refinement
-N_COEF = 5                        # dense output: degree-4 polynomial in theta
+N_COEF = N_DENSE + 1              # dense output: degree-4 polynomial in theta
 # integrals over [0, 1] of theta^m and theta^(m+n): multiplied by, never divided by (the
 # divisions were a third of a step's cost)
 MEAN_OF_POWER = np.array([1.0 / (m + 1) for m in range(N_COEF)])
@@ -44,9 +44,9 @@ def reset_statistics(S, C):
     for n in range(S_ST_TIME, S_ST_PARAM + 1):
         S[n] = 0.0
     _, W = forces_at_state(S, C)
-    for i in range(7):
+    for i in range(N_REL):
         S[S_ST_REF + i] = W[W_D, i]
-    for i in range(4):
+    for i in range(N_MESH):
         S[S_ST_FMAX + i] = W[W_F, i]
 
 
@@ -57,11 +57,11 @@ def force_rates(y, K, row, s, C, U, W, F_out, rate_out, R, dy):
     W holds that evaluation's by-products and K[row] = f(y); R (2 x 7) and dy (12) are
     scratch. dF/dt = dk/dt f + k df/dt + c d2(delta)/dt2.
     """
-    for n in range(12):                   # a copy, not the view K[row] (see _jit)
+    for n in range(N_Y):                  # a copy, not the view K[row] (see _jit)
         dy[n] = K[row, n]
     relative(dy, C, R)                    # rates and accelerations of the deflections
     w1, w2 = phase_rates(y, C, U)
-    for i in range(4):
+    for i in range(N_MESH):
         phase_rate = w1 if i == 0 or i == 2 else w2
         f = backlash(W[W_D, i], s[i], C[C_B + i])
         df = R[0, i] if s[i] != 0 else 0.0
@@ -75,22 +75,22 @@ def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R, buf):
     """Closed-form integrals of the delta moments and shaft powers over the step; coef and
     vcoef are left holding the polynomials of delta and its rate (energy_bookkeeping())."""
     relative(y0, C, R)
-    for i in range(7):
+    for i in range(N_REL):
         coef[0, i] = R[0, i] - S[S_ST_REF + i]
         vcoef[0, i] = R[1, i]
-    for m in range(4):
-        for n in range(12):               # a copy, not the view Q[m] (see _jit)
+    for m in range(N_DENSE):
+        for n in range(N_Y):              # a copy, not the view Q[m] (see _jit)
             buf[n] = Q[m, n]
         relative(buf, C, R)
-        for i in range(7):
+        for i in range(N_REL):
             coef[m + 1, i] = h * R[0, i]
             vcoef[m + 1, i] = h * R[1, i]
-    for i in range(7):
+    for i in range(N_REL):
         S[S_ST_D1 + i] += h * _mean_of_polynomial(coef, i)
         S[S_ST_D2 + i] += h * _mean_of_square(coef, i)
-    S[S_ST_W_IN] += h * U[U_TAU_IN] * C[C_INV_RB] * _mean_of(y0, Q, h, 9)
-    S[S_ST_W_OUT1] -= h * U[U_TAU_L1] * C[C_INV_RA] * _mean_of(y0, Q, h, 6)
-    S[S_ST_W_OUT2] -= h * U[U_TAU_L2] * C[C_INV_RC] * _mean_of(y0, Q, h, 10)
+    S[S_ST_W_IN] += h * U[U_TAU_IN] * C[C_INV_RB] * _mean_of(y0, Q, h, N_DOF + B2)
+    S[S_ST_W_OUT1] -= h * U[U_TAU_L1] * C[C_INV_RA] * _mean_of(y0, Q, h, N_DOF + A1)
+    S[S_ST_W_OUT2] -= h * U[U_TAU_L2] * C[C_INV_RC] * _mean_of(y0, Q, h, N_DOF + C1)
 
 
 @njit(inline="always", **JIT)
@@ -126,8 +126,8 @@ def energy_bookkeeping(S, C, U, y0, Q, h, s, phase0, w_phase, vcoef, buf, W):
     energy balance needs (C_ENERGY_BOOKKEEPING, off in the FMU). After accumulate(), whose
     vcoef it reads. W is overwritten."""
     damp = 0.0
-    for i in range(7):
-        damping = C[C_CM + i] if i < 4 else C[C_CU + i - 4]
+    for i in range(N_REL):
+        damping = C[C_CM + i] if i < N_MESH else C[C_CU + i - N_MESH]
         damp += damping * _mean_of_square(vcoef, i)
     S[S_ST_DAMP] += h * damp
     _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, W)
@@ -142,7 +142,7 @@ def _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, W):
         dense_eval(y0, Q, h, theta, buf)
         mesh_forces(buf, s, C, phase0 + w_phase * theta * h, W)
         w1, w2 = phase_rates(buf, C, U)
-        for i in range(4):
+        for i in range(N_MESH):
             f = backlash(W[W_D, i], s[i], C[C_B + i])
             total += 0.25 * W[W_KS, i] * (w1 if i == 0 or i == 2 else w2) * f * f
     S[S_ST_PARAM] += h * total
@@ -160,14 +160,14 @@ def accumulate(S, C, U, y0, Q, h, s, mode, F0, dF0, F1, dF1, coef, vcoef, buf, R
     it with refined_peak() before the step's start state is overwritten.
     """
     _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R, buf)
-    for i in range(4):
+    for i in range(N_MESH):
         theta = _hermite_peak(F0[i], h * dF0[i], F1[i], h * dF1[i])
         peak = _hermite_value(F0[i], h * dF0[i], F1[i], h * dF1[i], theta)
         peak_theta[i] = _peak_to_refine(theta, peak, S[S_ST_FMAX + i])
         S[S_ST_FMAX + i] = max(S[S_ST_FMAX + i], F1[i])
     S[S_ST_TIME] += h
     S[S_ST_TAU] += h * U[U_TAU_IN]
-    for i in range(4):                      # products, not branches: s is -1, 0 or 1
+    for i in range(N_MESH):                 # products, not branches: s is -1, 0 or 1
         S[S_ST_SEP + i] += h * (s[i] == 0)
         S[S_ST_BACK + i] += h * (s[i] == -1)
     S[S_ST_MODE + mode] += h

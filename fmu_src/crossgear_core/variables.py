@@ -39,10 +39,6 @@ class Variable:
     max: Optional[float] = None
     depends_on: Tuple[str, ...] = ()  # inputs with direct feedthrough (outputs only)
 
-    @property
-    def base_name(self) -> str:
-        return self.name.split("[", 1)[0]
-
     def check(self, value) -> None:
         """Raise ValueError naming this variable if `value` is not allowed."""
         if self.type == "Boolean":
