@@ -43,6 +43,10 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Optional, Sequence
 
+from harness.analysis import poincare
+from harness.analysis.curves import split_directions
+from harness.output.sweep_csv import read_csv
+
 HOLDS, PARTLY, FAILS, UNMEASURED = "holds", "partly", "does not hold", "not measured"
 VERDICTS = (HOLDS, PARTLY, FAILS, UNMEASURED)
 N_MESH, N_U = 4, 7
@@ -118,7 +122,6 @@ def load_results(out_dir: str | Path) -> dict:
     """The results under DIR as written by `crossgear reproduce` (any part may be missing):
     {"studies": {name: {"summary", "cases": [{"value", "rows"}]}}, "powerflow",
     "nonlinear", "bifurcation", "verify", "reproduce"}."""
-    from harness import sweep as sw
     out = Path(out_dir)
     studies = {}
     for folder in sorted((out / "studies").glob("*/summary.json")):
@@ -127,7 +130,7 @@ def load_results(out_dir: str | Path) -> dict:
         for case in summary["cases"]:
             csv = folder.parent / case["csv"]
             cases.append({"value": case["value"],
-                          "rows": sw.read_csv(csv) if csv.is_file() else []})
+                          "rows": read_csv(csv) if csv.is_file() else []})
         studies[summary["study"]] = {"summary": summary, "cases": cases,
                                      "folder": str(folder.parent)}
     return {"studies": studies,
@@ -338,7 +341,7 @@ def _baseline(results: Mapping) -> tuple[str, dict, int]:
 
 @rule("S2.1.jump", "§2.1",
       "beyond a mesh frequency threshold: amplitude jump and hysteresis (multi-valued response)",
-      "baseline sweep: a jump of the RMS of x1 by the rule of harness/analysis.py on either "
+      "baseline sweep: a jump of the RMS of x1 by the rule of harness/analysis/curves.py on either "
       "branch, and a hysteresis band (forward and backward RMS of x1 differ)")
 def _jump(results):
     name, study, n = _baseline(results)
@@ -365,11 +368,10 @@ def _jump(results):
       "(both ends of the hysteresis loop), and impacts in the separated points; partly if "
       "one end")
 def _jump_is_separation(results):
-    from harness import analysis
     name, study, n = _baseline(results)
     curves = study["summary"]["cases"][n]["curves"]
     df = _df(study)
-    fw, bw = analysis.split_directions(study["cases"][n]["rows"])
+    fw, bw = split_directions(study["cases"][n]["rows"])
     ends = {"forward": curves["forward"]["onset"],
             "backward": min(_separated_freqs(bw)) if _separated_freqs(bw) else None}
     impacts = sum(int(r[f"impacts{i}"]) for r in fw + bw if _separates(r) for i in range(1, 5))
@@ -394,12 +396,11 @@ def _jump_is_separation(results):
       "baseline: median RMS of x1 over the separated points of a branch against the RMS of x1 "
       "at the last contact point just before them on the same branch")
 def _rms_lower(results):
-    from harness import analysis
     name, study, n = _baseline(results)
     rows = study["cases"][n]["rows"]
     measured = {}
     lower = []
-    for d, part in zip(BRANCHES, analysis.split_directions(rows)):
+    for d, part in zip(BRANCHES, split_directions(rows)):
         first = next((k for k, r in enumerate(part) if _separates(r)), None)
         if not first:
             continue
@@ -415,7 +416,6 @@ def _rms_lower(results):
 
 def _bifurcation_periods(results: Mapping) -> dict:
     """Per branch: (f, Poincaré period of the x1 samples) along the bifurcation diagram."""
-    from harness import poincare
     bif = results.get("bifurcation")
     if not bif:
         raise Missing("bifurcation.json (bifurcation stage)")
@@ -471,9 +471,8 @@ def _bifurcation_separated(results: Mapping, periods: Mapping) -> dict:
     """Frequencies of the bifurcation grid where the baseline sweep separates, per branch
     (every frequency whose Poincaré samples are not a fixed point if no study is there)."""
     try:
-        from harness import analysis
         _, study, n = _baseline(results)
-        fw, bw = analysis.split_directions(study["cases"][n]["rows"])
+        fw, bw = split_directions(study["cases"][n]["rows"])
         sep = {"forward": _separated_freqs(fw), "backward": _separated_freqs(bw)}
         df = _df(study)
         # the bifurcation grid may be finer than the study's: a point counts as separated

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
 from harness import claims as cl
+from harness.analysis import curves, poincare
 
 REPORT_NAME = "report.html"
 
@@ -87,7 +88,6 @@ NONLINEAR_FIGURES = (("time", "time history"), ("phase", "phase portrait"),
 POWERFLOW_FIGURES = (("forces", "mesh forces over the last mesh periods of the window"),
                      ("power", "instantaneous power of the four paths"),
                      ("modes", "power-flow mode timeline and time shares"))
-STAGE_ORDER = ("fmu", "studies", "powerflow", "nonlinear", "bifurcation", "verify", "report")
 
 
 # ---- small HTML helpers -----------------------------------------------------------------------
@@ -115,7 +115,7 @@ def fmt(x: Any, digits: int = 4) -> str:
     return str(x)
 
 
-def table(header: Sequence[str], rows: Iterable[Sequence[Any]], classes=None) -> str:
+def table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
     """An HTML table; cells are escaped text (numbers right-aligned), or (text, css class)."""
     out = ["<table><tr>" + "".join(f"<th>{esc(h)}</th>" for h in header) + "</tr>"]
     for row in rows:
@@ -300,7 +300,6 @@ def _bifurcation(page: Page, root: Path, results: Mapping) -> None:
     if not bif:
         page.add("<p class=\"missing\">no bifurcation diagram (stage failed or not run).</p>")
         return
-    from harness import analysis, poincare
     rows = []
     for d in cl.BRANCHES:
         part = bif.get(d) or {}
@@ -308,7 +307,7 @@ def _bifurcation(page: Page, root: Path, results: Mapping) -> None:
         ps = [poincare.period(x) for x in part.get("x1", [])]
         for label, test in (("period 1", lambda p: p == 1), ("period 2..8", lambda p: p >= 2),
                             ("no period (quasi-periodic or chaotic)", lambda p: p == 0)):
-            bands = analysis.bands(fs, [test(p) for p in ps])
+            bands = curves.bands(fs, [test(p) for p in ps])
             rows.append([d, label, sum(test(p) for p in ps),
                          ", ".join(f"{lo:g}–{hi:g}" if hi > lo else f"{lo:g}"
                                    for lo, hi in bands) or "–"])

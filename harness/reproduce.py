@@ -7,12 +7,13 @@ verification, then the claims table and report.html.
 Stages, in order, each through the public function of its module, each writing under DIR:
 
     fmu          models/baseline.toml exported to DIR/CrossGearTrain.fmu (unless fmu_path)
-    studies      harness.study run_studies + write_study, every study of models/studies.toml
-                 -> DIR/studies/<name>/
-    powerflow    harness.powerflow at 550 and 1650 Hz, both branches -> DIR/powerflow/
-    nonlinear    harness.state_point at 550 fwd, 1650 fwd, 1650 bwd -> DIR/nonlinear/
-    bifurcation  harness.bifurcation, Poincaré samples along both sweeps -> DIR/bifurcation/
-    verify       harness.verify run_verify + write_reports -> DIR/verify/
+    studies      experiments.study run_studies + output.study_files, every study of
+                 models/studies.toml -> DIR/studies/<name>/
+    powerflow    experiments.powerflow at 550 and 1650 Hz, both branches -> DIR/powerflow/
+    nonlinear    experiments.state_point at 550 fwd, 1650 fwd, 1650 bwd -> DIR/nonlinear/
+    bifurcation  experiments.bifurcation, Poincaré samples along both sweeps
+                 -> DIR/bifurcation/
+    verify       verification.run run_verify + output.verify_files -> DIR/verify/
     claims       harness.claims on the files written -> DIR/claims.json
 
 then DIR/reproduce.json (stages, times, settings, versions) and DIR/report.html. A stage that
@@ -20,29 +21,43 @@ fails does not stop the others: its error is recorded and shown in the report, a
 False (the CLI exits non-zero). A stage that needs the FMU is skipped if there is none.
 
 Every FMU run uses the study protocol of models/studies.toml ([protocol.set]: the prescribed
-mesh phase and the 1e-9 rad A/C imperfection), read as `crossgear study` reads it.
+mesh phase and the 1e-9 rad A/C imperfection), read by harness/protocol.py load_protocol as
+`crossgear study` reads it.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import platform
+import subprocess
 import sys
 import time
 import traceback
+from concurrent.futures import as_completed
 from dataclasses import asdict, dataclass
 from datetime import datetime, timezone
+from importlib import metadata
 from pathlib import Path
 from typing import Callable, Mapping, Optional
 
-from harness.jsondata import jsonable
+from harness import claims as cl
+from harness import engine, report
+from harness.build import build_fmu
+from harness.experiments import bifurcation as bf
+from harness.experiments import powerflow as pf
+from harness.experiments import state_point
+from harness.experiments import study as st
+from harness.output import bifurcation_files, nonlinear_files, plots, powerflow_files
+from harness.output import study_files, verify_files
+from harness.output.jsondata import jsonable
+from harness.output.sweep_csv import read_csv
+from harness.parallel import check_workers, process_pool
+from harness.progress import counter_bar
+from harness.protocol import DEFAULT_MODEL, DEFAULT_STUDIES, ROOT, load_protocol
+from harness.verification import run as verification
 
-ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_MODEL = ROOT / "models" / "baseline.toml"
-DEFAULT_STUDIES = ROOT / "models" / "studies.toml"
 RUN_NAME = "reproduce.json"
-OPERATING_POINTS = (550.0, 1650.0)            # Hz, SPEC §7 / paper §3
-STATE_POINTS = ((550.0, "forward"), (1650.0, "forward"), (1650.0, "backward"))
+OPERATING_POINTS = pf.FREQS                   # Hz, docs/model.md §7 / paper §3
+STATE_POINTS = state_point.POINTS
 
 
 @dataclass(frozen=True)
@@ -119,38 +134,24 @@ def _stderr(text: str) -> None:
 
 # ---- protocol ---------------------------------------------------------------------------------
 
-def load_protocol(studies_file: Path = DEFAULT_STUDIES, model: Path = DEFAULT_MODEL,
-                  settings: Settings = FULL):
-    """(grid, study plans, protocol start values) as `crossgear study all` loads them
-    (harness/study_cli.py), the grid coarsened by `settings` for a quick run."""
-    from harness import study_cli
-    args = argparse.Namespace(study="all", studies=str(studies_file), model=str(model),
-                              fmin=None, fmax=None, df=settings.study_df,
-                              settle=settings.study_settle, record=settings.study_record)
-    grid, plans = study_cli.load_plans(args)
-    from fmu_src import model_file   # model-file tooling, as in study_cli (no FMU internals)
-    protocol, _ = model_file.load_studies(studies_file, base=model_file.load_model(model))
-    return grid, plans, dict(protocol.overrides)
+def protocol_for(studies_file: Path = DEFAULT_STUDIES, model: Path = DEFAULT_MODEL,
+                 settings: Settings = FULL):
+    """(grid, study plans, protocol start values) as `crossgear study all` loads them, the
+    grid coarsened by `settings` for a quick run."""
+    return load_protocol(studies_file, model, df=settings.study_df,
+                         settle=settings.study_settle, record=settings.study_record)
 
 
 # ---- stages -----------------------------------------------------------------------------------
 
 def _stage_fmu(out: Path, model: Path) -> tuple[Path, str]:
-    from fmu_src.exporter import export   # build tooling, as `crossgear export`
-    path = Path(export(model, out))
+    path = build_fmu(model, out)
     return path, f"{path.name} ({path.stat().st_size / 1e6:.2f} MB) from {model.name}"
 
 
-def _bar(enabled: bool, total: int, desc: str):
-    from tqdm import tqdm
-    return tqdm(total=total, unit="pt", desc=desc, dynamic_ncols=True, disable=not enabled,
-                file=sys.stderr)
-
-
 def _stage_studies(fmu_path: Path, out: Path, grid, plans, workers: int, bars: bool) -> str:
-    from harness import study as st
     n_points = len(grid.frequencies()) * 2 * sum(len(p.cases) for p in plans)
-    bar = _bar(bars, n_points, "studies")
+    bar = counter_bar(bars, "studies", n_points)
 
     def progress(done, total, text):
         bar.set_postfix_str(text, refresh=False)
@@ -161,7 +162,7 @@ def _stage_studies(fmu_path: Path, out: Path, grid, plans, workers: int, bars: b
         bar.close()
     errors = []
     for res in results:
-        st.write_study(res, out / "studies", figures=False)   # figures: a stage of their own
+        study_files.write_study(res, out / "studies", figures=False)   # figures: a stage of their own
         errors += res.errors
     curves = sum(len(c.rows) for r in results for c in r.cases)
     summary = (f"{len(results)} studies, {curves} curves of {len(grid.frequencies())} points "
@@ -174,10 +175,9 @@ def _stage_studies(fmu_path: Path, out: Path, grid, plans, workers: int, bars: b
 
 def _stage_powerflow(fmu_path: Path, out: Path, protocol: Mapping, s: Settings,
                      bars: bool) -> str:
-    from harness import powerflow as pf
     folder = out / "powerflow"
     total = sum(len(pf.approach(OPERATING_POINTS, b, s.continuation_df)) for b in pf.BRANCHES)
-    bar = _bar(bars, total, "power flow")
+    bar = counter_bar(bars, "power flow", total)
 
     def progress(branch, f, is_target):
         bar.set_postfix_str(f"{branch} {f:g} Hz", refresh=False)
@@ -189,26 +189,25 @@ def _stage_powerflow(fmu_path: Path, out: Path, protocol: Mapping, s: Settings,
         points = pf.powerflow(fmu_path, OPERATING_POINTS, s.powerflow_periods,
                               s.continuation_settle, s.continuation_df, start_values=protocol,
                               progress=progress)
-    except pf.PowerFlowError as exc:
-        if exc.points:
-            pf.figures(exc.points, folder)
-            pf.write_json(exc.points, folder / "powerflow.json", settings)
+    except engine.PartialResult as exc:
+        if exc.done:
+            powerflow_files.figures(exc.done, folder)
+            powerflow_files.write_json(exc.done, folder / "powerflow.json", settings)
         raise
     finally:
         bar.close()
-    pf.figures(points, folder)
-    pf.write_json(points, folder / "powerflow.json", settings)
+    powerflow_files.figures(points, folder)
+    powerflow_files.write_json(points, folder / "powerflow.json", settings)
     return f"{len(points)} points, window {s.powerflow_periods} mesh periods"
 
 
 def _stage_nonlinear(fmu_path: Path, out: Path, protocol: Mapping, s: Settings,
                      bars: bool) -> str:
-    from harness import state_point   # written by a colleague: imported when the stage runs
     points = state_point.state_points(fmu_path, points=list(STATE_POINTS),
                                       periods=s.nonlinear_periods, start_values=dict(protocol),
                                       settle=s.continuation_settle, df=s.continuation_df,
                                       progress=True if bars else None)
-    state_point.write_nonlinear(points, out / "nonlinear")
+    nonlinear_files.write_nonlinear(points, out / "nonlinear")
     return ", ".join(f"{p['f_mesh']:g} Hz {p['branch']}: {p['kind']}"
                      + (f" (period {p['period']})" if p.get("period") else "")
                      for p in points)
@@ -216,11 +215,10 @@ def _stage_nonlinear(fmu_path: Path, out: Path, protocol: Mapping, s: Settings,
 
 def _stage_bifurcation(fmu_path: Path, out: Path, protocol: Mapping, s: Settings, workers: int,
                        bars: bool) -> str:
-    from harness import bifurcation as bf   # written by a colleague
     result = bf.bifurcation(fmu_path, df=s.bifurcation_df, samples=s.bifurcation_samples,
                             workers=workers, start_values=dict(protocol),
                             settle=s.bifurcation_settle, progress=bool(bars))
-    bf.write_bifurcation(result, out / "bifurcation")
+    bifurcation_files.write_bifurcation(result, out / "bifurcation")
     n = {d: len((result.get(d) or {}).get("f_mesh", [])) for d in ("forward", "backward")}
     return (f"forward {n['forward']} and backward {n['backward']} points, "
             f"{s.bifurcation_samples} Poincaré samples each, step {s.bifurcation_df:g} Hz")
@@ -228,26 +226,22 @@ def _stage_bifurcation(fmu_path: Path, out: Path, protocol: Mapping, s: Settings
 
 def _study_figures(folder: Path) -> str:
     """The figures of one study written by the studies stage (its CSVs and summary.json)."""
-    from harness import plots
-    from harness import sweep as sw
     summary = json.loads((folder / "summary.json").read_text())
-    curves = [(c["value"], sw.read_csv(folder / c["csv"])) for c in summary["cases"]]
+    curves = [(c["value"], read_csv(folder / c["csv"])) for c in summary["cases"]]
     written = plots.study_figures(summary["study"], summary["label"], curves, folder)
     return f"{summary['study']}: {len(written)} figures"
 
 
 def _stage_verify(fmu_path: Path, out: Path, level: str, protocol: Mapping) -> str:
-    from harness import verify as v
-
-    def report(name, seconds, checks):
+    def say(name, seconds, checks):
         if checks is None:                    # a message from inside a long case
             _stderr(f"    verify: {name}")
             return
         bad = sum(not c.passed for c in checks)
         _stderr(f"    verify {name}: {len(checks) - bad}/{len(checks)} pass ({seconds:.1f} s)")
-    result = v.run_verify(fmu_path, level, progress=report, model_values=protocol)
-    v.write_reports(result, out / "verify")
-    text = v.summary(result)
+    result = verification.run_verify(fmu_path, level, progress=say, model_values=protocol)
+    verify_files.write_reports(result, out / "verify")
+    text = verify_files.summary(result)
     if not result.passed:
         failed = [f"{c.case}: {c.quantity}" for c in result.checks if not c.passed]
         raise StageFailed(f"{len(failed)} checks fail: " + "; ".join(failed[:8])
@@ -256,7 +250,6 @@ def _stage_verify(fmu_path: Path, out: Path, level: str, protocol: Mapping) -> s
 
 
 def _stage_claims(out: Path) -> str:
-    from harness import claims as cl
     claims = cl.evaluate(cl.load_results(out))
     cl.write_claims(claims, out / "claims.json")
     counts = {v: sum(c.verdict == v for c in claims) for v in cl.VERDICTS}
@@ -267,7 +260,6 @@ def _stage_claims(out: Path) -> str:
 
 def versions() -> dict:
     """Versions of the interpreter, the packages the results depend on, and the source tree."""
-    from importlib import metadata
     out = {"python": platform.python_version(), "platform": platform.platform()}
     for dist in ("crossgeartrain", "fmpy", "pythonfmu", "numpy", "scipy", "numba",
                  "matplotlib"):
@@ -276,7 +268,6 @@ def versions() -> dict:
         except metadata.PackageNotFoundError:
             out[dist] = None
     try:
-        import subprocess
         rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                              capture_output=True, text=True, timeout=10)
         dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain"],
@@ -339,14 +330,9 @@ def _run_concurrently(jobs: list, workers: int, progress: Progress) -> None:
         for stage, func, args in jobs:
             _run_here(stage, func, args, progress)
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor, as_completed
-    from harness import fmu
     names = sorted({stage.name for stage, _, _ in jobs}, key=[j[0].name for j in jobs].index)
     progress(f"[reproduce] {', '.join(names)} ... ({workers} processes)")
-    context = multiprocessing.get_context("spawn")    # never fork a process that ran an FMU
-    with ProcessPoolExecutor(max_workers=min(workers, len(jobs)), mp_context=context,
-                             initializer=fmu.leave_without_teardown_at_exit) as pool:
+    with process_pool(min(workers, len(jobs))) as pool:
         futures = {pool.submit(_execute, func, args): stage for stage, func, args in jobs}
         for fut in as_completed(futures):
             try:
@@ -378,8 +364,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
     stages side by side (study figures, power flow, nonlinear states, and a quick
     verification), then the bifurcation diagram (two directions in parallel) and a full
     verification (its own worker pool)."""
-    if int(workers) != workers or workers < 1:
-        raise ValueError(f"workers = {workers!r}: must be an integer >= 1")
+    check_workers(workers)
     s = QUICK if quick else FULL
     level = verify_level or s.verify_level
     if level not in ("quick", "full"):
@@ -424,7 +409,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
     # the study protocol, shared by every FMU run
     grid = plans = protocol = None
     try:
-        grid, plans, protocol = load_protocol(studies_file, model, s)
+        grid, plans, protocol = protocol_for(studies_file, model, s)
         record["settings"]["protocol"] = protocol
         record["settings"]["grid"] = asdict(grid)
     except Exception as exc:
@@ -465,14 +450,13 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
         _run_here(run["bifurcation"], _stage_bifurcation, (fmu, out, protocol, s, workers, bars),
                   progress)
     if level == "full" and ready("verify", needs_protocol=False):
-        _run_here(run["verify"], _stage_verify, (fmu, out, level), progress)
+        _run_here(run["verify"], _stage_verify, (fmu, out, level, protocol), progress)
     _run_here(run["claims"], _stage_claims, (out,), progress)
 
     record["stages"] = [st.as_dict() for st in run.values()]
     record["ok"] = all(st.status != "failed" for st in run.values())
     record["seconds"] = time.perf_counter() - started
     (out / RUN_NAME).write_text(json.dumps(jsonable(record, str), indent=1) + "\n")
-    from harness import report
     t0 = time.perf_counter()
     path = report.write_report(out)
     record["report"] = str(path)

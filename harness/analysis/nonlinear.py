@@ -12,13 +12,13 @@ The largest Lyapunov exponent is estimated from a reference trajectory and a per
 that is re-seeded from the reference at the start of every interval (the FMU cannot be handed a
 state vector, so the classical rescaling of the separation is replaced by re-seeding). The
 bookkeeping here does not know what the trajectories are: lyapunov_intervals drives two
-callables, so the same estimator runs on an FMU pair (harness/state_point.py) and on a map
+callables, so the same estimator runs on an FMU pair (harness/experiments/state_point.py) and on a map
 (the logistic map in the tests).
 
 Classification (classify): periodic with period p if the Poincaré samples repeat with period p
-(harness/poincare.py, the same test the sweeps use); otherwise the sign of the Lyapunov
+(harness/analysis/poincare.py, the same test the sweeps use); otherwise the sign of the Lyapunov
 exponent decides: clearly negative means the attractor is a stable periodic orbit whose
-transient has not yet decayed in the window ("unsettled"; harness/state_point.py then settles
+transient has not yet decayed in the window ("unsettled"; harness/experiments/state_point.py then settles
 longer), clearly positive means chaotic, and an exponent indistinguishable from zero with a
 discrete spectrum means quasi-periodic (a torus: motion along it neither grows nor decays).
 """
@@ -31,7 +31,7 @@ from typing import Callable, Mapping, Optional, Sequence
 import numpy as np
 from scipy import signal
 
-from harness import poincare as pc
+from harness.analysis import poincare as pc
 
 # "Clearly" positive or negative: beyond SIGMAS standard errors of the estimate (the interval
 # estimates are averages of many independent intervals, close to normal: 3 sigma leaves ~0.1 %
@@ -270,11 +270,6 @@ def linear_modes(values: Mapping[str, float]) -> np.ndarray:
     # the rigid-body mode is a double eigenvalue 0; an underdamped mode is a conjugate pair
     elastic = eig[(np.abs(eig) > 1e-6 * np.abs(eig).max()) & (eig.imag >= 0)]
     return elastic[np.argsort(-elastic.real)]
-
-
-def linear_decay_rates(values: Mapping[str, float]) -> np.ndarray:
-    """Real parts [1/s] of linear_modes, least damped first."""
-    return linear_modes(values).real
 
 
 # ---- classification ------------------------------------------------------------------------------

@@ -2,32 +2,29 @@
 
     points = state_points("out/CrossGearTrain.fmu", [(550.0, "forward"), (1650.0, "backward")],
                           start_values=protocol_set)
-    write_nonlinear(points, "out/nonlinear")      # nonlinear.json and four figures per point
 
-A point is reached as the sweeps reach it (harness/powerflow.py approach(): forward from
-200 Hz, backward from 3000 Hz, 10 Hz steps, `settle` mesh periods at every continuation point;
-mesh_phase_source = 0, so one mesh period is exactly 1/f_mesh). At the point, in one FMU
-instance A that carries on along the branch:
+A point is reached as the sweeps reach it, by the engine's walk along
+experiments/powerflow.py approach() (forward from 200 Hz, backward from 3000 Hz, 10 Hz steps,
+`settle` mesh periods at every continuation point; mesh_phase_source = 0, so one mesh period is
+exactly 1/f_mesh). At the point, in one FMU instance A that carries on along the branch:
 
 1. the largest Lyapunov exponent: a second instance B is re-seeded from A's state (FMI state
    serialization across instances) at the start of every interval and perturbed by a short
    pulse of tau_load1 (which also breaks the A/C symmetry) while A runs the same sub-step
    unperturbed; the separation of B from A in the normalized (x, x') space of δ1..δ7 is read
-   once per mesh period (harness/nonlinear.py lyapunov_intervals). A itself is never
+   once per mesh period (harness/analysis/nonlinear.py lyapunov_intervals). A itself is never
    perturbed, so this is also further settling of A;
 2. the time history: `periods` mesh periods in steps of 1/`samples` mesh period (u, v, F_mesh,
    contact), whose every samples-th point lies on the Poincaré section (mesh phase ≡ phi0);
-3. classification (harness/nonlinear.py classify). A stable orbit whose Poincaré samples do
+3. classification (harness/analysis/nonlinear.py classify). A stable orbit whose Poincaré samples do
    not repeat yet ("unsettled": λ < 0 but no period within poincare.X_TOL) is settled longer,
    for as long as its measured decay rate says the transient needs (up to `max_extra_settle`
    mesh periods), and recorded again.
 
-The FMU is known only through its modelDescription (harness/fmu.py); fmu_src is never
-imported here.
+Files and figures: harness/output/nonlinear_files.py.
 """
 from __future__ import annotations
 
-import json
 import math
 import time
 from pathlib import Path
@@ -35,19 +32,18 @@ from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from harness.jsondata import jsonable
-from harness import fmu
-from harness import nonlinear as nl
-from harness import poincare as pc
-from harness import powerflow as pf
-from harness import sweep as sw
+from harness import engine, fmi
+from harness.analysis import nonlinear as nl
+from harness.analysis import poincare as pc
+from harness.experiments.powerflow import approach, stops
+from harness.progress import counter_bar
+from harness.protocol import (B_C, CONTACT_NAMES, DF, DIRECTIONS, F_MAX, F_MIN, F_NAMES,
+                              PROTOCOL_SET, SETTLE, U_NAMES, V_NAMES, omega_n)
 
 POINTS = ((550.0, "forward"), (1650.0, "forward"), (1650.0, "backward"))  # paper's points
-BRANCHES = pf.BRANCHES
+BRANCHES = DIRECTIONS
 PERIODS = 200            # mesh periods recorded: 200 Poincaré samples, spectrum resolution f/200
 SAMPLES = 32             # communication steps per mesh period: resolves up to the 16th harmonic
-SETTLE = sw.SETTLE       # mesh periods at every continuation point (SPEC §6)
-DF = sw.DF
 MAX_EXTRA_SETTLE = 5000  # mesh periods an unsettled stable orbit may be settled longer
 
 # Lyapunov estimate (harness/nonlinear.py lyapunov_intervals), separations in x units (b_c):
@@ -63,10 +59,6 @@ HORIZON = 200            # mesh periods measured at most per interval (λ ≈ 0:
 INTERVALS = 100          # re-seeded intervals: at 1650 Hz backward ±7 % (1 standard error)
 KICK_STEPS = 16          # the pulse lasts 1/16 mesh period: short beside every mode's period
 
-U_NAMES = [f"u[{i}]" for i in range(1, 8)]
-V_NAMES = [f"v[{i}]" for i in range(1, 8)]
-F_NAMES = [f"F_mesh[{i}]" for i in range(1, 5)]
-CONTACT_NAMES = [f"contact[{i}]" for i in range(1, 5)]
 HISTORY_NAMES = U_NAMES + V_NAMES + F_NAMES + CONTACT_NAMES
 INPUT_NAMES = ["tau_in", "tau_load1", "tau_load2", "f_mesh"]
 PARAM_NAMES = (["beta", "r_a", "r_b", "r_c", "zeta_mesh", "zeta_twist"]
@@ -77,21 +69,13 @@ PARAM_NAMES = (["beta", "r_a", "r_b", "r_c", "zeta_mesh", "zeta_twist"]
 Progress = Callable[[str, float, str], None]     # (branch, f_mesh, stage)
 
 
-class StatePointError(fmu.FMUError):
-    """A branch failed; `points` holds the points computed before the failure."""
-
-    def __init__(self, message: str, points: Sequence[dict] = ()):
-        super().__init__(message)
-        self.points = list(points)
-
-
 # ---- the model's scales ------------------------------------------------------------------------
 
-def _scales(inst: fmu.Instance) -> dict:
+def _scales(inst: fmi.Instance) -> dict:
     """ω_n, the linear modes (nl.linear_modes) and the model parameters, read from the FMU."""
-    params = fmu.get_values(inst, PARAM_NAMES)
+    params = fmi.get_values(inst, PARAM_NAMES)
     modes = nl.linear_modes(params)
-    return {"omega_n": sw.omega_n(params), "decay": modes.real, "modes": modes,
+    return {"omega_n": omega_n(params), "decay": modes.real, "modes": modes,
             "params": params}
 
 
@@ -102,20 +86,20 @@ def kick_torque(params: Mapping[str, float], omega_n: float, f: float,
     which moves δ̇1 by cosβ and δ̇5 by 1 times that, in units of b_c·ω_n."""
     h = 1.0 / (f * kick_steps)
     gain = math.sqrt(1.0 + math.cos(params["beta"]) ** 2)
-    return d_kick * sw.B_C * omega_n * params["J_a1"] / (params["r_a"] * h * gain)
+    return d_kick * B_C * omega_n * params["J_a1"] / (params["r_a"] * h * gain)
 
 
-def normalized_state(inst: fmu.Instance, omega_n: float) -> np.ndarray:
+def normalized_state(inst: fmi.Instance, omega_n: float) -> np.ndarray:
     """(x1..x7, x'1..x'7) of the instance now."""
-    values = fmu.get_values(inst, U_NAMES + V_NAMES)
-    x, xd = nl.normalize([values[n] for n in U_NAMES], [values[n] for n in V_NAMES], sw.B_C,
+    values = fmi.get_values(inst, U_NAMES + V_NAMES)
+    x, xd = nl.normalize([values[n] for n in U_NAMES], [values[n] for n in V_NAMES], B_C,
                          omega_n)
     return np.concatenate([x, xd])
 
 
 # ---- Lyapunov: reference A, re-seeded copy B ----------------------------------------------------
 
-def _pair(a: fmu.Instance, b: fmu.Instance, f: float, omega_n: float, kick_tau: float,
+def _pair(a: fmi.Instance, b: fmi.Instance, f: float, omega_n: float, kick_tau: float,
           kick_steps: int):
     """(reseed, advance) for nl.lyapunov_intervals on the instance pair at f [Hz];
     kick_tau [N.m] is the pulse that separates the pair by about D_KICK."""
@@ -123,25 +107,25 @@ def _pair(a: fmu.Instance, b: fmu.Instance, f: float, omega_n: float, kick_tau: 
     h_kick = period / kick_steps
 
     def both(h):
-        fmu.do_step(a, h)
-        fmu.do_step(b, h)
+        fmi.do_step(a, h)
+        fmi.do_step(b, h)
 
     def distance():
         return nl.separation(normalized_state(a, omega_n), normalized_state(b, omega_n))
 
     def reseed(d_target):
-        state = fmu.get_state(a)
-        data = fmu.serialize_state(a, state)
-        fmu.free_state(a, state)
-        copy = fmu.deserialize_state(b, data, a.time)
-        fmu.set_state(b, copy)
-        fmu.free_state(b, copy)
-        inputs = fmu.get_values(a, INPUT_NAMES)   # inputs are set values, not state: copy them
+        state = fmi.get_state(a)
+        data = fmi.serialize_state(a, state)
+        fmi.free_state(a, state)
+        copy = fmi.deserialize_state(b, data, a.time)
+        fmi.set_state(b, copy)
+        fmi.free_state(b, copy)
+        inputs = fmi.get_values(a, INPUT_NAMES)   # inputs are set values, not state: copy them
         # the response is linear in the pulse: scale the pulse made for D_KICK to d_target
         pulse = kick_tau * d_target / D_KICK
-        fmu.set_values(b, {**inputs, "tau_load1": inputs["tau_load1"] + pulse})
+        fmi.set_values(b, {**inputs, "tau_load1": inputs["tau_load1"] + pulse})
         both(h_kick)
-        fmu.set_values(b, {"tau_load1": inputs["tau_load1"]})
+        fmi.set_values(b, {"tau_load1": inputs["tau_load1"]})
         d = distance()
         both(period - h_kick)      # finish the period: samples stay on the Poincaré section
         return d
@@ -153,7 +137,7 @@ def _pair(a: fmu.Instance, b: fmu.Instance, f: float, omega_n: float, kick_tau: 
     return reseed, advance
 
 
-def lyapunov(a: fmu.Instance, b: fmu.Instance, f: float, scales: Mapping[str, Any],
+def lyapunov(a: fmi.Instance, b: fmi.Instance, f: float, scales: Mapping[str, Any],
              intervals: int = INTERVALS, align: int = ALIGN, horizon: int = HORIZON,
              floor: float = FLOOR, ceiling: float = CEILING,
              kick_steps: int = KICK_STEPS) -> dict:
@@ -177,21 +161,15 @@ def lyapunov(a: fmu.Instance, b: fmu.Instance, f: float, scales: Mapping[str, An
 
 # ---- the time history ---------------------------------------------------------------------------
 
-def record_history(inst: fmu.Instance, f: float, periods: int = PERIODS,
+def record_history(inst: fmi.Instance, f: float, periods: int = PERIODS,
                    samples: int = SAMPLES) -> dict:
-    """`periods` mesh periods in steps of 1/samples period: arrays t [s], u, v (n x 7, SI),
-    F (n x 4) [N], contact (n x 4) after each step. Row samples·k − 1 ends period k: those
-    rows are the Poincaré samples (the record starts on the section)."""
-    h = 1.0 / (f * samples)
-    n = int(periods) * int(samples)
-    t0 = inst.time
-    t, hist = np.empty(n), np.empty((n, len(HISTORY_NAMES)))
-    for k in range(n):
-        inst.time = t0 + k * h          # no rounding accumulated over the steps
-        fmu.do_step(inst, h)
-        t[k] = t0 + (k + 1) * h
-        hist[k] = list(fmu.get_values(inst, HISTORY_NAMES).values())
-    inst.time = t0 + n * h
+    """`periods` mesh periods in steps of 1/samples period (engine.History, statistics not
+    restarted): arrays t [s], u, v (n x 7, SI), F (n x 4) [N], contact (n x 4) after each
+    step. Row samples·k − 1 ends period k: those rows are the Poincaré samples (the record
+    starts on the section)."""
+    window = engine.Window(int(periods), (), engine.History(int(samples), tuple(HISTORY_NAMES)),
+                           reset_stats=False)
+    _, hist, t, _ = engine.record(inst, f, window)
     return {"t": t, "u": hist[:, :7], "v": hist[:, 7:14], "F": hist[:, 14:18],
             "contact": hist[:, 18:22].astype(int), "samples": int(samples)}
 
@@ -199,7 +177,7 @@ def record_history(inst: fmu.Instance, f: float, periods: int = PERIODS,
 def analyse(history: Mapping[str, Any], f: float, scales: Mapping[str, Any],
             lyap: Mapping[str, Any]) -> tuple[nl.Classification, dict]:
     """Classification and the derived arrays (normalized history, Poincaré samples, spectrum)."""
-    x, xd = nl.normalize(history["u"], history["v"], sw.B_C, scales["omega_n"])
+    x, xd = nl.normalize(history["u"], history["v"], B_C, scales["omega_n"])
     s = history["samples"]
     px, pxd = x[s - 1::s], xd[s - 1::s]
     freqs, amp = nl.amplitude_spectrum(x[:, 0], f * s)
@@ -212,7 +190,7 @@ def analyse(history: Mapping[str, Any], f: float, scales: Mapping[str, Any],
 
 # ---- one point ----------------------------------------------------------------------------------
 
-def measure_point(a: fmu.Instance, b: fmu.Instance, f: float, branch: str,
+def measure_point(a: fmi.Instance, b: fmi.Instance, f: float, branch: str,
                   scales: Mapping[str, Any], periods: int = PERIODS, samples: int = SAMPLES,
                   max_extra_settle: int = MAX_EXTRA_SETTLE,
                   lyapunov_options: Optional[Mapping[str, Any]] = None,
@@ -239,7 +217,7 @@ def measure_point(a: fmu.Instance, b: fmu.Instance, f: float, branch: str,
         # the window itself settled `periods` more; run the rest of what the decay needs
         more = max(int(math.ceil(need)) - periods, 0)
         if more:
-            fmu.do_step(a, more / f)
+            fmi.do_step(a, more / f)
         extra += periods + more
     before.update({"extra_for_transient": extra, "total": sum(before.values()) + extra})
     return _point_dict(f, branch, c, lyap, history, derived, before, seconds)
@@ -294,9 +272,9 @@ def _check(points, periods, samples, settle) -> list[tuple[float, str]]:
         if branch not in BRANCHES:
             raise ValueError(f"branch {branch!r} at {f!r} Hz: expected one of "
                              f"{', '.join(BRANCHES)}")
-        if not (math.isfinite(float(f)) and pf.F_MIN <= float(f) <= pf.F_MAX):
-            raise ValueError(f"operating point {f!r} Hz: must lie in [{pf.F_MIN:g}, "
-                             f"{pf.F_MAX:g}] Hz, the range of the continuation")
+        if not (math.isfinite(float(f)) and F_MIN <= float(f) <= F_MAX):
+            raise ValueError(f"operating point {f!r} Hz: must lie in [{F_MIN:g}, "
+                             f"{F_MAX:g}] Hz, the range of the continuation")
         out.append((float(f), branch))
     if not out:
         raise ValueError("no operating points")
@@ -304,7 +282,7 @@ def _check(points, periods, samples, settle) -> list[tuple[float, str]]:
 
 
 def _start_values(start_values: Optional[Mapping[str, Any]], f0: float) -> dict:
-    values = {**sw.PROTOCOL_SET, **(start_values or {})}
+    values = {**PROTOCOL_SET, **(start_values or {})}
     if values.get("mesh_phase_source") != 0:
         raise ValueError(f"mesh_phase_source = {values.get('mesh_phase_source')!r}: the "
                          "continuation prescribes f_mesh, so it must be 0")
@@ -322,37 +300,42 @@ def run_branch(folder: str | Path, freqs: Sequence[float], branch: str,
                lyapunov_options: Optional[Mapping[str, Any]] = None,
                progress: Optional[Progress] = None) -> list[dict]:
     """The points `freqs` of one branch, in visiting order: two instances (A, B)."""
-    path = pf.approach(freqs, branch, df)
+    path = approach(freqs, branch, df)
     values = _start_values(start_values, path[0][0])
     points: list[dict] = []
     f = path[0][0]
     try:
-        with fmu.instance(folder, values, instance_name=f"state-{branch}-A") as a, \
-                fmu.instance(folder, values, instance_name=f"state-{branch}-B") as b:
+        with fmi.instance(folder, values, instance_name=f"state-{branch}-A") as a, \
+                fmi.instance(folder, values, instance_name=f"state-{branch}-B") as b:
             scales = _scales(a)
             started = time.perf_counter()
-            for f, is_target in path:
-                fmu.set_values(a, {"f_mesh": f})
-                if settle:
-                    fmu.do_step(a, settle / f)
+            for arrived in engine.walk(a, stops(path), settle):
+                f = arrived.f_mesh
                 if progress is not None:
                     progress(branch, f, "continuation")
-                if is_target:
+                if path[arrived.index][1]:
                     reach = time.perf_counter() - started
-                    point = measure_point(a, b, f, branch, scales, periods, samples,
-                                          max_extra_settle, lyapunov_options, progress, settle)
-                    point["seconds"]["approach"] = reach
-                    point["linear_modes"] = {"rate_per_s": scales["modes"].real.tolist(),
-                                             "freq_hz": (scales["modes"].imag
-                                                         / (2 * math.pi)).tolist()}
-                    point["backlash_x"] = [scales["params"][f"b[{i}]"] / sw.B_C
-                                           for i in range(1, 5)]
-                    points.append(point)
+                    points.append(_target(a, b, f, branch, scales, periods, samples,
+                                          max_extra_settle, lyapunov_options, progress, settle))
+                    points[-1]["seconds"]["approach"] = reach
                     started = time.perf_counter()
-    except fmu.FMUError as exc:
-        raise StatePointError(f"{branch} branch failed at f_mesh = {f:g} Hz: {exc}",
-                              points) from None
+                if arrived.index + 1 < len(path):
+                    f = path[arrived.index + 1][0]
+    except fmi.FMUError as exc:
+        raise engine.PartialResult(f"{branch} branch failed at f_mesh = {f:g} Hz: {exc}",
+                                   points, {"branch": branch, "f_mesh": f}) from None
     return points
+
+
+def _target(a, b, f, branch, scales, periods, samples, max_extra_settle, lyapunov_options,
+            progress, settle) -> dict:
+    """measure_point at an operating point, with the model's linear modes and backlash."""
+    point = measure_point(a, b, f, branch, scales, periods, samples, max_extra_settle,
+                          lyapunov_options, progress, settle)
+    point["linear_modes"] = {"rate_per_s": scales["modes"].real.tolist(),
+                             "freq_hz": (scales["modes"].imag / (2 * math.pi)).tolist()}
+    point["backlash_x"] = [scales["params"][f"b[{i}]"] / B_C for i in range(1, 5)]
+    return point
 
 
 def state_points(fmu_path: str | Path, points: Sequence[tuple[float, str]] = POINTS,
@@ -369,7 +352,7 @@ def state_points(fmu_path: str | Path, points: Sequence[tuple[float, str]] = POI
     in sweep order. `progress`: a callable (branch, f_mesh, stage) or True for a tqdm bar.
     """
     wanted = _check(points, periods, samples, settle)
-    _start_values(start_values, pf.F_MIN)
+    _start_values(start_values, F_MIN)
     report, bar = _progress(progress, wanted, df)
     done: list[dict] = []
     try:
@@ -378,7 +361,7 @@ def state_points(fmu_path: str | Path, points: Sequence[tuple[float, str]] = POI
             _branches(path, wanted, done, start_values, periods, samples, settle, df,
                       max_extra_settle, lyapunov_options, report)
         else:
-            with fmu.extracted(path) as folder:
+            with fmi.extracted(path) as folder:
                 _branches(folder, wanted, done, start_values, periods, samples, settle, df,
                           max_extra_settle, lyapunov_options, report)
     finally:
@@ -395,17 +378,16 @@ def _branches(folder, wanted, done, *args) -> None:
             continue
         try:
             done.extend(run_branch(folder, freqs, branch, *args))
-        except StatePointError as exc:
-            raise StatePointError(str(exc), done + exc.points) from None
+        except engine.PartialResult as exc:
+            raise engine.PartialResult(str(exc), done + exc.done, exc.where) from None
 
 
 def _progress(progress, wanted, df):
     """(callable or None, tqdm bar or None) for state_points' `progress` argument."""
     if progress is True:
-        from tqdm import tqdm
-        total = sum(len(pf.approach([f for f, b in wanted if b == br], br, df))
+        total = sum(len(approach([f for f, b in wanted if b == br], br, df))
                     for br in BRANCHES if any(b == br for _, b in wanted))
-        bar = tqdm(total=total, unit="pt", desc="state points", dynamic_ncols=True)
+        bar = counter_bar(True, "state points", total)
 
         def report(branch, f, stage):
             bar.set_postfix_str(f"{branch} {f:g} Hz {stage}", refresh=stage != "continuation")
@@ -413,44 +395,3 @@ def _progress(progress, wanted, df):
                 bar.update(1)
         return report, bar
     return (progress or None), None
-
-
-# ---- JSON and figures ----------------------------------------------------------------------------
-
-NOTES = {
-    "kind": "periodic: Poincaré samples (x1..x7 once per mesh period) repeat with `period` "
-            "within poincare.X_TOL; unsettled: λ < 0 but not yet repeating after the extra "
-            "settling; chaotic: no period and λ > 3 standard errors; quasi-periodic: no period, "
-            "|λ| within 3 standard errors and a discrete spectrum; undetermined: none of these",
-    "lyapunov": "largest Lyapunov exponent from a reference instance and a copy re-seeded from "
-                "it (FMI state serialization) and perturbed by a tau_load1 pulse at the start "
-                "of each interval; separation in normalized (x, x') of δ1..δ7; lyapunov_spread "
-                "is the standard error of lyapunov_per_s [1/s] over the intervals",
-    "poincare_spread": "largest range of any x_i = δ_i/b_c over the Poincaré samples (0 for "
-                       "period 1, as in the sweep rows)",
-    "spectrum": "amplitude spectrum of x1 over the window, Hann window; spectrum_peaks_hz "
-                "strongest first, at least 1 % of the largest",
-}
-
-
-def to_json(points: Sequence[dict], settings: Optional[Mapping[str, Any]] = None) -> dict:
-    clean = [{k: v for k, v in p.items() if k != "history"} for p in points]
-    return jsonable({"points": clean, "notes": NOTES, "settings": dict(settings or {})})
-
-
-def write_nonlinear(points: Sequence[dict], out_dir: str | Path,
-                    settings: Optional[Mapping[str, Any]] = None, figures: bool = True) -> Path:
-    """DIR/nonlinear.json and, per point, four PNGs (time, phase, poincare, spectrum) named in
-    the point's "figures"; returns the JSON's path."""
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    if figures:
-        from harness import nonlinear_plots
-        for p in points:
-            p["figures"] = nonlinear_plots.point_figures(p, out)
-    settings = {"periods": PERIODS, "samples_per_period": SAMPLES, "settle": SETTLE, "df": DF,
-                "b_c": sw.B_C, "poincare_tol": pc.X_TOL, "p_max": pc.P_MAX,
-                **dict(settings or {})}
-    target = out / "nonlinear.json"
-    target.write_text(json.dumps(to_json(points, settings), indent=1, allow_nan=False) + "\n")
-    return target

@@ -37,7 +37,6 @@ jump-down where separation starts and a jump-up where contact is regained.
 """
 from __future__ import annotations
 
-import math
 import statistics
 from dataclasses import asdict, dataclass
 from typing import Iterable, Mapping, Optional, Sequence
@@ -255,8 +254,3 @@ def curve_summary(forward: Sequence[Mapping], backward: Sequence[Mapping],
 def band_width(intervals: Sequence[Sequence[float]]) -> float:
     """Total width [Hz] of [f_lo, f_hi] intervals (a single-point band has width 0)."""
     return float(sum(hi - lo for lo, hi in intervals))
-
-
-def finite_or_none(x) -> Optional[float]:
-    """x as float, or None if it is None or not finite (JSON has no NaN)."""
-    return None if x is None or not math.isfinite(float(x)) else float(x)

@@ -15,7 +15,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
-from harness import analysis  # noqa: E402
+from harness.analysis.curves import split_directions  # noqa: E402
 
 MESH_COLUMNS = tuple(f"x_rms{i}" for i in range(1, 5))
 TWIST_COLUMNS = tuple(f"x_rms{i}" for i in range(5, 8))
@@ -59,7 +59,7 @@ def curve_figure(curves: Sequence[tuple[Optional[float], Sequence[Mapping]]],
         for ax, column in zip(axes.flat, columns):
             for n, (value, rows) in enumerate(curves):
                 colour = colours[n % len(colours)]
-                fw, bw = analysis.split_directions(rows)
+                fw, bw = split_directions(rows)
                 name = f"{value:g}" if value is not None else f"case {n + 1}"
                 for direction, part in (("forward", fw), ("backward", bw)):
                     if not part:

@@ -1,16 +1,16 @@
-"""The whole-sweep cases of `crossgear verify --full` (harness/verify.py holds the rest).
+"""The whole-sweep cases of `crossgear verify --full` (verification/cases.py holds the rest).
 
-The default sweep (SPEC §6, 281 points each way) runs its two directions in two worker
+The default sweep (docs/model.md §6, 281 points each way) runs its two directions in two worker
 processes, each running the FMU and the reference on the same points; every point's FMU
 state (serialized, FMI) and reference state are kept, so the cases that start inside the
 backward sweep continue from it instead of sweeping down again:
 
 * the sweep itself: curves point by point where both find the same periodic motion, the
-  jump-up frequencies (verify.case_sweep's rules, on the rows computed here);
+  jump-up frequencies (cases.compare_sweep's rules, on the rows computed here);
 * the chaotic points: 1650 Hz on the backward branch, and on the forward branch the middle of
   its first chaotic stretch at or above 1650 Hz (see forward_chaotic_point). Statistics over
   a long window, as a spread: the FMU runs 8 times from its sweep state, 1e-6 apart, and the
-  reference's value must lie within the FMU's range extended by issue 4's tolerance. Twice:
+  reference's value must lie within the FMU's range extended by the required tolerance. Twice:
   the reference started from the FMU's own state there (a shadow run: FMI gives the deltas
   and rates as outputs) against the FMU, always checked; and each solver continuing its own
   sweep. After a chaotic stretch the two sweeps may reach different coexisting attractors
@@ -22,7 +22,7 @@ backward sweep continue from it instead of sweeping down again:
   into contact), compared as a spread: from a state on the separated branch a little above
   the exit, the FMU continues N_FMU_RUNS times with tiny, different perturbations and the
   reference N_REF_RUNS times; the reference's exits must lie within the FMU's spread, one grid
-  step either side (issue 4: the exit depends on the trajectory and on round-off, so one
+  step either side (the exit depends on the trajectory and on round-off, so one
   number would compare noise). The reference also continues from the FMU's state where the
   FMU's runs start (shadow, always checked), and the own-run comparison becomes COEXIST when
   only it fails.
@@ -31,152 +31,105 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from concurrent.futures import Future
 from contextlib import contextmanager
-from typing import Any, Callable, Mapping, Optional, Sequence
+from typing import Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
-from harness import fmu
+from harness import engine, fmi
 from harness import reference as ref
-from harness import verify as v
+from harness.parallel import process_pool
+from harness.progress import bar_reporter
+from harness.protocol import DIRECTIONS, N_MESH, N_U
+from harness.verification import fmu_runs
+from harness.verification.cases import compare_sweep, ref_stats
+from harness.verification.fmu_runs import period, restored
+from harness.verification.problem import Problem, problem, problem_spec
+from harness.verification.tolerances import check, coexisting
 
 N_FMU_RUNS = 6          # exit-frequency runs of the FMU: the sweep's own and 5 perturbed
 N_REF_RUNS = 2          # of the reference: the sweep's own and 1 perturbed (its runs are slow)
 EXIT_LEAD = 20          # start the exit runs this many grid steps above the FMU's exit
 # A chaotic point's statistics are taken in blocks of CHAOTIC_BLOCK periods (the length of
-# a sweep point's record window, SPEC §6) over verify.CHAOTIC_WINDOW periods. Kd, a window
+# a sweep point's record window, docs/model.md §6) over verify.CHAOTIC_WINDOW periods. Kd, a window
 # maximum, is an extreme value that does not settle with the window: measured over 8 FMU runs
 # 1e-6 apart (tau_load1 pulse), the window's Kd spreads by 2-6 % at the baseline (1650 Hz
 # backward, 1750 Hz forward) and by 6-15 % at k_twist 5e7 (1770 Hz forward) even over 10000
 # periods, so a 5 % comparison of it would compare sampling noise. The mean of the 100-period
 # values spreads by at most 2.2 % over 10000 periods (0.4-2.2 % over the three points), so
-# issue 4's 5 % is checked on it; the window maximum is reported beside it.
+# the required 5 % is checked on it; the window maximum is reported beside it.
 CHAOTIC_BLOCK = 100
 # Even so a chaotic statistic is a random variable of the trajectory: the FMU runs
 # N_CHAOTIC_RUNS times from the same state with tiny perturbations (PULSE), and the
-# reference's value must lie within the FMU's spread extended by issue 4's tolerance, as for
+# reference's value must lie within the FMU's spread extended by the required tolerance, as for
 # the exit frequency. Measured spreads of the 100-period Kd mean over 10000 periods: 0.4-2.5 %
 # at most points, 7-9 % for the rarely impacting meshes 2 and 4 at k_twist 5e7 (1910 Hz).
 N_CHAOTIC_RUNS = 8
 # Perturbations far below any physical tolerance and far above round-off (1e-16 relative):
-PULSE = 1e-6            # FMU: tau_load1 raised by PULSE x k for 1/20 mesh period, run k
+# FMU: tau_load1 raised by fmu_runs.PULSE (1e-6) x k for 1/20 mesh period, run k
 NUDGE = 1e-9            # reference: delta_1 moved by NUDGE x k x b_c, run k (~5e-14 m)
-
-
-# ---- the Problem, rebuilt in a worker process ---------------------------------------------
-
-def problem_spec(pb: v.Problem) -> dict:
-    """What a worker needs to rebuild pb (a ModelDescription is re-read from the folder)."""
-    return {"folder": str(pb.folder), "params": pb.params, "inputs": pb.inputs,
-            "model_values": pb.model_values, "fmu_values": pb.fmu_values,
-            "rtol": pb.rtol, "atol": pb.atol, "tol": pb.tol}
-
-
-def problem(spec: Mapping[str, Any]) -> v.Problem:
-    from pathlib import Path
-    folder = Path(spec["folder"])
-    return v.Problem(folder, fmu.model_description(folder, validate=False),
-                     dict(spec["params"]), dict(spec["inputs"]), dict(spec["model_values"]),
-                     dict(spec["fmu_values"]), spec["rtol"], spec["atol"], dict(spec["tol"]))
 
 
 # ---- one direction, FMU and reference, states kept ----------------------------------------
 
-def sweep_direction(spec: Mapping[str, Any], direction: str, freqs: Sequence[float],
+def sweep_direction(spec: Mapping, direction: str, freqs: Sequence[float],
                     settle: int, record: int, bar: Optional[int] = None) -> dict:
-    """Rows, serialized FMU states and reference points of one direction (worker job);
-    bar = a terminal line for a progress bar (None: silent)."""
+    """Rows, saved FMU states, FMU end states and reference points of one direction (worker
+    job); bar = a terminal line for a progress bar (None: silent)."""
     pb = problem(spec)
     fs = sorted(freqs, reverse=(direction == "backward"))
     rows, states, ends = [], [], []
-    with _bar(bar, f"FMU {direction}", len(fs)) as tick, \
-            fmu.instance(pb.folder, pb.start({"f_mesh": fs[0]}), model_description_=pb.md,
+    with bar_reporter(bar is not None, f"{'FMU ' + direction:18s}", len(fs), bar or 0,
+                      leave=False) as tick, \
+            fmi.instance(pb.folder, pb.start({"f_mesh": fs[0]}), model_description_=pb.md,
                          echo=None) as inst:
-        for f in fs:
-            rows.append(v._fmu_point(inst, f, settle, record))
-            states.append(_saved(inst))
-            ends.append(fmu_end_state(inst))
-            tick(f)
-    with _bar(bar, f"reference {direction}", len(fs)) as tick:
-        points = ref.sweep(pb.params, pb.inputs, fs, settle, record,
-                           poincare=record,
-                           progress=lambda i, n, point: tick(point.f_mesh))
+        for r, point in fmu_runs.points(inst, fs, settle, record, keep_state=True,
+                                        keep_end=True):
+            rows.append(r)
+            states.append(point.final)
+            ends.append(reference_start(point.end))
+            tick(f"{point.f_mesh:g} Hz")
+    with bar_reporter(bar is not None, f"{'reference ' + direction:18s}", len(fs), bar or 0,
+                      leave=False) as tick:
+        points = ref.sweep(pb.params, pb.inputs, fs, settle, record, poincare=record,
+                           progress=lambda i, n, point: tick(f"{point.f_mesh:g} Hz"))
     return {"direction": direction, "freqs": fs, "rows": rows, "fmu_states": states,
             "fmu_ends": ends, "points": points}
 
 
-def fmu_end_state(inst: fmu.Instance) -> ref.State:
+def reference_start(end: engine.EndState) -> ref.State:
     """The FMU's motion at the end of a sweep point as a reference start state, read from its
-    outputs (FMI gives no state vector): the seven deltas and rates at inst.time. The mesh
-    phase is 0: a point ends after whole mesh periods and the protocol's phase is 2 pi times
-    the integral of f_mesh (SPEC §6); phi0 is a parameter both solvers have."""
-    u = np.array(list(fmu.get_values(inst, v.U_NAMES).values()), dtype=float)
-    w = np.array(list(fmu.get_values(inst, v.V_NAMES).values()), dtype=float)
-    return ref.State(float(inst.time), 0.0, u, w, None)
+    outputs (FMI gives no state vector): the seven deltas and rates. The mesh phase is 0: a
+    point ends after whole mesh periods and the protocol's phase is 2 pi times the integral
+    of f_mesh (docs/model.md §6); phi0 is a parameter both solvers have."""
+    return ref.State(end.time, 0.0, end.u, end.v, None)
 
 
-@contextmanager
-def _bar(position: Optional[int], label: str, total: int):
-    """Gives tick(f_mesh): a tqdm bar on line `position`, or nothing."""
-    if position is None:
-        yield lambda f: None
-        return
-    from tqdm import tqdm
-    with tqdm(total=total, desc=f"{label:18s}", unit="pt", position=position,
-              leave=False) as handle:
-        def tick(f):
-            handle.set_postfix_str(f"{f:g} Hz", refresh=False)
-            handle.update(1)
-        yield tick
-
-
-def _saved(inst: fmu.Instance) -> tuple[bytes, float]:
-    state = fmu.get_state(inst)
-    try:
-        return fmu.serialize_state(inst, state), inst.time
-    finally:
-        fmu.free_state(inst, state)
-
-
-@contextmanager
-def _restored(pb: v.Problem, f: float, saved: tuple[bytes, float]):
-    """A new FMU instance continuing from a saved state."""
-    with fmu.instance(pb.folder, pb.start({"f_mesh": f}), model_description_=pb.md,
-                      echo=None) as inst:
-        state = fmu.deserialize_state(inst, saved[0], saved[1])
-        fmu.set_state(inst, state)
-        fmu.free_state(inst, state)
-        yield inst
-
-
-def run_directions(pb: v.Problem, freqs, settle, record, workers: int = 2,
+def run_directions(pb: Problem, freqs, settle, record, workers: int = 2,
                    bars: bool = False) -> dict:
     """{direction: sweep_direction(...)} for both, in `workers` processes (1: in this one)."""
     spec = problem_spec(pb)
     if workers <= 1:
         return {d: sweep_direction(spec, d, freqs, settle, record, 0 if bars else None)
-                for d in ("forward", "backward")}
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-    context = multiprocessing.get_context("spawn")   # never fork a process that ran an FMU
-    with ProcessPoolExecutor(max_workers=2, mp_context=context,
-                             initializer=fmu.leave_without_teardown_at_exit) as pool:
+                for d in DIRECTIONS}
+    with process_pool(2) as pool:
         jobs = {d: pool.submit(sweep_direction, spec, d, list(freqs), settle, record,
                                (k if bars else None))
-                for k, d in enumerate(("forward", "backward"))}
+                for k, d in enumerate(DIRECTIONS)}
         return {d: job.result() for d, job in jobs.items()}
 
 
 # ---- the chaotic point, continued from the backward sweep ---------------------------------
 
-def case_chaotic(pb: v.Problem, run: dict, f_point: float, window: int,
+def case_chaotic(pb: Problem, run: dict, f_point: float, window: int,
                  block: int = CHAOTIC_BLOCK, workers: int = 1, n_fmu: int = N_CHAOTIC_RUNS):
     """A chaotic point over `window` periods in blocks of `block`, continuing a sweep (`run`,
     one direction of run_directions). The FMU runs n_fmu times from its saved state (run k
     perturbed by a tau_load1 pulse PULSE x k): the spread of its statistics. The reference
     runs from the FMU's state (shadow: always checked) and from its own sweep's state (own:
     COEXIST where it fails and the shadow holds); each statistic of each must lie within the
-    FMU's spread, extended by issue 4's tolerance. workers >= 2: the two reference runs in
+    FMU's spread, extended by the required tolerance. workers >= 2: the two reference runs in
     two processes while the FMU runs."""
     if block < 1 or window < block or window % block:
         raise ValueError(f"window = {window} periods: must be a positive multiple of the "
@@ -194,58 +147,37 @@ def case_chaotic(pb: v.Problem, run: dict, f_point: float, window: int,
     own_checks = _chaotic_checks(pb, case, fmu_runs, own,
                                  where + "; reference from its own sweep state")
     if all(c.passed for c in shadow_checks):
-        own_checks = [v.coexisting(c, COEXIST_WHY) for c in own_checks]
+        own_checks = [coexisting(c, COEXIST_WHY) for c in own_checks]
     return shadow_checks + own_checks, {"fmu": fmu_runs[0], "fmu_runs": fmu_runs,
                                         "reference": own, "reference_from_fmu_state": shadow}
 
 
-def _fmu_window(pb: v.Problem, f: float, saved, window: int, block: int, k: int) -> dict:
+def _fmu_window(pb: Problem, f: float, saved, window: int, block: int, k: int) -> dict:
     """The FMU's window statistics from a saved state; run k > 0 perturbed first."""
-    with _restored(pb, f, saved) as inst:
+    with restored(pb, f, saved) as inst:
         if k:
-            _pulse(pb, inst, f, k)
-        return window_stats(_fmu_blocks(inst, f, window, block))
-
-
-def _pulse(pb: v.Problem, inst: fmu.Instance, f: float, k: int) -> None:
-    """Perturbation k: tau_load1 raised by PULSE x k for 1/20 mesh period."""
-    tau = pb.start().get("tau_load1", pb.inputs["tau_load1"])
-    fmu.set_values(inst, {"tau_load1": tau * (1.0 + PULSE * k)})
-    fmu.do_step(inst, 0.05 / f)
-    fmu.set_values(inst, {"tau_load1": tau})
+            fmu_runs.pulse(pb, inst, f, k)
+        return window_stats(fmu_runs.blocks(inst, f, window, block))
 
 
 COEXIST_WHY = ("the reference's own sweep sits on another coexisting attractor: from the "
                "FMU's state it reproduces the FMU's motion")
 
 
-def _fmu_blocks(inst: fmu.Instance, f: float, window: int, block: int) -> list[dict]:
-    """The FMU's statistics of each `block` periods of `window` (restarted per block)."""
-    out = []
-    for _ in range(window // block):
-        fmu.set_values(inst, {"stats_reset": True})
-        fmu.do_step(inst, block / f)
-        out.append(fmu.get_values(inst, v.STAT_NAMES))
-    return out
-
-
 @contextmanager
-def _reference_runs(pb: v.Problem, f: float, window: int, block: int, starts, workers: int):
+def _reference_runs(pb: Problem, f: float, window: int, block: int, starts, workers: int):
     """Gives results(): the _ref_blocks of each start state; with workers >= 2 they run in
     a process pool while the body runs (the FMU's part)."""
     if workers <= 1:
         yield lambda: [_ref_blocks(pb, f, window, block, s) for s in starts]
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-    with ProcessPoolExecutor(max_workers=min(workers, len(starts)),
-                             mp_context=multiprocessing.get_context("spawn")) as pool:
-        jobs = [pool.submit(_ref_blocks_job, pb.params, pb.inputs, f, window, block, s)
-                for s in starts]
+    with process_pool(min(workers, len(starts))) as pool:
+        jobs: list[Future] = [pool.submit(_ref_blocks_job, pb.params, pb.inputs, f, window,
+                                          block, s) for s in starts]
         yield lambda: [job.result() for job in jobs]
 
 
-def _ref_blocks(pb: v.Problem, f: float, window: int, block: int,
+def _ref_blocks(pb: Problem, f: float, window: int, block: int,
                 state: ref.State) -> list[dict]:
     return _ref_blocks_job(pb.params, pb.inputs, f, window, block, state)
 
@@ -266,25 +198,25 @@ def window_stats(blocks: Sequence[Mapping[str, float]]) -> dict:
     it is the root of the mean square), time shares as means, Kd[i] as the mean of the block
     values (see CHAOTIC_BLOCK) and Kd_window[i] = the window's own Kd, their maximum."""
     out = {}
-    for i in range(1, v.N_U + 1):
+    for i in range(1, N_U + 1):
         out[f"rms_u[{i}]"] = math.sqrt(np.mean([b[f"rms_u[{i}]"] ** 2 for b in blocks]))
     for name in [f"mode_frac[{m}]" for m in range(6)] + \
-            [f"sep_frac[{i}]" for i in range(1, v.N_MESH + 1)]:
+            [f"sep_frac[{i}]" for i in range(1, N_MESH + 1)]:
         out[name] = float(np.mean([b[name] for b in blocks]))
-    for i in range(1, v.N_MESH + 1):
+    for i in range(1, N_MESH + 1):
         out[f"Kd[{i}]"] = float(np.mean([b[f"Kd[{i}]"] for b in blocks]))
         out[f"Kd_window[{i}]"] = float(max(b[f"Kd[{i}]"] for b in blocks))
     return out
 
 
 CHAOTIC_QUANTITIES = (
-    [(f"rms_u[{i}]", "chaotic_rms") for i in range(1, v.N_U + 1)]
+    [(f"rms_u[{i}]", "chaotic_rms") for i in range(1, N_U + 1)]
     + [(f"mode_frac[{m}]", "chaotic_mode") for m in range(6)]
-    + [(f"Kd_window[{i}]", "chaotic_kd") for i in range(1, v.N_MESH + 1)]
-    + [(f"Kd[{i}]", "chaotic_kd") for i in range(1, v.N_MESH + 1)])
+    + [(f"Kd_window[{i}]", "chaotic_kd") for i in range(1, N_MESH + 1)]
+    + [(f"Kd[{i}]", "chaotic_kd") for i in range(1, N_MESH + 1)])
 
 
-def _chaotic_checks(pb: v.Problem, case: str, fmu_runs: Sequence[Mapping], want: Mapping,
+def _chaotic_checks(pb: Problem, case: str, fmu_runs: Sequence[Mapping], want: Mapping,
                     where: str):
     """Issue 4's statistics of a chaotic window (RMS, mode shares, Kd): the reference's value
     outside the FMU runs' range [lo, hi], in the tolerance's unit (0 inside)."""
@@ -295,7 +227,7 @@ def _chaotic_checks(pb: v.Problem, case: str, fmu_runs: Sequence[Mapping], want:
         outside = max(lo - x, x - hi, 0.0)
         tol = pb.tol[key]
         measured = outside / abs(x) if tol.kind == "rel" and x != 0.0 else outside
-        checks.append(v._check(case, _chaotic_label(name), measured, tol.value,
+        checks.append(check(case, _chaotic_label(name), measured, tol.value,
                                f"{tol.kind}, outside the FMU's spread",
                                f"reference {x:.4g}, FMU {lo:.4g}..{hi:.4g}; {where}"))
     return checks
@@ -311,10 +243,10 @@ def _chaotic_label(name: str) -> str:
 
 def forward_chaotic_point(forward: dict, f_from: float) -> Optional[float]:
     """The chaotic point of the forward branch: the middle grid point of the FMU's first
-    stretch of points without a period at or above f_from (1650 Hz). Issue 4 asks for 1650 Hz
-    reached by the forward sweep, which SPEC §3 places in the forward jump region; in this
-    model the forward branch is still period 1 there (the sweep case compares it) and jumps
-    at 1750 Hz at the baseline. At the jump itself the motion has laminar phases lasting
+    stretch of points without a period at or above f_from (1650 Hz). The verification asks
+    for a chaotic point on the forward branch too; at 1650 Hz the forward branch is still
+    period 1 (the sweep case compares it, docs/model.md §3), and it jumps at 1750 Hz at the
+    baseline. At the jump itself the motion has laminar phases lasting
     thousands of periods (b = 0.12 mm, 1750 Hz: sep_frac[1] over 10000 periods 0.50..0.58
     across 8 FMU runs 1e-6 apart, the 100-period Kd means spread by 16-21 %), so its
     statistics do not settle; in the middle of the stretch they do (<= 2.5 % at the baseline,
@@ -342,7 +274,7 @@ def _index(freqs: Sequence[float], f: float) -> int:
 # ---- the exit frequency of the backward branch, as a spread -------------------------------
 
 def separated(stats: Mapping[str, float]) -> bool:
-    return any(stats[f"sep_frac[{i}]"] > 0.0 for i in range(1, v.N_MESH + 1))
+    return any(stats[f"sep_frac[{i}]"] > 0.0 for i in range(1, N_MESH + 1))
 
 
 def exit_frequency(freqs: Sequence[float], flags: Sequence[bool]) -> Optional[float]:
@@ -355,17 +287,6 @@ def exit_frequency(freqs: Sequence[float], flags: Sequence[bool]) -> Optional[fl
     return float(freqs[low[-1] + 1])
 
 
-def _continue_fmu(pb, fs, saved, k, settle, record) -> Optional[float]:
-    """Continue the FMU down `fs` from `saved`, run k perturbed; its exit frequency."""
-    with _restored(pb, fs[0], saved) as inst:
-        if k:
-            _pulse(pb, inst, fs[0], k)
-        for f in fs:
-            if not separated(v._fmu_point(inst, f, settle, record)):
-                return f
-    return None
-
-
 def _continue_ref(pb, fs, state, k, settle, record) -> Optional[float]:
     if k:
         delta = state.delta.copy()
@@ -373,23 +294,23 @@ def _continue_ref(pb, fs, state, k, settle, record) -> Optional[float]:
         state = dataclasses.replace(state, delta=delta)
     for f in fs:
         point = ref.sweep(pb.params, pb.inputs, [f], settle, record, state0=state)[0]
-        if not separated(point.stats.as_fmu_names()):
+        if not separated(ref_stats(point.stats)):
             return f
         state = point.final
     return None
 
 
-def case_exit_spread(pb: v.Problem, backward: dict, settle: int, record: int,
+def case_exit_spread(pb: Problem, backward: dict, settle: int, record: int,
                      say: Callable[[str], None] = lambda text: None):
     fs = backward["freqs"]
     df = abs(fs[1] - fs[0])
     fmu_flags = [separated(r) for r in backward["rows"]]
-    ref_flags = [separated(p.stats.as_fmu_names()) for p in backward["points"]]
+    ref_flags = [separated(ref_stats(p.stats)) for p in backward["points"]]
     fmu_exit, ref_exit = exit_frequency(fs, fmu_flags), exit_frequency(fs, ref_flags)
     case = "exit frequency (backward)"
     if fmu_exit is None or ref_exit is None:
         both = fmu_exit is None and ref_exit is None
-        return [v._check(case, "exit within the FMU's spread", 0.0 if both else math.inf,
+        return [check(case, "exit within the FMU's spread", 0.0 if both else math.inf,
                          pb.tol["exit"].value, "grid steps",
                          "no fall-off the separated branch in either solver" if both else
                          f"only one falls off: FMU {fmu_exit}, reference {ref_exit}")], {}
@@ -398,13 +319,14 @@ def case_exit_spread(pb: v.Problem, backward: dict, settle: int, record: int,
     # a periodic separated branch further down would only follow that branch). Without such
     # a point, EXIT_LEAD grid steps above the exit.
     fmu_periods = [r["period"] for r in backward["rows"]]
-    ref_periods = [v._period(p.poincare) for p in backward["points"]]
+    ref_periods = [period(p.poincare) for p in backward["points"]]
     k_fmu = _spread_start(fmu_periods, fmu_flags, _index(fs, fmu_exit))
     k_ref = _spread_start(ref_periods, ref_flags, _index(fs, ref_exit))
     fmu_exits = [fmu_exit]
     for k in range(1, N_FMU_RUNS):
-        fmu_exits.append(_continue_fmu(pb, fs[k_fmu + 1:], backward["fmu_states"][k_fmu], k,
-                                       settle, record))
+        fmu_exits.append(fmu_runs.continued_exit(pb, fs[k_fmu + 1:],
+                                                 backward["fmu_states"][k_fmu], k, settle,
+                                                 record, separated))
         say(f"exit spread: FMU run {k}: {fmu_exits[-1]} Hz")
     ref_exits = [ref_exit]
     for k in range(1, N_REF_RUNS):
@@ -416,16 +338,16 @@ def case_exit_spread(pb: v.Problem, backward: dict, settle: int, record: int,
     say(f"exit spread: reference from the FMU's state: {shadow_exit} Hz")
     unit = f"grid steps ({df:g} Hz)"
     fmu_note = f"FMU from {fs[k_fmu]:g} Hz down: exits {_hz(fmu_exits)}"
-    shadow_check = v._check(case, "reference from the FMU's state: exit outside its spread",
+    shadow_check = check(case, "reference from the FMU's state: exit outside its spread",
                             _outside(fmu_exits, [shadow_exit], df), pb.tol["exit"].value,
                             unit, f"{fmu_note}; reference from the FMU's state at "
                             f"{fs[k_fmu]:g} Hz: exit {_hz([shadow_exit])}")
-    own_check = v._check(case, "reference exit outside the FMU's spread",
+    own_check = check(case, "reference exit outside the FMU's spread",
                          _outside(fmu_exits, ref_exits, df), pb.tol["exit"].value, unit,
                          f"{fmu_note}; reference from {fs[k_ref]:g} Hz down: exits "
                          f"{_hz(ref_exits)}")
     if shadow_check.passed:
-        own_check = v.coexisting(own_check, COEXIST_WHY)
+        own_check = coexisting(own_check, COEXIST_WHY)
     return ([shadow_check, own_check],
             {"fmu_start": fs[k_fmu], "ref_start": fs[k_ref], "fmu_exits": fmu_exits,
              "ref_exits": ref_exits, "ref_exit_from_fmu_state": shadow_exit})
@@ -462,16 +384,16 @@ def _hz(values) -> str:
 
 # ---- the full-sweep case ------------------------------------------------------------------
 
-def case_full_sweep(pb: v.Problem, freqs, settle, record, f_chaotic: float, window: int,
+def case_full_sweep(pb: Problem, freqs, settle, record, f_chaotic: float, window: int,
                     workers: int = 2, say: Callable[[str], None] = lambda text: None,
                     bars: bool = False, block: int = CHAOTIC_BLOCK):
     """Sweep both ways, then the chaotic point and the exit spread from the backward sweep."""
     runs = run_directions(pb, freqs, settle, record, workers, bars)
     say(f"default sweep done ({len(freqs)} points each way)")
     checks, info = [], {}
-    for direction in ("forward", "backward"):
+    for direction in DIRECTIONS:
         run = runs[direction]
-        c, i = v.compare_sweep(pb, direction, run["freqs"], run["rows"], run["points"])
+        c, i = compare_sweep(pb, direction, run["freqs"], run["rows"], run["points"])
         checks += c
         info[direction] = i
     c, info["chaotic"] = case_chaotic(pb, runs["backward"], f_chaotic, window, block,

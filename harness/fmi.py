@@ -3,10 +3,10 @@
 A plain functional layer in fmpy's manner over fmpy's FMU2Slave. It knows the FMU only through
 its modelDescription.xml (never imports fmu_src), so it drives any build of CrossGearTrain:
 
-    with fmu.instance("out/CrossGearTrain.fmu", {"tau_in": 200.0}) as inst:
+    with fmi.instance("out/CrossGearTrain.fmu", {"tau_in": 200.0}) as inst:
         for _ in range(100):
-            fmu.do_step(inst, 1e-3)
-        print(fmu.get_value(inst, "w_in"), fmu.get_values(inst, ["F_mesh[1]", "Kd[1]"]))
+            fmi.do_step(inst, 1e-3)
+        print(fmi.get_value(inst, "w_in"), fmi.get_values(inst, ["F_mesh[1]", "Kd[1]"]))
 
 instance() extracts the FMU (unless given an extracted folder), instantiates, sets start values
 by name, runs setupExperiment and initialization, and in `finally` always frees the instance
@@ -14,10 +14,8 @@ and removes the folder it extracted. Failures raise FMUError with the FMU's own 
 """
 from __future__ import annotations
 
-import atexit
 import difflib
 import math
-import os
 import shutil
 import sys
 import tempfile
@@ -35,21 +33,6 @@ from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFr
 STATUS = ("OK", "WARNING", "DISCARD", "ERROR", "FATAL", "PENDING")
 
 
-def leave_without_teardown_at_exit() -> None:
-    """Initializer for worker processes that run FMUs: at exit, leave at once.
-
-    pythonfmu 0.7 can leave the heap damaged in a process whose FMU instances ran the compiled
-    core (fmu_src/slave_template.py, _ALIVE), and the damage aborts the process during the
-    interpreter's teardown ("corrupted double-linked list"), after all its work is done. A
-    worker's results are already sent to its parent by then, so it skips the teardown.
-    """
-    atexit.register(_leave)
-
-
-def _leave() -> None:
-    sys.stdout.flush()
-    sys.stderr.flush()
-    os._exit(0)
 WARNING = 1
 
 Value = float | int | bool

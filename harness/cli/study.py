@@ -1,0 +1,100 @@
+"""`crossgear study NAME|all`: the paper's parameter studies (docs/model.md §6) into DIR/<study>/.
+
+    crossgear study backlash -o studies                 # the default grid of studies.toml
+    crossgear study all --workers 2 -o studies
+    crossgear study kappa --fmin 600 --fmax 2400 --df 300 --settle 50 --record 30 -o out
+
+Study names are those of the studies file; `load` is accepted for `torque` (the paper's "load
+torque" study). A failing sweep job does not stop the others: every result is written, then
+each failure is reported on one line (exit 2).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+from pathlib import Path
+
+from harness.cli.common import Command, UsageError, at_least, fmu_from_args
+from harness.experiments.study import run_studies
+from harness.output.study_files import write_study
+from harness.progress import counter_bar
+from harness.protocol import DEFAULT_MODEL, DEFAULT_STUDIES, ProtocolError, load_protocol
+
+
+def configure(p: argparse.ArgumentParser) -> None:
+    p.add_argument("study", metavar="STUDY",
+                   help="a study of the studies file (backlash, kappa, twist, helix, torque "
+                        "alias load) or all")
+    p.add_argument("--studies", metavar="TOML", default=str(DEFAULT_STUDIES),
+                   help="the studies file (default models/studies.toml)")
+    p.add_argument("--model", metavar="TOML", default=str(DEFAULT_MODEL),
+                   help="the model the cases vary (default models/baseline.toml); its FMU is "
+                        "built once into a temporary folder")
+    p.add_argument("--fmu", metavar="PATH", default=None,
+                   help="use this prebuilt FMU instead of building --model (it must have been "
+                        "exported from --model)")
+    for opt, unit, what in (("--fmin", "HZ", "lowest mesh frequency"),
+                            ("--fmax", "HZ", "highest mesh frequency"),
+                            ("--df", "HZ", "frequency step")):
+        p.add_argument(opt, metavar=unit, type=float, default=None,
+                       help=f"{what} (default: the studies file's protocol)")
+    p.add_argument("--settle", metavar="N", type=int, default=None,
+                   help="mesh periods settled at each point (default: the protocol's)")
+    p.add_argument("--record", metavar="N", type=int, default=None,
+                   help="mesh periods recorded at each point (default: the protocol's)")
+    p.add_argument("--workers", metavar="N", type=int, default=1,
+                   help="worker processes, one (case, direction) sweep each (default 1)")
+    p.add_argument("--no-figures", action="store_true", help="write CSV and JSON only")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("-o", "--out", metavar="DIR", required=True,
+                   help="output directory: DIR/<study>/ per study")
+
+
+def plans_from_args(args: argparse.Namespace):
+    """(grid, plans) of the studies file, the grid options applied."""
+    try:
+        grid, plans, _ = load_protocol(args.studies, args.model, names=[args.study],
+                                       f_min=args.fmin, f_max=args.fmax, df=args.df,
+                                       settle=args.settle, record=args.record)
+    except ProtocolError as exc:
+        raise UsageError(str(exc)) from None
+    return grid, plans
+
+
+def run(args: argparse.Namespace) -> int:
+    at_least("--workers", args.workers, 1)
+    grid, plans = plans_from_args(args)
+    with tempfile.TemporaryDirectory(prefix="crossgear-study-") as tmp:
+        path = fmu_from_args(args, tmp)
+        n_points = len(grid.frequencies()) * 2 * sum(len(p.cases) for p in plans)
+        bar = counter_bar(not args.no_progress, "study", n_points)
+
+        def progress(done, total, text):
+            bar.set_postfix_str(text, refresh=False)
+            bar.update(done - bar.n)
+        try:
+            results = run_studies(plans, path, grid, workers=args.workers,
+                                  progress=None if args.no_progress else progress)
+        finally:
+            bar.close()
+    failures = []
+    for res in results:
+        folder = write_study(res, Path(args.out), figures=not args.no_figures)
+        seconds = [s for c in res.cases for s in c.seconds.values()]
+        print(f"{folder}: {len(res.cases)} cases, {sum(len(c.rows) for c in res.cases)} "
+              f"curves, {sum(seconds):.1f} s of sweeps ({sum(seconds) / max(len(seconds), 1):.1f}"
+              f" s per curve)")
+        failures += res.errors
+    if results:
+        wall = results[0].wall_seconds
+        busy = sum(s for r in results for c in r.cases for s in c.seconds.values())
+        print(f"wall time {wall:.1f} s, {busy:.1f} s in sweeps, workers {args.workers}, "
+              f"worker utilization {busy / (wall * args.workers):.0%}")
+    for text in failures:
+        print(f"crossgear study: error: {' '.join(text.split())}", file=sys.stderr)
+    return 2 if failures else 0
+
+
+COMMAND = Command("study", "run the paper's parameter studies (sweeps both ways per case), "
+                  "summaries and figures", configure, run)

@@ -1,0 +1,190 @@
+"""Parameter studies (docs/model.md §6): every case of a study swept forward and backward.
+
+    grid, plans, _ = load_protocol(names=["backlash"])
+    results = run_studies(plans, "out/CrossGearTrain.fmu", grid, workers=2)
+    results[0].cases[0].rows["forward"]          # the sweep rows of case 1, forward
+
+One FMU (the baseline model) serves every case: a case's values are passed as start values,
+so no case needs a build of its own. Each job is one (case, direction) sweep
+(experiments/sweep.py sweep_direction: one instance, continuation); with workers > 1 the jobs
+run in worker processes. A failing job is recorded with its case, direction, frequency and
+message; the other jobs' results are kept. Files and figures: harness/output/study_files.py.
+"""
+from __future__ import annotations
+
+import math
+import queue as queue_module
+import time
+from concurrent.futures import FIRST_COMPLETED, wait
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable, Mapping, Optional, Sequence
+
+from harness import engine, fmi
+from harness.experiments.sweep import sweep_direction
+from harness.parallel import check_workers, manager, process_pool
+from harness.protocol import DIRECTIONS, Grid, StudyPlan
+
+
+@dataclass
+class CaseResult:
+    index: int                                  # 0-based case index
+    value: Optional[float]
+    start_values: dict
+    rows: dict = field(default_factory=dict)    # direction -> rows (sweep order)
+    seconds: dict = field(default_factory=dict)  # direction -> wall time of the job [s]
+    errors: dict = field(default_factory=dict)  # direction -> message
+
+    def all_rows(self) -> list[dict]:
+        return [r for d in DIRECTIONS for r in self.rows.get(d, [])]
+
+
+@dataclass
+class StudyResult:
+    plan: StudyPlan
+    grid: Grid
+    cases: list[CaseResult]
+    wall_seconds: float
+    workers: int
+
+    @property
+    def errors(self) -> list[str]:
+        return [f"study {self.plan.name} case {c.index + 1} ({_value_text(self.plan, c)}): "
+                f"{msg}" for c in self.cases for msg in c.errors.values()]
+
+
+def _value_text(plan: StudyPlan, case: CaseResult) -> str:
+    return f"{plan.label} = {case.value:g}" if case.value is not None else "no value"
+
+
+Progress = Callable[[int, int, str], None]   # (points done, points total, description)
+
+
+# ---- jobs -----------------------------------------------------------------------------------
+
+def _sweep_job(folder, direction: str, freqs: Sequence[float], settle: int, record: int,
+               start_values: Mapping, report=None):
+    """One (case, direction) sweep: (rows, seconds, error message or None); never raises for
+    a failing FMU (the rows before the failure are kept)."""
+    started = time.perf_counter()
+    try:
+        rows = sweep_direction(folder, direction, freqs, settle, record, start_values, report)
+        return rows, time.perf_counter() - started, None
+    except engine.PartialResult as exc:
+        return exc.done, time.perf_counter() - started, str(exc)
+    except (fmi.FMUError, ValueError) as exc:   # e.g. a start value the FMU refuses
+        return [], time.perf_counter() - started, f"{direction} sweep failed: {exc}"
+
+
+def _worker_job(folder: str, direction: str, freqs, settle, record, start_values, queue,
+                job_id: int):
+    """_sweep_job in a worker process; progress goes to the parent through `queue`."""
+    report = None
+    if queue is not None:
+        def report(i, n, row):
+            queue.put((job_id, row["f_mesh"]))
+    return _sweep_job(folder, direction, freqs, settle, record, start_values, report)
+
+
+# ---- runs -----------------------------------------------------------------------------------
+
+def run_studies(plans: Sequence[StudyPlan], fmu_path: str | Path, grid: Grid = Grid(),
+                workers: int = 1, progress: Optional[Progress] = None) -> list[StudyResult]:
+    """Run every (study, case, direction) job, `workers` at a time; results per study.
+
+    The FMU is extracted once and every job reads the same folder. Jobs are spread over the
+    whole list of studies, so `study all` keeps every worker busy to the end.
+    """
+    check_workers(workers)
+    path = Path(fmu_path)
+    if path.is_dir():
+        return _run_in(plans, path, grid, workers, progress)
+    with fmi.extracted(path) as folder:
+        return _run_in(plans, folder, grid, workers, progress)
+
+
+def run_study(plan: StudyPlan, fmu_path: str | Path, grid: Grid = Grid(), workers: int = 1,
+              progress: Optional[Progress] = None) -> StudyResult:
+    """run_studies for one study."""
+    return run_studies([plan], fmu_path, grid, workers, progress)[0]
+
+
+class _Jobs:
+    """The (study, case, direction) jobs of a run, their results and the progress count."""
+
+    def __init__(self, plans, grid: Grid, workers: int, progress: Optional[Progress]):
+        self.results = [StudyResult(p, grid, [CaseResult(i, p.value(i), dict(c))
+                                              for i, c in enumerate(p.cases)], 0.0, workers)
+                        for p in plans]
+        self.jobs = [(s, c, d) for s, res in enumerate(self.results)
+                     for c in range(len(res.cases)) for d in DIRECTIONS]
+        self.freqs = grid.frequencies()
+        self.total = len(self.jobs) * len(self.freqs)
+        self.done = 0
+        self.progress = progress
+
+    def start_values(self, job) -> dict:
+        s, c, _ = job
+        return self.results[s].cases[c].start_values
+
+    def tick(self, job, f: float) -> None:
+        self.done += 1
+        if self.progress is not None:
+            s, c, d = job
+            self.progress(self.done, self.total,
+                          f"{self.results[s].plan.name} case {c + 1} {d} {f:g} Hz")
+
+    def store(self, job, outcome) -> None:
+        s, c, d = job
+        rows, seconds, error = outcome
+        case = self.results[s].cases[c]
+        case.rows[d], case.seconds[d] = rows, seconds
+        if error is not None:
+            case.errors[d] = error
+
+
+def _run_in(plans, folder: Path, grid: Grid, workers, progress) -> list[StudyResult]:
+    started = time.perf_counter()
+    jobs = _Jobs(plans, grid, workers, progress)
+    if workers == 1:
+        for job in jobs.jobs:
+            jobs.store(job, _sweep_job(folder, job[2], jobs.freqs, grid.settle, grid.record,
+                                       jobs.start_values(job),
+                                       lambda i, n, row, job=job: jobs.tick(job, row["f_mesh"])))
+    else:
+        _run_parallel(jobs, folder, grid, workers)
+    wall = time.perf_counter() - started
+    for res in jobs.results:
+        res.wall_seconds = wall
+    return jobs.results
+
+
+def _run_parallel(jobs: _Jobs, folder: Path, grid: Grid, workers: int) -> None:
+    with manager() as shared, process_pool(min(workers, len(jobs.jobs))) as pool:
+        queue = shared.Queue() if jobs.progress is not None else None
+        futures = {pool.submit(_worker_job, str(folder), job[2], jobs.freqs, grid.settle,
+                               grid.record, jobs.start_values(job), queue, n): job
+                   for n, job in enumerate(jobs.jobs)}
+        pending = set(futures)
+        while pending:
+            finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+            _drain(queue, jobs)
+            for fut in finished:
+                job = futures[fut]
+                try:
+                    jobs.store(job, fut.result())
+                except Exception as exc:   # a worker died: keep the others' results
+                    jobs.store(job, ([], math.nan, f"{job[2]} sweep failed: worker process: "
+                                                   f"{type(exc).__name__}: {exc}"))
+        _drain(queue, jobs)
+
+
+def _drain(queue, jobs: _Jobs) -> None:
+    if queue is None:
+        return
+    while True:
+        try:
+            job_id, f = queue.get_nowait()
+        except queue_module.Empty:
+            return
+        jobs.tick(jobs.jobs[job_id], f)

@@ -1,0 +1,101 @@
+"""`crossgear verify`: the verification levels and their run.
+
+    report = run_verify(fmu_path, level="quick")     # Report: checks, cases, seconds
+    write_reports(report, "out/verify")              # harness/output/verify_files.py
+
+Every case runs the FMU (through the engine) and the reference solver on the same problem
+(verification/problem.py) and compares one quantity against a tolerance written down with
+its justification (verification/tolerances.py).
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import asdict
+from pathlib import Path
+from typing import Any, Callable, Mapping, Optional
+
+from harness import fmi
+from harness.output.jsondata import jsonable
+from harness.protocol import RECORD, SETTLE, frequencies
+from harness.verification import full
+from harness.verification.cases import (case_modes, case_periodic, case_static, case_sweep,
+                                        case_transient)
+from harness.verification.problem import Problem, make_problem
+from harness.verification.tolerances import TOLERANCES, Report, Tolerance
+
+# Mesh periods of a chaotic point's statistics: over 8 FMU runs 1e-6 apart the mean of the
+# 100-period Kd spreads by up to 4.4 % over 2000 periods and 2.2 % over 10000 (baseline 1650 Hz
+# backward and 1750 Hz forward, k_twist 5e7 1770 Hz forward), against the required 5 %
+# (verification/full.py, CHAOTIC_BLOCK, N_CHAOTIC_RUNS).
+CHAOTIC_WINDOW = 10000
+
+
+# ---- levels -------------------------------------------------------------------------------------
+
+def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
+    """The (name, function) cases of a level."""
+    quick = [
+        ("static forces", case_static),
+        ("modes", case_modes),
+        ("transient 550 Hz", lambda pb: case_transient(pb, 550.0)),
+        ("transient 1650 Hz", lambda pb: case_transient(pb, 1650.0)),
+        ("transient_tight 550 Hz", lambda pb: case_transient(pb, 550.0, tight=True)),
+        ("transient_tight 1650 Hz", lambda pb: case_transient(pb, 1650.0, tight=True)),
+        ("periodic 550 Hz", lambda pb: case_periodic(pb, 550.0)),
+        ("periodic 1000 Hz", lambda pb: case_periodic(pb, 1000.0)),
+        ("sweep 600-1200 Hz", lambda pb: case_sweep(pb, [600.0, 800.0, 1000.0, 1200.0],
+                                                    50, 30)),
+    ]
+    if level == "quick":
+        return quick
+    if level != "full":
+        raise ValueError(f"level {level!r}: expected quick or full")
+    return quick[:6] + [
+        ("periodic 300 Hz", lambda pb: case_periodic(pb, 300.0)),
+        ("periodic 550 Hz", lambda pb: case_periodic(pb, 550.0)),
+        ("periodic 1000 Hz", lambda pb: case_periodic(pb, 1000.0)),
+        ("sweep default, chaotic points, exit spread",
+         lambda pb: full.case_full_sweep(pb, frequencies(), SETTLE, RECORD, 1650.0,
+                                       CHAOTIC_WINDOW, workers=2, say=pb.say,
+                                       bars=pb.bars)),
+    ]
+
+
+def run_verify(fmu_path: str | Path, level: str = "quick",
+               fmu_start_values: Optional[Mapping[str, Any]] = None,
+               tolerances: Optional[Mapping[str, float]] = None,
+               progress: Optional[Callable[[str, Optional[float], Optional[list]], None]]
+               = None,
+               model_values: Optional[Mapping[str, Any]] = None, bars: bool = False
+               ) -> Report:
+    """Run the cases of `level` ('quick' or 'full'); `fmu_start_values` go to the FMU only,
+    `tolerances` override TOLERANCES values by case key (e.g. {'static_forces': 1e-20}),
+    `model_values` (parameters by FMU name: the study protocol's imperfection, a study case)
+    go to the FMU and the reference alike. progress(case, seconds, checks) after each case;
+    progress(message, None, None) for progress inside a long case."""
+    tol = dict(TOLERANCES)
+    for key, value in (tolerances or {}).items():
+        if key not in tol:
+            raise ValueError(f"unknown tolerance {key!r}; known: {', '.join(sorted(tol))}")
+        tol[key] = Tolerance(float(value), tol[key].kind, tol[key].why + " (OVERRIDDEN)")
+    cases = plan(level)
+    started = time.perf_counter()
+    report = Report(level, str(fmu_path))
+    with fmi.extracted(fmu_path) as folder:
+        pb = make_problem(folder, fmi.model_description(folder), model_values,
+                          fmu_start_values, tol,
+                          say=(lambda text: progress(text, None, None)) if progress else
+                          (lambda text: None), bars=bars)
+        for name, func in cases:
+            t0 = time.perf_counter()
+            out = func(pb)
+            checks, extra = out if isinstance(out, tuple) else (out, None)
+            seconds = time.perf_counter() - t0
+            report.checks += checks
+            report.cases[name] = {"seconds": seconds, **({"data": extra} if extra else {})}
+            if progress is not None:
+                progress(name, seconds, checks)
+    report.seconds = time.perf_counter() - started
+    report.cases["_tolerances"] = {k: asdict(v) for k, v in tol.items()}
+    report.cases["_model_values"] = {k: jsonable(v, str) for k, v in pb.model_values.items()}
+    return report
