@@ -1,6 +1,6 @@
 """How reproducible are the window statistics of a chaotic point? (FMU only, a few seconds.)
 
-The numbers behind verify --full's chaotic rules (harness/verify_full.py: CHAOTIC_BLOCK,
+The numbers behind verify --full's chaotic rules (harness/verification/full.py: CHAOTIC_BLOCK,
 N_CHAOTIC_RUNS, forward_chaotic_point): sweep the FMU to a point (default protocol,
 settle 200 + record 100 per point), then run it R times from that state, run k perturbed by
 a tau_load1 pulse of 1e-6 x k, for W periods in blocks of 20, and print per window length the
@@ -16,11 +16,10 @@ import os
 
 import numpy as np
 
-from harness import fmu
-from harness import sweep as sw
-from harness import verify as v
-from harness import verify_cli
-from harness import verify_full as vf
+from harness import engine, fmi
+from harness.protocol import RECORD, SETTLE, frequencies, protocol_set, study_case
+from harness.verification import fmu_runs
+from harness.verification.problem import make_problem
 
 BLOCK = 20          # periods per statistics block; 100-period values are maxima of 5 blocks
 
@@ -28,30 +27,30 @@ BLOCK = 20          # periods per statistics block; 100-period values are maxima
 def runs(path: str, values: dict, direction: str, f_point: float, window: int, burn: int,
          n_runs: int) -> np.ndarray:
     """(runs, blocks, 5): Kd[1..4] and sep_frac[1] of each block of each run."""
-    with fmu.extracted(path) as folder:
-        md = fmu.model_description(folder)
-        pb = v.make_problem(folder, md, values)
-        grid = sw.frequencies()
+    with fmi.extracted(path) as folder:
+        md = fmi.model_description(folder)
+        pb = make_problem(folder, md, values)
+        grid = frequencies()
         fs = ([f for f in grid if f <= f_point + 1e-9] if direction == "forward"
               else [f for f in reversed(grid) if f >= f_point - 1e-9])
-        with fmu.instance(folder, pb.start({"f_mesh": fs[0]}), model_description_=md,
+        with fmi.instance(folder, pb.start({"f_mesh": fs[0]}), model_description_=md,
                           echo=None) as inst:
-            for f in fs:
-                v._fmu_point(inst, f, sw.SETTLE, sw.RECORD)
-            saved = vf._saved(inst)
+            for _ in fmu_runs.points(inst, fs, SETTLE, RECORD):
+                pass
+            saved = engine.save_state(inst)
         names = [f"Kd[{i}]" for i in range(1, 5)] + ["sep_frac[1]"]
         out = []
         for k in range(n_runs):
-            with vf._restored(pb, f_point, saved) as inst:
+            with fmu_runs.restored(pb, f_point, saved) as inst:
                 if k:
-                    vf._pulse(pb, inst, f_point, k)
+                    fmu_runs.pulse(pb, inst, f_point, k)
                 if burn:
-                    fmu.do_step(inst, burn / f_point)
+                    fmi.do_step(inst, burn / f_point)
                 blocks = []
                 for _ in range(window // BLOCK):
-                    fmu.set_values(inst, {"stats_reset": True})
-                    fmu.do_step(inst, BLOCK / f_point)
-                    blocks.append(list(fmu.get_values(inst, names).values()))
+                    fmi.set_values(inst, {"stats_reset": True})
+                    fmi.do_step(inst, BLOCK / f_point)
+                    blocks.append(list(fmi.get_values(inst, names).values()))
                 out.append(blocks)
     return np.asarray(out)
 
@@ -87,8 +86,7 @@ def main() -> None:
     p.add_argument("--burn", type=int, default=0, help="periods run before the window")
     p.add_argument("--runs", type=int, default=8)
     args = p.parse_args()
-    values = verify_cli.model_values(argparse.Namespace(model=None, symmetric=False,
-                                                        case=args.case))
+    values = {**protocol_set(), **(study_case(args.case) if args.case else {})}
     a = runs(args.fmu, values, args.direction, args.freq, args.window, args.burn, args.runs)
     print(f"{args.case or 'baseline'}, {args.direction} sweep to {args.freq:g} Hz, "
           f"{args.runs} runs 1e-6 apart, burn-in {args.burn} periods:")

@@ -11,7 +11,7 @@ This script measures what a shared machine still shows reliably:
   - every output of both cores on the same workload: identical bits, or the largest
     relative difference.
 
-The workload is a slice of the baseline sweep of SPEC §6: prescribed mesh phase, f_mesh from
+The workload is a slice of the baseline sweep of docs/model.md §6: prescribed mesh phase, f_mesh from
 200 to 3000 Hz every 200 Hz, each point continued from the last, 200 mesh periods settled and
 100 recorded (statistics reset in between), forward. Optionally (--rotation) also 0.05 s in
 rotation mode from the default start, where the pinion's own angle drives the stiffness.
@@ -76,7 +76,7 @@ def core_of_revision(rev: str, dest: Path) -> Path:
 
 
 def sweep_slice(core: Core):
-    """The workload: (model, outputs per point). Continuation as in SPEC §6."""
+    """The workload: (model, outputs per point). Continuation as in docs/model.md §6."""
     model = core.model.GearTrain()
     model.set_parameter("mesh_phase_source", 0)
     model.set_input("f_mesh", float(SWEEP[0]))

@@ -15,7 +15,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from fmu_src.exporter import export   # noqa: E402  (build tooling)
-from harness import fmu as fmi        # noqa: E402
+from harness import fmi               # noqa: E402
 
 
 def rss_mib() -> float:

@@ -1,7 +1,7 @@
-"""Speed of the CrossGearTrain FMU, measured side by side in one run (issue 2).
+"""Speed of the CrossGearTrain FMU, measured side by side in one run.
 
 Prints:
-  1. the baseline sweep of SPEC §6 (281 points, 200 + 100 mesh periods each, forward and
+  1. the baseline sweep of docs/model.md §6 (281 points, 200 + 100 mesh periods each, forward and
      backward) driven through fmpy with two doStep calls per point, one worker;
   2. the same sweep on the compiled core called directly: the FMI overhead ratio;
   3. scipy solve_ivp RK45 with a Python right-hand side of the same equations on a few
@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from fmu_src.exporter import export          # noqa: E402  (build tooling)
-from harness import fmu as fmi               # noqa: E402
+from harness import fmi                      # noqa: E402
 from tests.core_helpers import core_module, new_model   # noqa: E402
 
 SETTLE, RECORD = 200, 100
@@ -38,8 +38,8 @@ GRID = np.arange(200.0, 3000.0 + 1e-9, 10.0)
 
 
 def sweep_fmu(path, freqs):
-    """Seconds of the sweep loop through fmpy in a ready instance: per mesh period, as the
-    issue asks; instantiation is a one-time cost, measured apart in section 4."""
+    """Seconds of the sweep loop through fmpy in a ready instance, per mesh period;
+    instantiation is a one-time cost, measured apart in section 4."""
     with fmi.instance(path, {"mesh_phase_source": 0, "f_mesh": float(freqs[0])}) as inst:
         t0 = time.perf_counter()
         for f in freqs:
@@ -73,7 +73,7 @@ def timed(fn, *args):
     return time.perf_counter() - t0, value
 
 
-# ---- scipy RK45 with a Python right-hand side: SPEC §2, prescribed phase, in contact ----
+# ---- scipy RK45 with a Python right-hand side: docs/model.md §2, prescribed phase, in contact ----
 def python_rhs_factory(model):
     L = core_module("layout")
     C, U = model.C, model.U
@@ -146,10 +146,10 @@ INSTANTIATE = r"""
 import sys, time
 t0 = time.perf_counter()
 sys.path.insert(0, {root!r})
-from harness import fmu
-with fmu.instance({path!r}) as inst:
+from harness import fmi
+with fmi.instance({path!r}) as inst:
     t1 = time.perf_counter()
-    fmu.do_step(inst, 1e-3)
+    fmi.do_step(inst, 1e-3)
     t2 = time.perf_counter()
 print(f"{{t1 - t0:.3f}} {{t2 - t1:.3f}}")
 """

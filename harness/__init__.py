@@ -18,18 +18,34 @@ Stop, Window, Point) and, when it fails, raises harness.PartialResult carrying w
 finished. Files, figures and the report are written by harness.output and harness.report;
 the command line (harness.cli) sits on top. The README's "Layout" section draws the layers.
 """
-from harness.build import build_fmu
-from harness.engine import PartialResult, Point, Stop, Window, walk
-from harness.experiments.bifurcation import bifurcation
-from harness.experiments.powerflow import powerflow
-from harness.experiments.state_point import state_points
-from harness.experiments.study import run_studies
-from harness.experiments.sweep import sweep
-from harness.fmi import FMUError
-from harness.protocol import frequencies, load_protocol, parse_settings, protocol_set
-from harness.reproduce import reproduce
-from harness.verification.run import run_verify
+from importlib import import_module
 
-__all__ = ["FMUError", "PartialResult", "Point", "Stop", "Window", "bifurcation", "build_fmu",
-           "frequencies", "load_protocol", "parse_settings", "powerflow", "protocol_set",
-           "reproduce", "run_studies", "run_verify", "state_points", "sweep", "walk"]
+# name -> the module that defines it
+_API = {
+    "build_fmu": "harness.build",
+    "PartialResult": "harness.engine", "Point": "harness.engine", "Stop": "harness.engine",
+    "Window": "harness.engine", "walk": "harness.engine",
+    "bifurcation": "harness.experiments.bifurcation",
+    "powerflow": "harness.experiments.powerflow",
+    "state_points": "harness.experiments.state_point",
+    "run_studies": "harness.experiments.study",
+    "sweep": "harness.experiments.sweep",
+    "FMUError": "harness.fmi",
+    "frequencies": "harness.protocol", "load_protocol": "harness.protocol",
+    "parse_settings": "harness.protocol", "protocol_set": "harness.protocol",
+    "reproduce": "harness.reproduction",
+    "run_verify": "harness.verification.run",
+}
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str):
+    # Loaded on first use (PEP 562), so that `import harness.fmi` in an FMU master or a
+    # worker does not pay for scipy and matplotlib (1 s) it never uses.
+    if name in _API:
+        return getattr(import_module(_API[name]), name)
+    raise AttributeError(f"module 'harness' has no attribute {name!r}")
+
+
+def __dir__():
+    return __all__

@@ -20,7 +20,7 @@ What we took the paper's words to mean (the paper is qualitative):
   either branch, counted in grid steps times df; the hysteresis band (forward and backward
   RMS of x1 differ) is reported beside it.
 * "amplitude": the standard deviation of x_i = δ_i / b_c, the dynamic part. The paper's RMS
-  includes the mean (≈ b/b_c + static deflection, SPEC §6), so it grows with b or the load
+  includes the mean (≈ b/b_c + static deflection, docs/model.md §6), so it grows with b or the load
   whatever the vibration does; the RMS is shown beside the std, and a claim that only the
   RMS bears out is "partly". Two cases' amplitudes are compared point by point at the same
   frequency and branch, and the median of the ratios is taken over a region common to every

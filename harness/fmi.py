@@ -27,6 +27,7 @@ from typing import Any, Callable, Iterable, Iterator, Mapping, Optional, Sequenc
 
 from fmpy import calloc, extract, free, read_model_description
 from fmpy.fmi1 import FMICallException
+from fmpy.logging import addLoggerProxy
 from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
                        fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
 
@@ -155,7 +156,6 @@ def _callbacks(messages: list, echo: Optional[Callable[[int, str], None]]):
     callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
     callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
     try:
-        from fmpy.logging import addLoggerProxy
         addLoggerProxy(byref(callbacks))
     except Exception:  # without the proxy messages still arrive, unformatted
         pass

@@ -260,7 +260,7 @@ def _study_table(study: Mapping) -> str:
 def _studies(page: Page, results: Mapping) -> None:
     page.section("studies", "Parameter studies (§2.1–§2.5)")
     page.add("<p>Frequency sweeps forward (solid) and backward (dashed) with continuation "
-             "(SPEC §6); x = δ/b_c with b_c = 0.05 mm for every study. The RMS includes the "
+             "(docs/model.md §6); x = δ/b_c with b_c = 0.05 mm for every study. The RMS includes the "
              "mean (≈ b/b_c + static deflection, the paper's choice); the standard deviation "
              "beside it is the dynamic part. 'Separated' = some mesh loses contact "
              "(sep_frac > 0).</p>")

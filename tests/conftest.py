@@ -30,7 +30,7 @@ def fmu_path(tmp_path_factory) -> Path:
 # fmi2FreeInstance, but about one test process in ten still aborts at exit, inside
 # libgfortran's close_units during _dl_fini ("corrupted double-linked list"), after every
 # test has passed and pytest has reported. The test process therefore ends with os._exit and
-# pytest's own exit status once pytest is done; the fault is reported in the issue notes.
+# pytest's own exit status once pytest is done (README: "Known problem: pythonfmu 0.7 teardown").
 # CROSSGEAR_NORMAL_EXIT=1 lets the process exit normally (to study the fault).
 def pytest_sessionfinish(session, exitstatus):
     session.config._crossgear_exitstatus = int(exitstatus)

@@ -7,8 +7,8 @@ import math
 
 import pytest
 
-from harness import analysis as an
-from harness import sweep as sw
+from harness.analysis import curves as an
+from harness.experiments import sweep as sw
 
 
 def _rows(direction, freqs, y, sep=None, column="x_rms1"):

@@ -11,9 +11,10 @@ import math
 
 import pytest
 
-from harness import analysis
+from harness.analysis import curves as analysis
 from harness import claims as cl
-from harness import sweep as sw
+from harness.experiments import sweep as sw
+from harness.output.sweep_csv import write_csv
 
 B_C = sw.B_C
 FREQS = [float(f) for f in range(1000, 3001, 100)]     # 100 Hz grid
@@ -355,7 +356,7 @@ def test_load_results_and_write_claims_round_trip(tmp_path):
         folder = tmp_path / "studies" / name
         folder.mkdir(parents=True)
         for n, case in enumerate(s["cases"]):
-            sw.write_csv(case["rows"], folder / f"case{n + 1}.csv")
+            write_csv(case["rows"], folder / f"case{n + 1}.csv")
         (folder / "summary.json").write_text(json.dumps(s["summary"]))
     (tmp_path / "powerflow").mkdir()
     (tmp_path / "powerflow" / "powerflow.json").write_text(json.dumps(powerflow_points()))

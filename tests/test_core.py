@@ -42,7 +42,7 @@ def test_static_mesh_forces_of_the_baseline():
     model = new_model(**{"kappa[1]": 0.0})
     model.initialize()
     forces = [out(model, f"F_mesh[{i}]") for i in (1, 2, 3, 4)]
-    # SPEC §3 quotes 183.3 and 334.3 N (4 digits)
+    # docs/model.md §3 quotes 183.3 and 334.3 N (4 digits)
     assert forces[0] == pytest.approx(183.3, abs=0.05)
     assert forces[1] == pytest.approx(334.3, abs=0.05)
     assert forces[2] == pytest.approx(forces[0], rel=1e-12)
@@ -54,7 +54,7 @@ def test_static_mesh_forces_of_the_baseline():
 
 
 def test_static_state_stays_static_without_excitation():
-    # no stiffness variation: the equilibrium start must not move (SPEC §4)
+    # no stiffness variation: the equilibrium start must not move (docs/model.md §4)
     model = new_model(**{"kappa[1]": 0.0})
     model.initialize()
     before = [out(model, f"u[{i}]") for i in range(1, 8)]
@@ -106,7 +106,7 @@ def test_free_vibration_follows_each_linear_mode(mode):
 
 def test_energy_balance_over_a_parametric_run():
     """Input work = output work + damping loss + change of kinetic and strain energy
-    - work of the time-varying stiffness (SPEC §5), with impacts (1800 Hz separates)."""
+    - work of the time-varying stiffness (docs/model.md §5), with impacts (1800 Hz separates)."""
     model = new_model(energy_bookkeeping=True, mesh_phase_source=0)
     model.set_input("f_mesh", 1800.0)
     model.initialize()
@@ -132,7 +132,7 @@ def test_energy_balance_over_a_parametric_run():
 
 
 def test_one_long_step_equals_many_short_steps():
-    """100 mesh periods in one doStep or in 10 000 equal steps (SPEC: the result must not
+    """100 mesh periods in one doStep or in 10 000 equal steps (docs/model.md §5: the result must not
     depend on how time is cut into communication steps beyond the tolerance)."""
     displacements, rates = [], []
     for dt in (None, 100 / 550.0 / 10_000):
@@ -216,7 +216,7 @@ def test_kd_from_the_window_mean_input_torque():
     kd = out(model, "Kd[2]")
     f_nom = 100.0 / (4 * 0.1 * math.cos(15 * V.DEG))
     assert kd == pytest.approx(out(model, "F_max[2]") / f_nom, rel=1e-12)
-    # SPEC §7 / paper §3.1: the input half carries more (Kd2 > Kd1, Kd1 = Kd3)
+    # docs/model.md §7 / paper §3.1: the input half carries more (Kd2 > Kd1, Kd1 = Kd3)
     assert out(model, "Kd[2]") > out(model, "Kd[1]")
     assert out(model, "Kd[1]") == pytest.approx(out(model, "Kd[3]"), rel=1e-9)
 

@@ -12,7 +12,7 @@ import pytest
 from fmpy.validation import validate_fmu
 
 from fmu_src.crossgear_core import variables as V
-from harness import fmu
+from harness import fmi
 
 RPM = 2.0 * math.pi / 60.0
 H = 1e-3
@@ -75,57 +75,57 @@ def test_units_ranges_and_structure_as_declared(fmu_path):
 
 
 def test_state_get_set_and_serialize_continue_bit_for_bit(fmu_path):
-    with fmu.instance(fmu_path, echo=_quiet) as inst:
-        fmu.do_steps(inst, 20, H)
-        state = fmu.get_state(inst)
-        data = fmu.serialize_state(inst, state)
-        fmu.do_steps(inst, 30, H)
-        reference = fmu.get_values(inst, WATCH)
+    with fmi.instance(fmu_path, echo=_quiet) as inst:
+        fmi.do_steps(inst, 20, H)
+        state = fmi.get_state(inst)
+        data = fmi.serialize_state(inst, state)
+        fmi.do_steps(inst, 30, H)
+        reference = fmi.get_values(inst, WATCH)
 
-        fmu.set_state(inst, state)
-        fmu.do_steps(inst, 30, H)
-        assert fmu.get_values(inst, WATCH) == reference
+        fmi.set_state(inst, state)
+        fmi.do_steps(inst, 30, H)
+        assert fmi.get_values(inst, WATCH) == reference
 
-        restored = fmu.deserialize_state(inst, data, time=20 * H)
-        fmu.set_state(inst, restored)
-        fmu.do_steps(inst, 30, H)
-        assert fmu.get_values(inst, WATCH) == reference
-        fmu.free_state(inst, state)
-        fmu.free_state(inst, restored)
+        restored = fmi.deserialize_state(inst, data, time=20 * H)
+        fmi.set_state(inst, restored)
+        fmi.do_steps(inst, 30, H)
+        assert fmi.get_values(inst, WATCH) == reference
+        fmi.free_state(inst, state)
+        fmi.free_state(inst, restored)
 
 
 def test_serialized_state_restores_in_another_instance(fmu_path):
-    with fmu.extracted(fmu_path) as folder:
-        with fmu.instance(folder, {"tau_in": 140.0}, echo=_quiet) as a:
-            fmu.do_steps(a, 15, H)
-            data = fmu.serialize_state(a, fmu.get_state(a))
-            fmu.do_steps(a, 10, H)
-            reference = fmu.get_values(a, WATCH)
-        with fmu.instance(folder, echo=_quiet) as b:
-            fmu.set_state(b, fmu.deserialize_state(b, data, time=15 * H))
-            fmu.do_steps(b, 10, H)
-            assert fmu.get_values(b, WATCH) == reference
+    with fmi.extracted(fmu_path) as folder:
+        with fmi.instance(folder, {"tau_in": 140.0}, echo=_quiet) as a:
+            fmi.do_steps(a, 15, H)
+            data = fmi.serialize_state(a, fmi.get_state(a))
+            fmi.do_steps(a, 10, H)
+            reference = fmi.get_values(a, WATCH)
+        with fmi.instance(folder, echo=_quiet) as b:
+            fmi.set_state(b, fmi.deserialize_state(b, data, time=15 * H))
+            fmi.do_steps(b, 10, H)
+            assert fmi.get_values(b, WATCH) == reference
 
 
 def _run(folder, start_values, n):
-    with fmu.instance(folder, start_values, echo=_quiet) as inst:
-        fmu.do_steps(inst, n, H)
-        return fmu.get_values(inst, WATCH)
+    with fmi.instance(folder, start_values, echo=_quiet) as inst:
+        fmi.do_steps(inst, n, H)
+        return fmi.get_values(inst, WATCH)
 
 
 def test_two_instances_do_not_share_state(fmu_path):
     low, high = {"tau_in": 80.0}, {"tau_in": 160.0, "tau_load1": 80.0, "tau_load2": 80.0}
-    with fmu.extracted(fmu_path) as folder:
+    with fmi.extracted(fmu_path) as folder:
         separate_low, separate_high = _run(folder, low, 20), _run(folder, high, 20)
         assert separate_low != separate_high
-        with fmu.instance(folder, low, instance_name="low", echo=_quiet) as a, \
-                fmu.instance(folder, high, instance_name="high", echo=_quiet) as b:
+        with fmi.instance(folder, low, instance_name="low", echo=_quiet) as a, \
+                fmi.instance(folder, high, instance_name="high", echo=_quiet) as b:
             for k in range(20):   # the same communication points as do_steps: k*H
                 for inst in (a, b):
                     inst.time = k * H
-                    fmu.do_step(inst, H)
-            assert fmu.get_values(a, WATCH) == separate_low
-            assert fmu.get_values(b, WATCH) == separate_high
+                    fmi.do_step(inst, H)
+            assert fmi.get_values(a, WATCH) == separate_low
+            assert fmi.get_values(b, WATCH) == separate_high
 
 
 def test_two_separately_built_fmus_run_in_one_process(fmu_path, tmp_path):
@@ -136,29 +136,29 @@ def test_two_separately_built_fmus_run_in_one_process(fmu_path, tmp_path):
         with zipfile.ZipFile(path) as z:
             ids.append(z.read("resources/slavemodule.txt").decode().strip())
     assert ids[0] != ids[1]
-    with fmu.instance(fmu_path, echo=_quiet) as a, fmu.instance(other, echo=_quiet) as b:
+    with fmi.instance(fmu_path, echo=_quiet) as a, fmi.instance(other, echo=_quiet) as b:
         for k in range(10):
             for inst in (a, b):
                 inst.time = k * H
-                fmu.do_step(inst, H)
-        assert fmu.get_values(a, WATCH) == fmu.get_values(b, WATCH)
+                fmi.do_step(inst, H)
+        assert fmi.get_values(a, WATCH) == fmi.get_values(b, WATCH)
 
 
 def test_missing_requirement_fails_instantiation_naming_it(tmp_path, capsys):
     from fmu_src.exporter import export
     path = export(Path(__file__).parents[1] / "models" / "baseline.toml", tmp_path,
                   extra_requirements=("crossgear-no-such-package",))
-    with pytest.raises(fmu.FMUError, match="crossgear-no-such-package") as info:
-        with fmu.instance(path, echo=_quiet):
+    with pytest.raises(fmi.FMUError, match="crossgear-no-such-package") as info:
+        with fmi.instance(path, echo=_quiet):
             pass
     assert "instantiation failed" in str(info.value)
     assert "crossgear-no-such-package" in capsys.readouterr().err   # the slave's stderr line
 
 
 def test_core_runs_from_the_stable_cache_with_a_numba_index(fmu_path):
-    with fmu.extracted(fmu_path) as folder:
-        with fmu.instance(folder, echo=_quiet) as inst:
-            fmu.do_steps(inst, 2, H)
+    with fmi.extracted(fmu_path) as folder:
+        with fmi.instance(folder, echo=_quiet) as inst:
+            fmi.do_steps(inst, 2, H)
             loaded = [t for s, t in inst.messages if t.startswith("core ")]
         assert loaded, inst.messages
         core_dir = Path(re.search(r"loaded from (\S+)", loaded[-1]).group(1))
@@ -168,14 +168,14 @@ def test_core_runs_from_the_stable_cache_with_a_numba_index(fmu_path):
 
 
 def test_parameter_out_of_range_is_refused_with_its_name(fmu_path):
-    with fmu.extracted(fmu_path) as folder:
+    with fmi.extracted(fmu_path) as folder:
         # the harness checks the declared range itself...
-        with pytest.raises(fmu.FMUError, match=r"k_mean\[1\].*out of range"):
-            with fmu.instance(folder, {"k_mean[1]": 1.0}, echo=_quiet):
+        with pytest.raises(fmi.FMUError, match=r"k_mean\[1\].*out of range"):
+            with fmi.instance(folder, {"k_mean[1]": 1.0}, echo=_quiet):
                 pass
         # ...and the FMU refuses it too when a master does not: an fmi2Error log, and the
         # instance will not initialize or step (no exception: see slave_template's doc)
-        with fmu.instance(folder, echo=_quiet, initialize=False) as inst:
+        with fmi.instance(folder, echo=_quiet, initialize=False) as inst:
             vr = inst.variables["b[2]"].valueReference
             inst.slave.setReal([vr], [0.5])
             refused = [t for s, t in inst.messages if s == 3]
@@ -188,6 +188,6 @@ def test_parameter_out_of_range_is_refused_with_its_name(fmu_path):
 
 
 def test_unknown_variable_lists_close_names(fmu_path):
-    with pytest.raises(fmu.UnknownVariable, match=r"k_mean\[1\]"):
-        with fmu.instance(fmu_path, {"k_mean1": 5e8}, echo=_quiet):
+    with pytest.raises(fmi.UnknownVariable, match=r"k_mean\[1\]"):
+        with fmi.instance(fmu_path, {"k_mean1": 5e8}, echo=_quiet):
             pass

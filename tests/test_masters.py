@@ -14,7 +14,7 @@ import math
 
 import pytest
 
-from harness import fmu
+from harness import fmi
 
 N, H = 50, 1e-3
 REAL = ["w_in", "w_out1", "w_out2", "phi_in", "F_mesh[1]", "F_mesh[2]", "F_mesh[3]",
@@ -32,11 +32,11 @@ def _quiet(status, text):
 
 def _fmpy(fmu_path, points):
     """fmpy stepping through the communication points [(t, h), ...]."""
-    with fmu.instance(fmu_path, echo=_quiet) as inst:
+    with fmi.instance(fmu_path, echo=_quiet) as inst:
         for t, h in points:
             inst.time = t
-            fmu.do_step(inst, h)
-        return fmu.get_values(inst, REAL + INTEGER)
+            fmi.do_step(inst, h)
+        return fmi.get_values(inst, REAL + INTEGER)
 
 
 def libcosim_points():
@@ -74,7 +74,7 @@ def test_libcosimpy_matches_fmpy(fmu_path, fmpy_reference):
     from libcosimpy.CosimObserver import CosimObserver
     from libcosimpy.CosimSlave import CosimLocalSlave
 
-    md = fmu.model_description(fmu_path)
+    md = fmi.model_description(fmu_path)
     vr = {v.name: v.valueReference for v in md.modelVariables}
     execution = CosimExecution.from_step_size(step_size=int(round(H * 1e9)))   # nanoseconds
     slave = CosimLocalSlave(fmu_path=str(fmu_path), instance_name="gear")

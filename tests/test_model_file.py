@@ -1,4 +1,4 @@
-"""Model and studies files (fmu_src/model_file.py) against SPEC §3 and §6."""
+"""Model and studies files (fmu_src/model_file.py) against docs/model.md §3 and §6."""
 import math
 import tomllib
 from pathlib import Path
@@ -14,7 +14,7 @@ BASELINE = MODELS / "baseline.toml"
 STUDIES = MODELS / "studies.toml"
 
 
-# ---- baseline (SPEC §3) ----------------------------------------------------------------------
+# ---- baseline (docs/model.md §3) ----------------------------------------------------------------------
 
 def test_baseline_equals_spec():
     m = load_model(BASELINE)
@@ -160,7 +160,7 @@ def test_expand_source_prefix():
     assert str(info.value).startswith("case 3: nope")
 
 
-# ---- studies (SPEC §6) -------------------------------------------------------------------------
+# ---- studies (docs/model.md §6) -------------------------------------------------------------------------
 
 def test_studies_protocol_equals_spec():
     protocol, studies = load_studies(STUDIES)

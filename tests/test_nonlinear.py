@@ -16,12 +16,13 @@ import math
 import numpy as np
 import pytest
 
-from harness import bifurcation as bf
-from harness import bifurcation_cli
-from harness import nonlinear as nl
-from harness import nonlinear_cli
-from harness import poincare as pc
-from harness import state_point as sp
+from harness import cli
+from harness.experiments import bifurcation as bf
+from harness.analysis import bifurcation as bifurcation_analysis
+from harness.output import bifurcation_files
+from harness.analysis import nonlinear as nl
+from harness.analysis import poincare as pc
+from harness.experiments import state_point as sp
 
 F = 550.0          # Hz, mesh frequency of the synthetic signals
 K = 200            # Poincaré samples of the synthetic signals (the state points' default)
@@ -34,8 +35,8 @@ RNG_SEED = 5
 @pytest.fixture(scope="module")
 def protocol():
     """The study protocol's FMU values, read from models/studies.toml as the CLI does."""
-    from harness.cli import protocol_values
-    return protocol_values()
+    from harness.protocol import protocol_set
+    return protocol_set()
 
 
 # ---- Poincaré sequences and classification --------------------------------------------------
@@ -267,9 +268,9 @@ def test_short_bifurcation_has_one_value_per_periodic_point(fmu_path, protocol, 
         assert sorted(part["f_mesh"]) == [500.0, 550.0, 600.0]
         assert all(len(x) == 10 for x in part["x1"])
         assert part["period"] == [1, 1, 1]
-        assert [bf.distinct_values(x) for x in part["x1"]] == [1, 1, 1]
+        assert [bifurcation_analysis.distinct_values(x) for x in part["x1"]] == [1, 1, 1]
     assert result["grid"]["samples"] == 10 and result["grid"]["df"] == 50.0
-    path = bf.write_bifurcation(result, tmp_path)
+    path = bifurcation_files.write_bifurcation(result, tmp_path)
     doc = json.loads(path.read_text())
     assert set(doc) >= {"grid", "forward", "backward", "features"}
     assert doc["features"]["forward"]["period1_ends_hz"] is None
@@ -277,7 +278,7 @@ def test_short_bifurcation_has_one_value_per_periodic_point(fmu_path, protocol, 
 
 
 def test_nonlinear_cli_writes_its_json(fmu_path, tmp_path):
-    code = nonlinear_cli.main(["--fmu", str(fmu_path), "--no-default-points", "--freq", "550",
+    code = cli.main(["nonlinear", "--fmu", str(fmu_path), "--no-default-points", "--freq", "550",
                                "--branch", "forward", "--periods", "20", "--intervals", "5",
                                "--no-progress", "-o", str(tmp_path)])
     assert code == 0
@@ -295,7 +296,7 @@ def test_nonlinear_cli_writes_its_json(fmu_path, tmp_path):
 
 
 def test_bifurcation_cli_writes_its_json(fmu_path, tmp_path):
-    code = bifurcation_cli.main(["--fmu", str(fmu_path), "--fmin", "500", "--fmax", "550",
+    code = cli.main(["bifurcation", "--fmu", str(fmu_path), "--fmin", "500", "--fmax", "550",
                                  "--df", "50", "--samples", "5", "--settle", "50",
                                  "--workers", "1", "--no-progress", "--no-figure",
                                  "-o", str(tmp_path)])
@@ -311,7 +312,7 @@ def test_bifurcation_cli_writes_its_json(fmu_path, tmp_path):
     (["--intervals", "1"], "--intervals 1"),
 ])
 def test_nonlinear_cli_usage_errors(args, message, capsys, tmp_path):
-    assert nonlinear_cli.main([*args, "--no-progress", "-o", str(tmp_path)]) == 2
+    assert cli.main(["nonlinear", *args, "--no-progress", "-o", str(tmp_path)]) == 2
     assert message in capsys.readouterr().err
 
 
@@ -336,7 +337,7 @@ def test_bifurcation_diagram_agrees_with_the_state_point_analysis(fmu_path, prot
         part = result[d]
         for f, x1, p in zip(part["f_mesh"], part["x1"], part["period"]):
             if p:   # a periodic point shows p distinct values of x1 (one per return)
-                assert bf.distinct_values(x1) <= p, (d, f)
+                assert bifurcation_analysis.distinct_values(x1) <= p, (d, f)
     # the first period-2 point of the backward sweep, reached the same way by the state point
     back = result["backward"]
     f2 = next(f for f, p in zip(back["f_mesh"], back["period"]) if p == 2)

@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from harness import poincare as pc
+from harness.analysis import poincare as pc
 
 
 @pytest.mark.parametrize("p", [1, 2, 3, 5, 8])

@@ -9,8 +9,8 @@ import json
 
 import pytest
 
-from harness import powerflow as pf
-from harness import powerflow_cli
+from harness import cli
+from harness.experiments import powerflow as pf
 
 FAST = ["--periods", "50", "--settle", "50", "--coarse-df", "50"]
 STATS = ("mean", "std", "min", "max")
@@ -19,7 +19,7 @@ STATS = ("mean", "std", "min", "max")
 @pytest.fixture(scope="module")
 def result(fmu_path, tmp_path_factory):
     out = tmp_path_factory.mktemp("powerflow")
-    assert powerflow_cli.main(["--fmu", str(fmu_path), *FAST, "-o", str(out)]) == 0
+    assert cli.main(["powerflow", "--fmu", str(fmu_path), *FAST, "-o", str(out)]) == 0
     return out, json.loads((out / "powerflow.json").read_text())
 
 
@@ -117,5 +117,5 @@ def test_approach_paths():
     (["--set", "f_mesh=600"], "f_mesh"),
 ])
 def test_usage_errors(fmu_path, tmp_path, capsys, argv, text):
-    assert powerflow_cli.main(["--fmu", str(fmu_path), *argv, "-o", str(tmp_path)]) == 2
+    assert cli.main(["powerflow", "--fmu", str(fmu_path), *argv, "-o", str(tmp_path)]) == 2
     assert text in capsys.readouterr().err

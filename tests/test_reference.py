@@ -1,6 +1,6 @@
-"""Tests of the independent reference solver (harness.reference, SPEC §8).
+"""Tests of the independent reference solver (harness.reference, docs/model.md §8).
 
-The checks build their own 6-DOF model straight from SPEC §2 (absolute coordinates, no
+The checks build their own 6-DOF model straight from docs/model.md §2 (absolute coordinates, no
 reduction) so that a slip in the reduced equations shows up as a disagreement, and use closed
 forms where the motion is known. Tolerances follow from the solver's rtol = 1e-10: local errors
 ~1e-10 of |y| per step, global errors a few orders larger over the runs used here.
@@ -32,10 +32,10 @@ UNEQUAL = {
 UNEQUAL_TORQUES = {"tau_in": 120.0, "tau_load1": 70.0, "tau_load2": 95.0}
 
 
-# ---------------------------------------------------------------- the 6-DOF model of SPEC §2
+# ---------------------------------------------------------------- the 6-DOF model of docs/model.md §2
 
 def six_dof(params: dict):
-    """(M, D, k) of the absolute model: M u'' + D^T diag(k) D u = Q, written from SPEC §2."""
+    """(M, D, k) of the absolute model: M u'' + D^T diag(k) D u = Q, written from docs/model.md §2."""
     p = {**BASELINE, **params}
     radius = [p[f"r_{h[0]}"] for h in HALVES]
     m = np.array([p[f"J_{h}"] / r ** 2 for h, r in zip(HALVES, radius)])
@@ -68,7 +68,7 @@ def relative_to_absolute(m, d, delta):
 
 def test_baseline_static_forces_match_spec():
     forces = static_mesh_forces(BASELINE, 100.0, 50.0, 50.0)
-    # SPEC §3 prints 183.3 / 334.3 N to 0.1 N
+    # docs/model.md §3 prints 183.3 / 334.3 N to 0.1 N
     assert forces == pytest.approx([183.3, 334.3, 183.3, 334.3], abs=0.1)
 
 
@@ -214,7 +214,7 @@ def test_grazing_touch_inside_one_step_is_found():
 
 def test_mesh_force_output_follows_the_stiffness_formula():
     """F_i = k_i(t) f(delta_i) + c_i delta_i', k_i = k(1 + sum kappa_j cos(j phi_i + psi_j)),
-    phi_i = 2 pi f_mesh t + phi0_i (SPEC §2), evaluated at the returned trajectory."""
+    phi_i = 2 pi f_mesh t + phi0_i (docs/model.md §2), evaluated at the returned trajectory."""
     params = {**UNEQUAL, "kappa[1]": 0.15, "kappa[2]": -0.05, "kappa[4]": 0.03,
               "psi[1]": 0.4, "psi[2]": -1.1, "psi[4]": 2.0,
               "phi0[1]": 0.0, "phi0[2]": 0.7, "phi0[3]": 1.9, "phi0[4]": -0.3}
@@ -301,7 +301,7 @@ def test_energy_is_conserved_through_separations():
 
 
 def test_damping_dissipates_sum_c_rate_squared():
-    """With damping, E(t_end) - E(0) = -int sum c_i delta_i'^2 dt; c from SPEC §2."""
+    """With damping, E(t_end) - E(0) = -int sum c_i delta_i'^2 dt; c from docs/model.md §2."""
     params = {"kappa[1]": 0.0, "zeta_mesh": 0.03, "zeta_twist": 0.05}
     torques = {"tau_in": 100.0, "tau_load1": 50.0, "tau_load2": 50.0}
     start = simulate(params, torques, f_mesh=100.0, t_end=1e-6).final

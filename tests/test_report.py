@@ -1,4 +1,4 @@
-"""harness/report.py and harness/reproduce.py: report.html from a synthetic results directory
+"""harness/report.py and harness/reproduction.py: report.html from a synthetic results directory
 (valid HTML, every claim id, every figure present and linked relatively, text escaped,
 failed and missing stages shown), failing stages recorded by reproduce() without losing the
 others; slow: `crossgear reproduce --quick` end to end and its report rendered in headless
@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness import cli
 from harness import claims as cl
 from harness import report
-from harness import reproduce as rp
-from harness import sweep as sw
+from harness import reproduction as rp
+from harness.output.sweep_csv import read_csv, write_csv
 from tests.test_claims import nonlinear_doc, paper_like_studies, powerflow_points
 
 VOID = {"meta", "img", "br", "hr", "link", "input"}
@@ -39,7 +40,7 @@ def write_results(root: Path, label: str = "half backlash b (mm)") -> Path:
         folder = root / "studies" / name
         folder.mkdir(parents=True)
         for n, case in enumerate(s["cases"]):
-            sw.write_csv(case["rows"], folder / f"case{n + 1}.csv")
+            write_csv(case["rows"], folder / f"case{n + 1}.csv")
         summary = dict(s["summary"], label=label if name == "backlash" else name)
         (folder / "summary.json").write_text(json.dumps(summary))
         for k, kind in enumerate(("mesh", "mesh_std", "twist", "twist_std")):
@@ -211,10 +212,9 @@ def test_reproduce_records_failing_stages_and_still_reports(tmp_path):
 
 
 def test_reproduce_cli_usage_errors(tmp_path, capsys):
-    from harness import reproduce_cli
-    assert reproduce_cli.main(["--workers", "0", "-o", str(tmp_path)]) == 2
+    assert cli.main(["reproduce", "--workers", "0", "-o", str(tmp_path)]) == 2
     assert "--workers 0: must be >= 1" in capsys.readouterr().err
-    assert reproduce_cli.main(["--fmu", str(tmp_path / "none.fmu"), "-o", str(tmp_path)]) == 2
+    assert cli.main(["reproduce", "--fmu", str(tmp_path / "none.fmu"), "-o", str(tmp_path)]) == 2
     assert "no such FMU file" in capsys.readouterr().err
 
 
@@ -222,11 +222,10 @@ def test_reproduce_cli_usage_errors(tmp_path, capsys):
 
 @pytest.fixture(scope="module")
 def quick_run(fmu_path, tmp_path_factory):
-    from harness import reproduce_cli
     out = tmp_path_factory.mktemp("reproduce-quick")
     started = time.perf_counter()
-    code = reproduce_cli.main(["--quick", "--workers", "2", "--fmu", str(fmu_path),
-                               "--no-progress", "-o", str(out)])
+    code = cli.main(["reproduce", "--quick", "--workers", "2", "--fmu", str(fmu_path),
+                     "--no-progress", "-o", str(out)])
     print(f"crossgear reproduce --quick: {time.perf_counter() - started:.1f} s")
     return code, out
 

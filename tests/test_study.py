@@ -7,10 +7,11 @@ import json
 
 import pytest
 
-from harness import study as st
-from harness import study_cli
-from harness import sweep as sw
-
+from harness import cli
+from harness.experiments import study as st
+from harness.output import study_files
+from harness.protocol import Grid, StudyPlan
+from harness.output.sweep_csv import read_csv, write_csv
 COARSE = ["--fmin", "1200", "--fmax", "2400", "--df", "300", "--settle", "50", "--record", "30",
           "--no-progress"]
 GRID = [1200.0, 1500.0, 1800.0, 2100.0, 2400.0]
@@ -20,24 +21,24 @@ PNG = b"\x89PNG\r\n\x1a\n"
 @pytest.fixture(scope="module")
 def serial_dir(fmu_path, tmp_path_factory):
     out = tmp_path_factory.mktemp("study-serial")
-    assert study_cli.main(["kappa", "--fmu", str(fmu_path), *COARSE, "-o", str(out)]) == 0
+    assert cli.main(["study", "kappa", "--fmu", str(fmu_path), *COARSE, "-o", str(out)]) == 0
     return out / "kappa"
 
 
 def test_writes_one_csv_per_case_with_both_directions(serial_dir):
     for n in (1, 2, 3):
-        rows = sw.read_csv(serial_dir / f"case{n}.csv")
+        rows = read_csv(serial_dir / f"case{n}.csv")
         assert [(r["direction"], r["f_mesh"]) for r in rows] == \
             [("forward", f) for f in GRID] + [("backward", f) for f in reversed(GRID)]
     # the cases differ (kappa 0.1, 0.2, 0.3 were applied as start values)
-    a = sw.read_csv(serial_dir / "case1.csv")
-    c = sw.read_csv(serial_dir / "case3.csv")
+    a = read_csv(serial_dir / "case1.csv")
+    c = read_csv(serial_dir / "case3.csv")
     assert a[0]["std_u1"] < c[0]["std_u1"]
 
 
 def test_summary_schema(serial_dir):
     data = json.loads((serial_dir / "summary.json").read_text())
-    assert data["schema"] == st.SUMMARY_SCHEMA
+    assert data["schema"] == study_files.SUMMARY_SCHEMA
     assert data["study"] == "kappa"
     assert data["label"] == "stiffness variation coefficient κ"
     assert data["values"] == [0.1, 0.2, 0.3]
@@ -76,7 +77,7 @@ def test_figures_are_pngs(serial_dir):
 
 
 def test_workers_give_identical_csv_files(fmu_path, serial_dir, tmp_path):
-    assert study_cli.main(["kappa", "--fmu", str(fmu_path), *COARSE, "--workers", "2",
+    assert cli.main(["study", "kappa", "--fmu", str(fmu_path), *COARSE, "--workers", "2",
                            "-o", str(tmp_path)]) == 0
     for n in (1, 2, 3):
         assert (tmp_path / "kappa" / f"case{n}.csv").read_bytes() == \
@@ -87,7 +88,7 @@ def test_load_is_the_torque_study(fmu_path, tmp_path):
     args = ["load", "--fmu", str(fmu_path), "--fmin", "600", "--fmax", "900", "--df", "300",
             "--settle", "20", "--record", "10", "--no-progress", "--no-figures",
             "-o", str(tmp_path)]
-    assert study_cli.main(args) == 0
+    assert cli_main("study", args) == 0
     data = json.loads((tmp_path / "torque" / "summary.json").read_text())
     assert data["values"] == [50.0, 100.0, 200.0, 400.0]
     assert data["cases"][3]["start_values"]["tau_load2"] == 200.0
@@ -95,9 +96,9 @@ def test_load_is_the_torque_study(fmu_path, tmp_path):
 
 
 def test_a_failing_job_is_reported_and_the_others_are_kept(fmu_path, tmp_path):
-    plan = st.StudyPlan("broken", "case", (1.0, 2.0),
+    plan = StudyPlan("broken", "case", (1.0, 2.0),
                         ({}, {"b[1]": -1.0}))              # out of range: the FMU refuses it
-    grid = st.Grid(600.0, 900.0, 300.0, 20, 10)
+    grid = Grid(600.0, 900.0, 300.0, 20, 10)
     for workers in (1, 2):
         res = st.run_study(plan, fmu_path, grid, workers=workers)
         good, bad = res.cases
@@ -106,10 +107,10 @@ def test_a_failing_job_is_reported_and_the_others_are_kept(fmu_path, tmp_path):
         assert bad.all_rows() == []
         assert all("b[1]" in e for e in res.errors)
         assert all("case 2" in e for e in res.errors)
-    folder = st.write_study(res, tmp_path)
+    folder = study_files.write_study(res, tmp_path)
     data = json.loads((folder / "summary.json").read_text())
     assert data["cases"][1]["errors"]["forward"]
-    assert len(sw.read_csv(folder / "case1.csv")) == 4
+    assert len(read_csv(folder / "case1.csv")) == 4
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -120,6 +121,11 @@ def test_a_failing_job_is_reported_and_the_others_are_kept(fmu_path, tmp_path):
     (["kappa", "--fmu", "/nonexistent.fmu"], "/nonexistent.fmu: no such FMU file"),
 ])
 def test_usage_errors_are_one_line_with_exit_2(argv, message, tmp_path, capsys):
-    assert study_cli.main([*argv, "-o", str(tmp_path)]) == 2
+    assert cli.main(["study", *argv, "-o", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+def cli_main(command, argv):
+    """`crossgear COMMAND ARGV...` through the command line's main()."""
+    return cli.main([command, *argv])

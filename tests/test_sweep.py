@@ -7,8 +7,10 @@ import csv
 
 import pytest
 
+from harness import engine
 from harness import cli
-from harness import sweep as sw
+from harness.experiments import sweep as sw
+from harness.output.sweep_csv import read_csv
 
 COARSE = ["--fmin", "600", "--fmax", "2400", "--df", "300", "--settle", "50", "--record", "30",
           "--no-progress"]
@@ -31,7 +33,7 @@ def serial_csv(fmu_path, tmp_path_factory):
 
 
 def _rows(path):
-    rows = sw.read_csv(path)
+    rows = read_csv(path)
     return {(r["direction"], r["f_mesh"]): r for r in rows}
 
 
@@ -40,7 +42,7 @@ def test_csv_schema_and_order(serial_csv):
         header = next(csv.reader(fh))
     assert header == EXPECTED_COLUMNS
     assert list(sw.COLUMNS) == EXPECTED_COLUMNS
-    rows = sw.read_csv(serial_csv)
+    rows = read_csv(serial_csv)
     grid = [600.0, 900.0, 1200.0, 1500.0, 1800.0, 2100.0, 2400.0]
     assert [(r["direction"], r["f_mesh"]) for r in rows] == \
         [("forward", f) for f in grid] + [("backward", f) for f in reversed(grid)]
@@ -48,7 +50,7 @@ def test_csv_schema_and_order(serial_csv):
         assert r["x_rms1"] == pytest.approx(r["rms_u1"] / 5e-5, rel=1e-12)
         assert 0.0 <= r["std_u1"] <= r["rms_u1"]
         assert sum(r[f"mode{i}"] for i in range(6)) == pytest.approx(1.0, abs=1e-6)
-    # Omega = 2 pi f / omega_n, baseline omega_n = 2 pi * 1678 Hz (SPEC §6)
+    # Omega = 2 pi f / omega_n, baseline omega_n = 2 pi * 1678 Hz (docs/model.md §6)
     r600 = _rows(serial_csv)[("forward", 600.0)]
     assert r600["Omega"] == pytest.approx(600.0 / 1678.0, rel=2e-3)
 
@@ -110,7 +112,7 @@ def test_set_applies_and_model_builds(tmp_path):
                      "--fmin", "600", "--fmax", "600", "--settle", "20", "--record", "10",
                      "--direction", "forward", "--no-progress", "--set", "k_mean[1]=2e9",
                      "-o", str(out)]) == 0
-    (row,) = sw.read_csv(out)
+    (row,) = read_csv(out)
     assert row["Omega"] == pytest.approx(600.0 / 1678.0 / 2.0, rel=2e-3)
 
 
@@ -120,12 +122,12 @@ def cli_root():
 
 
 def test_failure_names_frequency_and_direction_and_keeps_rows(fmu_path):
-    with pytest.raises(sw.SweepError) as info:
-        sw.sweep(fmu_path, "forward", [600.0, 2.0e5], settle=20, record=10)
+    with pytest.raises(engine.PartialResult) as info:
+        sw.sweep_direction(fmu_path, "forward", [600.0, 2.0e5], settle=20, record=10)
     exc = info.value
     assert "forward" in str(exc) and "200000 Hz" in str(exc)
-    assert [r["f_mesh"] for r in exc.rows] == [600.0]
-    assert exc.direction == "forward" and exc.f_mesh == 2.0e5
+    assert [r["f_mesh"] for r in exc.done] == [600.0]
+    assert exc.where == {"direction": "forward", "f_mesh": 2.0e5}
 
 
 def test_frequencies_grid():
@@ -151,4 +153,4 @@ def test_poincare_section_marks_periodic_points(serial_csv):
 
 def test_poincare_window_is_checked(fmu_path):
     with pytest.raises(ValueError, match="poincare"):
-        sw.sweep(fmu_path, "forward", [600.0], settle=10, record=5, poincare=6)
+        sw.sweep_direction(fmu_path, "forward", [600.0], settle=10, record=5, poincare=6)

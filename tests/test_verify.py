@@ -7,8 +7,9 @@ import json
 
 import pytest
 
-from harness import verify as v
-from harness import verify_cli
+from harness import fmi
+from harness.verification import cases, run as verification, tolerances
+from harness.cli import verify as verify_cli
 
 
 def _main(argv):
@@ -34,14 +35,13 @@ def test_quick_passes_and_writes_reports(quick, capsys):
     assert all(c["verdict"] == "PASS" for c in data["checks"])
     md = (out / "verify.md").read_text()
     assert "| case | quantity | difference | tolerance |" in md and "## Tolerances" in md
-    for key in v.TOLERANCES:
+    for key in tolerances.TOLERANCES:
         assert f"**{key}**" in md
 
 
 def test_static_forces_are_the_spec_values(fmu_path):
-    from harness import fmu
-    with fmu.instance(fmu_path, {"mesh_phase_source": 0, "kappa[1]": 0.0}, echo=None) as inst:
-        f = fmu.get_values(inst, ["F_mesh[1]", "F_mesh[2]"])
+    with fmi.instance(fmu_path, {"mesh_phase_source": 0, "kappa[1]": 0.0}, echo=None) as inst:
+        f = fmi.get_values(inst, ["F_mesh[1]", "F_mesh[2]"])
     assert f["F_mesh[1]"] == pytest.approx(183.33, abs=0.01)
     assert f["F_mesh[2]"] == pytest.approx(334.30, abs=0.01)
 
@@ -65,20 +65,20 @@ def test_perturbed_fmu_parameter_fails(fmu_path, tmp_path):
 
 
 def test_unknown_tolerance_key_is_a_usage_error(fmu_path, tmp_path):
-    from harness.cli import UsageError
+    from harness.cli.common import UsageError
     with pytest.raises(UsageError, match="--tol"):
         _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--tol", "nope=1"])
 
 
 def test_loss_of_periodicity():
     f = [100.0, 110.0, 120.0, 130.0, 140.0]
-    assert v.loss_of_periodicity(f, [1, 1, 1, 1, 1]) is None
-    assert v.loss_of_periodicity(f, [1, 1, 2, 0, 1]) == 120.0
-    assert v.loss_of_periodicity(f, [0, 0, 1, 1, 0]) == 140.0   # a branch must first be held
+    assert cases.loss_of_periodicity(f, [1, 1, 1, 1, 1]) is None
+    assert cases.loss_of_periodicity(f, [1, 1, 2, 0, 1]) == 120.0
+    assert cases.loss_of_periodicity(f, [0, 0, 1, 1, 0]) == 140.0   # a branch must first be held
 
 
 def test_quick_applies_the_protocol_to_both_solvers(quick):
-    # the study protocol's imperfection reaches FMU and reference alike (SPEC §6 protocol)
+    # the study protocol's imperfection reaches FMU and reference alike (docs/model.md §6 protocol)
     code, out = quick
     data = json.loads((out / "verify.json").read_text())
     assert data["cases"]["_model_values"]["phi0[3]"] == pytest.approx(1e-9)
@@ -88,9 +88,9 @@ def test_quick_applies_the_protocol_to_both_solvers(quick):
 def test_case_values_reach_both_solvers(fmu_path, tmp_path):
     # a study case changes the model for both: the static forces still agree (a case given to
     # one solver only would fail, as test_perturbed_fmu_parameter_fails shows for --set)
-    from harness import verify as v
-    report = v.run_verify(fmu_path, "quick", model_values={"tau_in": 400.0, "tau_load1": 200.0,
-                                                           "tau_load2": 200.0})
+    report = verification.run_verify(fmu_path, "quick",
+                                     model_values={"tau_in": 400.0, "tau_load1": 200.0,
+                                                   "tau_load2": 200.0})
     static = [c for c in report.checks if c.case == "static forces"]
     assert len(static) == 4 and all(c.passed for c in static)
     assert "732" in static[1].note or "1337" in static[1].note   # ~4 x the baseline 334.3 N
@@ -98,6 +98,6 @@ def test_case_values_reach_both_solvers(fmu_path, tmp_path):
 
 @pytest.mark.parametrize("case", ["backlash", "backlash:9", "nope:1", "backlash:x"])
 def test_bad_case_is_a_usage_error_naming_the_cases(fmu_path, tmp_path, case):
-    from harness.cli import UsageError
+    from harness.cli.common import UsageError
     with pytest.raises(UsageError, match="backlash:1..3"):
         _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--case", case])

@@ -8,10 +8,11 @@ import math
 import numpy as np
 import pytest
 
-from harness import fmu
+from harness.protocol import U_NAMES
+from harness import engine, fmi
 from harness import reference as ref
-from harness import verify as v
-from harness import verify_full as vf
+from harness.verification import fmu_runs, full as vf, tolerances
+from harness.verification.problem import make_problem, problem_spec
 
 PROTOCOL = {"mesh_phase_source": 0, "phi0[3]": 1e-9}
 
@@ -19,23 +20,23 @@ PROTOCOL = {"mesh_phase_source": 0, "phi0[3]": 1e-9}
 def _shadow_difference(fmu_path, f: float, fmu_values=None, phase: float = 0.0,
                        settle: int = 30, periods: int = 10) -> tuple[float, float]:
     """(max |u_FMU - delta_ref| over `periods` mesh periods after `settle`, the transient
-    tolerance 100 (atol + rtol max|delta|)): the reference starts from fmu_end_state."""
-    with fmu.extracted(fmu_path) as folder:
-        md = fmu.model_description(folder)
-        pb = v.make_problem(folder, md, PROTOCOL, fmu_values)
-        with fmu.instance(folder, pb.start({"f_mesh": f}), model_description_=md,
+    tolerance 100 (atol + rtol max|delta|)): the reference starts from full.reference_start."""
+    with fmi.extracted(fmu_path) as folder:
+        md = fmi.model_description(folder)
+        pb = make_problem(folder, md, PROTOCOL, fmu_values)
+        with fmi.instance(folder, pb.start({"f_mesh": f}), model_description_=md,
                           echo=None) as inst:
-            fmu.do_step(inst, settle / f)
-            s0 = vf.fmu_end_state(inst)
+            fmi.do_step(inst, settle / f)
+            s0 = vf.reference_start(engine.end_state(inst))
             got = []
             for _ in range(periods):
-                fmu.do_step(inst, 1.0 / f)
-                got.append(list(fmu.get_values(inst, v.U_NAMES).values()))
+                fmi.do_step(inst, 1.0 / f)
+                got.append(list(fmi.get_values(inst, U_NAMES).values()))
     s0 = ref.State(s0.t, phase, s0.delta, s0.delta_rate, None)
     t = s0.t + np.arange(1, periods + 1) / f
     run = ref.simulate(pb.params, pb.inputs, f, t[-1], state0=s0, t_eval=t)
     got = np.asarray(got)
-    tol = v.TOLERANCES["transient"].value * (pb.atol + pb.rtol * np.abs(got).max())
+    tol = tolerances.TOLERANCES["transient"].value * (pb.atol + pb.rtol * np.abs(got).max())
     return float(np.abs(got - run.delta).max()), tol
 
 
@@ -54,18 +55,18 @@ def test_a_wrong_mesh_phase_or_a_perturbed_fmu_breaks_the_shadow(fmu_path):
     assert diff > 10 * tol
 
 
-def _check(passed: bool) -> v.Check:
-    return v.Check("c", "q", 0.5 if passed else 2.0, 1.0, "rel", passed, "n")
+def _check(passed: bool) -> tolerances.Check:
+    return tolerances.Check("c", "q", 0.5 if passed else 2.0, 1.0, "rel", passed, "n")
 
 
 def test_coexisting_marks_only_a_failed_check():
-    ok = v.coexisting(_check(True), "why")
+    ok = tolerances.coexisting(_check(True), "why")
     assert ok.verdict == "PASS" and not ok.coexisting
-    other = v.coexisting(_check(False), "why")
+    other = tolerances.coexisting(_check(False), "why")
     assert other.verdict == "COEXIST" and other.passed and other.note == "n; why"
-    report = v.Report("full", "x", [ok, other])
+    report = tolerances.Report("full", "x", [ok, other])
     assert report.passed
-    assert not v.Report("full", "x", [ok, _check(False)]).passed
+    assert not tolerances.Report("full", "x", [ok, _check(False)]).passed
 
 
 def test_outside_counts_grid_steps_beyond_the_fmus_exits():
@@ -101,12 +102,12 @@ def test_exit_spread_verdicts(monkeypatch, shadow_exit, verdicts):
     # FMU separated down to 1370 Hz, the reference only down to 1560 Hz (k_twist 5e7)
     freqs = [float(f) for f in range(1700, 1300, -10)]
     backward = _backward(freqs, [f >= 1370 for f in freqs], [f >= 1560 for f in freqs])
-    monkeypatch.setattr(vf, "_continue_fmu", lambda pb, fs, saved, k, s, r: 1360.0)
+    monkeypatch.setattr(fmu_runs, "continued_exit", lambda pb, fs, saved, k, s, r, sep: 1360.0)
 
     def continue_ref(pb, fs, state, k, s, r):
         return shadow_exit if state[0] == "fmu_end" else 1550.0
     monkeypatch.setattr(vf, "_continue_ref", continue_ref)
-    pb = type("P", (), {"tol": dict(v.TOLERANCES)})()
+    pb = type("P", (), {"tol": dict(tolerances.TOLERANCES)})()
     checks, info = vf.case_exit_spread(pb, backward, 10, 10)
     assert [c.verdict for c in checks] == verdicts
     assert info["ref_exit_from_fmu_state"] == shadow_exit
@@ -117,9 +118,9 @@ def test_exit_spread_verdicts(monkeypatch, shadow_exit, verdicts):
 def short_backward(fmu_path):
     """A two-point backward sweep (1660, 1650 Hz, in contact) of FMU and reference, states
     kept, as verify --full records it; 30 settle + 10 recorded periods per point."""
-    with fmu.extracted(fmu_path) as folder:
-        pb = v.make_problem(folder, fmu.model_description(folder), PROTOCOL)
-        yield pb, vf.sweep_direction(vf.problem_spec(pb), "backward", [1650.0, 1660.0], 30, 10)
+    with fmi.extracted(fmu_path) as folder:
+        pb = make_problem(folder, fmi.model_description(folder), PROTOCOL)
+        yield pb, vf.sweep_direction(problem_spec(pb), "backward", [1650.0, 1660.0], 30, 10)
 
 
 def test_chaotic_case_compares_shadow_and_own_runs(short_backward):
@@ -167,7 +168,7 @@ def test_forward_chaotic_point_is_the_middle_of_the_first_chaotic_stretch():
 
 
 def test_chaotic_checks_measure_the_reference_outside_the_fmus_spread():
-    pb = type("P", (), {"tol": dict(v.TOLERANCES)})()
+    pb = type("P", (), {"tol": dict(tolerances.TOLERANCES)})()
     def stats(x):
         return {name: x for name, _ in vf.CHAOTIC_QUANTITIES}
     runs = [stats(1.00), stats(1.04), stats(0.98)]

@@ -1,4 +1,4 @@
-"""Features of frequency-response curves (SPEC §6): onset of separation, jumps, hysteresis.
+"""Features of frequency-response curves (docs/model.md §6): onset of separation, jumps, hysteresis.
 
 Pure functions on sweep rows, the lists of dicts harness.sweep produces (keys as
 harness.sweep.COLUMNS). A "curve" is the rows of one direction in sweep order: ascending for
@@ -32,7 +32,7 @@ spread over two grid points) are merged into one jump.
 
 Jump direction is the sign of the change in sweep order: "up" when the RMS rises as the sweep
 proceeds, "down" when it falls. On our model the RMS including the mean drops where the
-teeth separate (they spend time in the backlash, SPEC §6), so a forward sweep shows a
+teeth separate (they spend time in the backlash, docs/model.md §6), so a forward sweep shows a
 jump-down where separation starts and a jump-up where contact is regained.
 """
 from __future__ import annotations

@@ -1,6 +1,6 @@
 """The nonlinear state of a motion from its samples: pure analysis on arrays, no FMU.
 
-    x, xd = normalize(u, v, b_c, omega_n)            # SPEC §6: x = δ/b_c, x' = δ̇/(b_c ω_n)
+    x, xd = normalize(u, v, b_c, omega_n)            # docs/model.md §6: x = δ/b_c, x' = δ̇/(b_c ω_n)
     f, amp = amplitude_spectrum(x[:, 0], fs)         # one-sided, Hann window, amplitudes
     peaks = spectrum_peaks(f, amp)                   # [(Hz, amplitude), ...] strongest first
     runs = lyapunov_intervals(reseed, advance)       # reseed(d), advance() -> (dt, d)
@@ -52,7 +52,7 @@ KINDS = ("periodic", "quasi-periodic", "chaotic", "unsettled", "undetermined")
 # ---- normalization and separation ------------------------------------------------------------
 
 def normalize(u, v, b_c: float, omega_n: float) -> tuple[np.ndarray, np.ndarray]:
-    """x = δ/b_c and x' = δ̇/(b_c·ω_n) (SPEC §6: dimensionless time τ = ω_n·t)."""
+    """x = δ/b_c and x' = δ̇/(b_c·ω_n) (docs/model.md §6: dimensionless time τ = ω_n·t)."""
     if not (b_c > 0 and omega_n > 0):
         raise ValueError(f"b_c = {b_c!r} m and omega_n = {omega_n!r} rad/s must be positive")
     return np.asarray(u, float) / b_c, np.asarray(v, float) / (b_c * omega_n)
@@ -240,7 +240,7 @@ def _ratio(logs, times) -> float:
 # ---- the linearized model: the decay rate a stable orbit should show -----------------------------
 
 def linear_modes(values: Mapping[str, float]) -> np.ndarray:
-    """Eigenvalues s = rate + i·ω [1/s] of the elastic modes of SPEC §2 linearized about full
+    """Eigenvalues s = rate + i·ω [1/s] of the elastic modes of docs/model.md §2 linearized about full
     contact with the mean stiffness, one per mode (ω >= 0), least damped first; the
     rigid-body mode is left out.
 
@@ -252,7 +252,7 @@ def linear_modes(values: Mapping[str, float]) -> np.ndarray:
     halves = ("a1", "a2", "b1", "b2", "c1", "c2")
     radius = {"a": values["r_a"], "b": values["r_b"], "c": values["r_c"]}
     m = np.array([values[f"J_{h}"] / radius[h[0]] ** 2 for h in halves])
-    # δ1..δ7 = ci·u_i + cj·u_j over the halves a1 … c2 (SPEC §2): meshes, then couplings
+    # δ1..δ7 = ci·u_i + cj·u_j over the halves a1 … c2 (docs/model.md §2): meshes, then couplings
     pairs = [(0, 2, cb, cb), (1, 3, cb, cb), (2, 4, cb, cb), (3, 5, cb, cb),
              (0, 1, 1.0, -1.0), (2, 3, 1.0, -1.0), (4, 5, 1.0, -1.0)]
     d = np.zeros((7, 6))

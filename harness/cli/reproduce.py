@@ -5,7 +5,7 @@ import argparse
 from pathlib import Path
 
 from harness.cli.common import Command, UsageError, at_least
-from harness.reproduce import STAGES, reproduce
+from harness.reproduction import STAGES, reproduce
 
 
 def configure(p: argparse.ArgumentParser) -> None:

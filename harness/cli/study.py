@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 import tempfile
 from pathlib import Path
 
@@ -52,13 +53,20 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def plans_from_args(args: argparse.Namespace):
-    """(grid, plans) of the studies file, the grid options applied."""
+    """(grid, plans) of the studies file, the grid options applied over its protocol."""
     try:
-        grid, plans, _ = load_protocol(args.studies, args.model, names=[args.study],
-                                       f_min=args.fmin, f_max=args.fmax, df=args.df,
-                                       settle=args.settle, record=args.record)
+        grid, plans, _ = load_protocol(args.studies, args.model, names=[args.study])
     except ProtocolError as exc:
         raise UsageError(str(exc)) from None
+    given = {"f_min": args.fmin, "f_max": args.fmax, "df": args.df, "settle": args.settle,
+             "record": args.record}
+    grid = replace(grid, **{k: v for k, v in given.items() if v is not None})
+    at_least("--settle", grid.settle, 0)
+    at_least("--record", grid.record, 1)
+    try:
+        grid.frequencies()
+    except ValueError as exc:
+        raise UsageError(f"--fmin/--fmax/--df: {exc}") from None
     return grid, plans
 
 

@@ -7,7 +7,7 @@ from typing import Mapping
 
 from harness.analysis.bifurcation import features
 from harness.output import nonlinear_plots
-from harness.output.jsondata import jsonable
+from harness.jsondata import jsonable
 
 
 def write_bifurcation(result: Mapping, out_dir: str | Path, figure: bool = True) -> Path:

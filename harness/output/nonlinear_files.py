@@ -11,7 +11,7 @@ from typing import Any, Mapping, Optional, Sequence
 from harness.analysis.poincare import P_MAX, X_TOL
 from harness.experiments.state_point import PERIODS, SAMPLES
 from harness.output import nonlinear_plots
-from harness.output.jsondata import jsonable
+from harness.jsondata import jsonable
 from harness.protocol import B_C, DF, SETTLE
 
 NOTES = {

@@ -20,7 +20,7 @@ from harness.analysis.curves import split_directions  # noqa: E402
 MESH_COLUMNS = tuple(f"x_rms{i}" for i in range(1, 5))
 TWIST_COLUMNS = tuple(f"x_rms{i}" for i in range(5, 8))
 FIGURES = {"mesh": MESH_COLUMNS, "twist": TWIST_COLUMNS}
-# the RMS includes the mean (SPEC §6: ≈ b/b_c + static deflection), so its variation is small
+# the RMS includes the mean (docs/model.md §6: ≈ b/b_c + static deflection), so its variation is small
 # beside its level; the standard deviation of x_i (the dynamic part) is drawn beside it
 STD_FIGURES = {"mesh_std": tuple(f"x_std{i}" for i in range(1, 5)),
                "twist_std": tuple(f"x_std{i}" for i in range(5, 8))}

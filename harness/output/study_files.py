@@ -10,7 +10,7 @@ from pathlib import Path
 from harness.analysis import curves
 from harness.experiments.study import StudyResult
 from harness.output import plots
-from harness.output.jsondata import jsonable
+from harness.jsondata import jsonable
 from harness.output.sweep_csv import write_csv
 from harness.protocol import B_C
 

@@ -5,7 +5,7 @@ import json
 from dataclasses import asdict
 from pathlib import Path
 
-from harness.output.jsondata import jsonable
+from harness.jsondata import jsonable
 from harness.verification.tolerances import Report
 
 HEADER = ("case", "quantity", "difference", "tolerance", "unit", "verdict")

@@ -1,6 +1,6 @@
-"""Independent reference solver of the cross-connected double helical gear train (SPEC §8).
+"""Independent reference solver of the cross-connected double helical gear train (docs/model.md §8).
 
-Written from SPEC.md alone, sharing no code with fmu_src: the paper's normalised form
+Written from docs/model.md alone, sharing no code with fmu_src: the paper's normalised form
 (tau = omega_n t, x = delta / b_c, rigid-body mode eliminated, 5 relative coordinates
 delta1..4, delta6), scipy's DOP853 at rtol 1e-10, restarted at every contact-boundary event
 |delta_i| = b_i located on the dense output, so no kink is stepped over. Mesh phase prescribed

@@ -1,7 +1,7 @@
-"""Parameters and inputs of the reference solver: the FMU's public names (SPEC §5), checked.
+"""Parameters and inputs of the reference solver: the FMU's public names (docs/model.md §5), checked.
 
 A caller passes plain dicts keyed by the FMU's parameter and input names; keys left out take the
-baseline value (SPEC §3), unknown keys raise. `resolve_params` turns the dict into a frozen
+baseline value (docs/model.md §3), unknown keys raise. `resolve_params` turns the dict into a frozen
 `GearTrain` of SI arrays that the rest of the package reads.
 """
 from __future__ import annotations
@@ -14,7 +14,7 @@ import numpy as np
 N_MESH = 4
 N_TWIST = 3
 N_HARMONIC = 5
-B_C = 5e-5  # m, normalising backlash b_c (SPEC §6), fixed across every study
+B_C = 5e-5  # m, normalising backlash b_c (docs/model.md §6), fixed across every study
 
 BASELINE: dict[str, float] = {
     "z_a": 55, "z_b": 55, "z_c": 55,

@@ -1,4 +1,4 @@
-"""The reduced equations: five relative coordinates, rigid-body mode eliminated (SPEC §2, §6).
+"""The reduced equations: five relative coordinates, rigid-body mode eliminated (docs/model.md §2, §6).
 
 Absolute coordinates u = (u_a1, u_a2, u_b1, u_b2, u_c1, u_c2) [m], relative displacements
 delta = D u (7 of them), equations M u'' + D^T F = Q. D has rank 5; its null space is the
@@ -16,7 +16,7 @@ and eliminating s'' by its own (cyclic) equation leaves the Schur complement
     M_red q'' + E^T F(delta, delta') = Q_red,
     M_red = M_qq - M_qs M_sq / M_ss,   Q_red = Q_q - M_qs Q_s / M_ss.
 
-Normalisation (SPEC §6): tau = omega_n t, x = q / b_c, omega_n = sqrt(k_mean1 / m_e1).
+Normalisation (docs/model.md §6): tau = omega_n t, x = q / b_c, omega_n = sqrt(k_mean1 / m_e1).
 """
 from __future__ import annotations
 

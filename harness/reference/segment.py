@@ -72,7 +72,7 @@ def position_contact(delta: float, b: float) -> int:
 
 
 def power_flow_mode(contact) -> int:
-    """SPEC §7: 0 none, 1 one mesh, 2 both of one side, 3 one each side, 4 three, 5 all."""
+    """docs/model.md §7: 0 none, 1 one mesh, 2 both of one side, 3 one each side, 4 three, 5 all."""
     side_a = int(contact[0] != 0) + int(contact[1] != 0)
     side_c = int(contact[2] != 0) + int(contact[3] != 0)
     n = side_a + side_c

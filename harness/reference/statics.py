@@ -1,4 +1,4 @@
-"""Static mesh forces, natural frequencies and the static initial state (SPEC §3, §4)."""
+"""Static mesh forces, natural frequencies and the static initial state (docs/model.md §3, §4)."""
 from __future__ import annotations
 
 import numpy as np

@@ -1,10 +1,11 @@
-"""Frequency sweeps of the reference solver: each point continues from the last (SPEC §6)."""
+"""Frequency sweeps of the reference solver: each point continues from the last (docs/model.md §6)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from tqdm import tqdm
 
 from .simulate import RTOL, ATOL, State, simulate
 from .window import WindowStats
@@ -62,7 +63,6 @@ def sweep(params: dict | None, inputs: dict | None, freqs, settle_periods: int =
 
 def _progress(progress, freqs):
     if progress is True:
-        from tqdm import tqdm
         bar = tqdm(total=len(freqs), desc="reference sweep", unit="pt")
 
         def report(i, n, point):

@@ -25,11 +25,11 @@ REFINE_MARGIN = 1e-4
 
 @dataclass(frozen=True)
 class WindowStats:
-    """Statistics of the window, the FMU's names (SPEC §5) in SI units; arrays 0-based."""
+    """Statistics of the window, the FMU's names (docs/model.md §5) in SI units; arrays 0-based."""
     stat_time: float
     rms_u: np.ndarray       # (7,) RMS of delta_i including the mean [m]
     mean_u: np.ndarray      # (7,)
-    std_u: np.ndarray       # (7,) standard deviation [m] (SPEC §6: reported beside the RMS)
+    std_u: np.ndarray       # (7,) standard deviation [m] (docs/model.md §6: reported beside the RMS)
     F_max: np.ndarray       # (4,) largest normal force incl. damping [N]
     Kd: np.ndarray          # (4,) F_max / F_nom, F_nom = tau_in / (4 r_b cos beta)
     sep_frac: np.ndarray    # (4,) time share with |delta_i| <= b_i

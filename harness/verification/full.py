@@ -194,7 +194,7 @@ def _ref_blocks_job(params: Mapping, inputs: Mapping, f: float, window: int, blo
 
 
 def window_stats(blocks: Sequence[Mapping[str, float]]) -> dict:
-    """Window statistics from equal blocks: rms_u exactly (RMS includes the mean, SPEC §6, so
+    """Window statistics from equal blocks: rms_u exactly (RMS includes the mean, docs/model.md §6, so
     it is the root of the mean square), time shares as means, Kd[i] as the mean of the block
     values (see CHAOTIC_BLOCK) and Kd_window[i] = the window's own Kd, their maximum."""
     out = {}

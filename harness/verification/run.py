@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Callable, Mapping, Optional
 
 from harness import fmi
-from harness.output.jsondata import jsonable
+from harness.jsondata import jsonable
 from harness.protocol import RECORD, SETTLE, frequencies
 from harness.verification import full
 from harness.verification.cases import (case_modes, case_periodic, case_static, case_sweep,

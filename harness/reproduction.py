@@ -48,7 +48,7 @@ from harness.experiments import state_point
 from harness.experiments import study as st
 from harness.output import bifurcation_files, nonlinear_files, plots, powerflow_files
 from harness.output import study_files, verify_files
-from harness.output.jsondata import jsonable
+from harness.jsondata import jsonable
 from harness.output.sweep_csv import read_csv
 from harness.parallel import check_workers, process_pool
 from harness.progress import counter_bar
@@ -375,93 +375,116 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
     wanted = set(STAGES) if stages is None else set(stages)
     if "studies" in wanted:
         wanted.add("study_figures")          # new study results are always drawn
-    progress = progress or _stderr
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    model, studies_file = Path(model), Path(studies_file)
-    started = time.perf_counter()
-    record: dict = {"started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
-                    "settings": {**asdict(s), "verify_level": level, "workers": workers,
-                                 "model": str(model), "studies": str(studies_file),
-                                 "fmu": str(fmu_path) if fmu_path else None,
-                                 "out": str(out)},
-                    "versions": versions()}
-    run = {n: Stage(n) for n in (*STAGES, "claims")}
+    run = _Run(out, s, level, workers, bars, wanted, Path(model), Path(studies_file),
+               progress or _stderr)
+    run.record["settings"]["fmu"] = str(fmu_path) if fmu_path else None
+    run.find_fmu(fmu_path)
+    run.read_protocol()
+    run.stages_in_order()
+    return run.finish()
 
-    # the FMU
-    fmu = None
-    if fmu_path is not None:
-        fmu = Path(fmu_path)
-        if fmu.is_file():
-            run["fmu"].status, run["fmu"].summary = "ok", f"given: {fmu}"
-        else:
-            run["fmu"].status, run["fmu"].error = "failed", f"{fmu}: no such FMU file"
-            fmu = None
-    elif "fmu" in wanted:
-        def build():
-            nonlocal fmu
-            fmu, text = _stage_fmu(out, model)
-            return text
-        _run_here(run["fmu"], build, (), progress)
-    elif (out / "CrossGearTrain.fmu").is_file():
-        fmu = out / "CrossGearTrain.fmu"
 
-    # the study protocol, shared by every FMU run
-    grid = plans = protocol = None
-    try:
-        grid, plans, protocol = protocol_for(studies_file, model, s)
-        record["settings"]["protocol"] = protocol
-        record["settings"]["grid"] = asdict(grid)
-    except Exception as exc:
-        record["protocol_error"] = f"{type(exc).__name__}: {exc}"
+class _Run:
+    """One reproduction: its stages, the FMU and protocol they share, the run record."""
 
-    def ready(name: str, needs_protocol: bool = True) -> bool:
-        if name not in wanted:
+    def __init__(self, out: Path, s: Settings, level: str, workers: int, bars: bool,
+                 wanted: set, model: Path, studies_file: Path, progress: Progress):
+        self.out, self.s, self.level, self.workers, self.bars = out, s, level, workers, bars
+        self.wanted, self.model, self.studies_file, self.progress = (wanted, model,
+                                                                     studies_file, progress)
+        self.started = time.perf_counter()
+        self.record: dict = {
+            "started": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+            "settings": {**asdict(s), "verify_level": level, "workers": workers,
+                         "model": str(model), "studies": str(studies_file), "fmu": None,
+                         "out": str(out)},
+            "versions": versions()}
+        self.stages = {n: Stage(n) for n in (*STAGES, "claims")}
+        self.fmu: Optional[Path] = None
+        self.grid = self.plans = self.protocol = None
+
+    def find_fmu(self, fmu_path) -> None:
+        """The FMU given, else built into DIR (stage fmu), else one DIR already holds."""
+        stage = self.stages["fmu"]
+        if fmu_path is not None:
+            path = Path(fmu_path)
+            if path.is_file():
+                stage.status, stage.summary, self.fmu = "ok", f"given: {path}", path
+            else:
+                stage.status, stage.error = "failed", f"{path}: no such FMU file"
+        elif "fmu" in self.wanted:
+            def build():
+                self.fmu, text = _stage_fmu(self.out, self.model)
+                return text
+            _run_here(stage, build, (), self.progress)
+        elif (self.out / "CrossGearTrain.fmu").is_file():
+            self.fmu = self.out / "CrossGearTrain.fmu"
+
+    def read_protocol(self) -> None:
+        """The study protocol, shared by every FMU run."""
+        try:
+            self.grid, self.plans, self.protocol = protocol_for(self.studies_file, self.model,
+                                                                self.s)
+            self.record["settings"]["protocol"] = self.protocol
+            self.record["settings"]["grid"] = asdict(self.grid)
+        except Exception as exc:
+            self.record["protocol_error"] = f"{type(exc).__name__}: {exc}"
+
+    def ready(self, name: str, needs_protocol: bool = True) -> bool:
+        if name not in self.wanted:
             return False
-        stage = run[name]
-        if fmu is None and name != "study_figures":
+        stage = self.stages[name]
+        if self.fmu is None and name != "study_figures":
             stage.status, stage.error = "failed", "no FMU (the fmu stage failed)"
-        elif needs_protocol and protocol is None:
+        elif needs_protocol and self.protocol is None:
             stage.status = "failed"
-            stage.error = f"the study protocol could not be read: {record['protocol_error']}"
+            stage.error = f"the study protocol could not be read: {self.record['protocol_error']}"
         if stage.status == "failed":
-            progress(f"[reproduce] {name}: not run: {stage.error}")
+            self.progress(f"[reproduce] {name}: not run: {stage.error}")
             return False
         return True
 
-    if ready("studies"):
-        _run_here(run["studies"], _stage_studies, (fmu, out, grid, plans, workers, bars),
-                  progress)
-    one_core = []
-    if level == "quick" and ready("verify", needs_protocol=False):
-        one_core.append((run["verify"], _stage_verify, (fmu, out, level, protocol)))
-    if ready("nonlinear"):
-        one_core.append((run["nonlinear"], _stage_nonlinear, (fmu, out, protocol, s, False)))
-    if ready("powerflow"):
-        one_core.append((run["powerflow"], _stage_powerflow, (fmu, out, protocol, s, False)))
-    if ready("study_figures", needs_protocol=False):
-        folders = sorted((out / "studies").glob("*/summary.json"))
-        one_core += [(run["study_figures"], _study_figures, (f.parent,)) for f in folders]
-        if not folders:
-            run["study_figures"].status = "failed"
-            run["study_figures"].error = "no study results to draw"
-    _run_concurrently(one_core, workers, progress)
-    if ready("bifurcation"):
-        _run_here(run["bifurcation"], _stage_bifurcation, (fmu, out, protocol, s, workers, bars),
-                  progress)
-    if level == "full" and ready("verify", needs_protocol=False):
-        _run_here(run["verify"], _stage_verify, (fmu, out, level, protocol), progress)
-    _run_here(run["claims"], _stage_claims, (out,), progress)
+    def stages_in_order(self) -> None:
+        run, fmu, out, s, protocol = self.stages, self.fmu, self.out, self.s, self.protocol
+        if self.ready("studies"):
+            _run_here(run["studies"], _stage_studies,
+                      (fmu, out, self.grid, self.plans, self.workers, self.bars), self.progress)
+        one_core = []
+        if self.level == "quick" and self.ready("verify", needs_protocol=False):
+            one_core.append((run["verify"], _stage_verify, (fmu, out, self.level, protocol)))
+        if self.ready("nonlinear"):
+            one_core.append((run["nonlinear"], _stage_nonlinear, (fmu, out, protocol, s, False)))
+        if self.ready("powerflow"):
+            one_core.append((run["powerflow"], _stage_powerflow, (fmu, out, protocol, s, False)))
+        if self.ready("study_figures", needs_protocol=False):
+            folders = sorted((out / "studies").glob("*/summary.json"))
+            one_core += [(run["study_figures"], _study_figures, (f.parent,)) for f in folders]
+            if not folders:
+                run["study_figures"].status = "failed"
+                run["study_figures"].error = "no study results to draw"
+        _run_concurrently(one_core, self.workers, self.progress)
+        if self.ready("bifurcation"):
+            _run_here(run["bifurcation"], _stage_bifurcation,
+                      (fmu, out, protocol, s, self.workers, self.bars), self.progress)
+        if self.level == "full" and self.ready("verify", needs_protocol=False):
+            _run_here(run["verify"], _stage_verify, (fmu, out, self.level, protocol),
+                      self.progress)
+        _run_here(run["claims"], _stage_claims, (out,), self.progress)
 
-    record["stages"] = [st.as_dict() for st in run.values()]
-    record["ok"] = all(st.status != "failed" for st in run.values())
-    record["seconds"] = time.perf_counter() - started
-    (out / RUN_NAME).write_text(json.dumps(jsonable(record, str), indent=1) + "\n")
-    t0 = time.perf_counter()
-    path = report.write_report(out)
-    record["report"] = str(path)
-    progress(f"[reproduce] report: {path} ({time.perf_counter() - t0:.1f} s); total "
-             f"{time.perf_counter() - started:.1f} s; "
-             + ("every stage ran" if record["ok"] else "FAILED: " + ", ".join(
-                 st.name for st in run.values() if st.status == "failed")))
-    return record
+    def finish(self) -> dict:
+        """DIR/reproduce.json and DIR/report.html; the run record."""
+        record, stages = self.record, self.stages.values()
+        record["stages"] = [st.as_dict() for st in stages]
+        record["ok"] = all(st.status != "failed" for st in stages)
+        record["seconds"] = time.perf_counter() - self.started
+        (self.out / RUN_NAME).write_text(json.dumps(jsonable(record, str), indent=1) + "\n")
+        t0 = time.perf_counter()
+        path = report.write_report(self.out)
+        record["report"] = str(path)
+        self.progress(f"[reproduce] report: {path} ({time.perf_counter() - t0:.1f} s); total "
+                      f"{time.perf_counter() - self.started:.1f} s; "
+                      + ("every stage ran" if record["ok"] else "FAILED: " + ", ".join(
+                          st.name for st in stages if st.status == "failed")))
+        return record
