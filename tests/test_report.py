@@ -20,6 +20,7 @@ from harness import claims as cl
 from harness import report
 from harness import reproduction as rp
 from harness.output.sweep_csv import read_csv, write_csv
+from harness.verification import run as verification
 from tests.test_claims import nonlinear_doc, paper_like_studies, powerflow_points
 
 VOID = {"meta", "img", "br", "hr", "link", "input"}
@@ -209,6 +210,28 @@ def test_reproduce_records_failing_stages_and_still_reports(tmp_path):
     assert all(c["verdict"] == cl.UNMEASURED for c in claims)
     text = (out / "report.html").read_text()
     assert stages["studies"]["error"].split(":")[0] in text
+
+
+@pytest.mark.slow
+def test_reproduce_verify_full_runs_the_full_level(fmu_path, tmp_path, monkeypatch):
+    # `reproduce --verify full` once recorded its verify stage as failed with a TypeError (the
+    # stage was called without the protocol). The full level's whole default sweep (20 min) is
+    # replaced by a 3-point sweep in contact; every other case of the level runs as it is.
+    monkeypatch.setattr(verification, "FULL_SWEEP",
+                        verification.FullSweep((1640.0, 1650.0, 1660.0), 20, 10, 1650.0, 20, 10,
+                                               workers=1))
+    lines = []
+    record = rp.reproduce(tmp_path, quick=True, workers=1, fmu_path=fmu_path, bars=False,
+                          verify_level="full", stages={"verify"}, progress=lines.append)
+    stages = {s["name"]: s for s in record["stages"]}
+    assert stages["verify"]["status"] == "ok", stages["verify"]["error"]
+    assert "verify full:" in stages["verify"]["summary"]
+    data = json.loads((tmp_path / "verify" / "verify.json").read_text())
+    assert data["level"] == "full" and data["passed"] is True
+    assert {"sweep forward", "sweep backward", "chaotic 1650 Hz (backward)",
+            "exit frequency (backward)", "periodic 300 Hz"} <= {c["case"] for c in data["checks"]}
+    assert data["cases"]["_model_values"]["phi0[3]"] == pytest.approx(1e-9)   # the protocol
+    assert record["ok"] is True and (tmp_path / "report.html").is_file()
 
 
 def test_reproduce_cli_usage_errors(tmp_path, capsys):

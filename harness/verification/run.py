@@ -10,7 +10,7 @@ its justification (verification/tolerances.py).
 from __future__ import annotations
 
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional
 
@@ -28,6 +28,23 @@ from harness.verification.tolerances import TOLERANCES, Report, Tolerance
 # backward and 1750 Hz forward, k_twist 5e7 1770 Hz forward), against the required 5 %
 # (verification/full.py, CHAOTIC_BLOCK, N_CHAOTIC_RUNS).
 CHAOTIC_WINDOW = 10000
+
+
+@dataclass(frozen=True)
+class FullSweep:
+    """The whole-sweep case of the full level: the default sweep both ways (docs/model.md
+    §6), the chaotic points over `window` periods in blocks of `block`, the exit spread."""
+
+    freqs: tuple[float, ...] = tuple(frequencies())
+    settle: int = SETTLE
+    record: int = RECORD
+    f_chaotic: float = 1650.0          # Hz, the backward branch's chaotic point
+    window: int = CHAOTIC_WINDOW
+    block: int = full.CHAOTIC_BLOCK
+    workers: int = 2                   # the two directions in two processes
+
+
+FULL_SWEEP = FullSweep()
 
 
 # ---- levels -------------------------------------------------------------------------------------
@@ -54,11 +71,14 @@ def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
         ("periodic 300 Hz", lambda pb: case_periodic(pb, 300.0)),
         ("periodic 550 Hz", lambda pb: case_periodic(pb, 550.0)),
         ("periodic 1000 Hz", lambda pb: case_periodic(pb, 1000.0)),
-        ("sweep default, chaotic points, exit spread",
-         lambda pb: full.case_full_sweep(pb, frequencies(), SETTLE, RECORD, 1650.0,
-                                       CHAOTIC_WINDOW, workers=2, say=pb.say,
-                                       bars=pb.bars)),
+        ("sweep default, chaotic points, exit spread", _full_sweep),
     ]
+
+
+def _full_sweep(pb: Problem):
+    c = FULL_SWEEP
+    return full.case_full_sweep(pb, list(c.freqs), c.settle, c.record, c.f_chaotic, c.window,
+                                workers=c.workers, say=pb.say, bars=pb.bars, block=c.block)
 
 
 def run_verify(fmu_path: str | Path, level: str = "quick",
