@@ -5,10 +5,13 @@ from __future__ import annotations
 
 import csv
 
+import math
+
 import pytest
 
 from harness import engine
 from harness import cli
+from harness.protocol import ProtocolError, parse_settings
 from harness.experiments import sweep as sw
 from harness.output.sweep_csv import read_csv
 
@@ -114,6 +117,37 @@ def test_set_applies_and_model_builds(tmp_path):
                      "-o", str(out)]) == 0
     (row,) = read_csv(out)
     assert row["Omega"] == pytest.approx(600.0 / 1678.0 / 2.0, rel=2e-3)
+
+
+def test_defaults_to_the_baseline_and_set_takes_unit_suffixes(tmp_path):
+    # neither --fmu nor --model: the baseline is built; --set beta_deg=20 is 20 degrees in rad
+    # and w_in_start_rpm is rev/min, as in a model file
+    out = tmp_path / "helix.csv"
+    common = ["--fmin", "600", "--fmax", "600", "--settle", "20", "--record", "10",
+              "--direction", "forward", "--no-progress"]
+    assert cli.main(["sweep", *common, "--set", "beta_deg=20", "--set", "w_in_start_rpm=600",
+                     "-o", str(out)]) == 0
+    in_rad = tmp_path / "helix_rad.csv"
+    assert cli.main(["sweep", *common, "--set", f"beta={math.radians(20.0)!r}",
+                     "--set", f"w_in_start={600 * 2 * math.pi / 60!r}", "-o", str(in_rad)]) == 0
+    assert out.read_bytes() == in_rad.read_bytes()
+
+
+def test_parse_settings_converts_suffixes_and_names_bad_ones():
+    values = parse_settings(["beta_deg=20", "b_mm=[0.1, 0.1, 0.1, 0.1]", "k_mean[2]=6e8",
+                             "mesh_phase_source=0", "stats_reset=true", "zeta_mesh=.03"])
+    assert values["beta"] == pytest.approx(math.radians(20.0))
+    assert [values[f"b[{i}]"] for i in range(1, 5)] == pytest.approx([1e-4] * 4)
+    assert values["k_mean[2]"] == 6e8 and values["mesh_phase_source"] == 0
+    assert values["stats_reset"] is True and values["zeta_mesh"] == 0.03
+    with pytest.raises(ProtocolError, match="beta_deg.*in deg"):
+        parse_settings(["beta_deg=2000"])                 # range given in degrees too
+    with pytest.raises(ProtocolError, match="r_b_rpm.*drop the suffix"):
+        parse_settings(["r_b_rpm=3"])                     # rpm is not a unit of a radius
+    with pytest.raises(ProtocolError, match="NAME=VALUE"):
+        parse_settings(["beta"])
+    with pytest.raises(ProtocolError, match="not a number"):
+        parse_settings(["beta=fast"])
 
 
 def cli_root():

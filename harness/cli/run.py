@@ -4,13 +4,15 @@ from __future__ import annotations
 import argparse
 import math
 import sys
+import tempfile
 import time
 from pathlib import Path
 
 import fmpy
 
 from harness import fmi
-from harness.cli.common import Command, UsageError, add_settings, settings_from_args
+from harness.cli.common import (Command, UsageError, add_settings, fmu_from_args,
+                                settings_from_args)
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
 
@@ -20,7 +22,11 @@ SUMMARY_KD = tuple(f"Kd[{i}]" for i in range(1, 5))
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    p.add_argument("fmu", metavar="FMU", help="the CrossGearTrain.fmu to simulate")
+    p.add_argument("fmu", metavar="FMU", nargs="?", default=None,
+                   help="the CrossGearTrain.fmu to simulate (default: built from --model)")
+    p.add_argument("--model", metavar="TOML", default=None,
+                   help="without FMU: the model file to build it from (default "
+                        "models/baseline.toml)")
     p.add_argument("--stop-time", metavar="S", type=float, default=None,
                    help="stop time in s (default: the FMU's default experiment)")
     p.add_argument("--step", metavar="H", type=float, default=None,
@@ -29,9 +35,13 @@ def configure(p: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    path = Path(args.fmu)
-    if not path.is_file():
-        raise UsageError(f"{path}: no such FMU file")
+    if args.fmu is not None and args.model is not None:
+        raise UsageError("give an FMU or --model, not both")
+    with tempfile.TemporaryDirectory(prefix="crossgear-run-") as tmp:
+        return _simulate(args, fmu_from_args(args, tmp))
+
+
+def _simulate(args: argparse.Namespace, path: Path) -> int:
     md = fmi.model_description(path)
     start_values = settings_from_args(args, path)
     experiment = md.defaultExperiment
