@@ -3,7 +3,9 @@
 Prints:
   1. the baseline sweep of docs/model.md §6 (281 points, 200 + 100 mesh periods each, forward and
      backward) driven through fmpy with two doStep calls per point, one worker;
-  2. the same sweep on the compiled core called directly: the FMI overhead ratio;
+  2. the same sweep on the compiled core called directly: the FMI overhead ratio, and the
+     harness's own sweep (the continuation engine, harness/engine.py, with its 20 one-period
+     Poincaré steps and statistics reads per point) beside the bare loop;
   3. scipy solve_ivp RK45 with a Python right-hand side of the same equations on a few
      points, against the core at the same rtol, each one's error measured against the core
      at rtol 1e-12: the speed-up at (at least) equal accuracy;
@@ -30,6 +32,7 @@ sys.path.insert(0, str(ROOT))
 
 from fmu_src.exporter import export          # noqa: E402  (build tooling)
 from harness import fmi                      # noqa: E402
+from harness.experiments.sweep import sweep_direction   # noqa: E402
 from tests.core_helpers import core_module, new_model   # noqa: E402
 
 SETTLE, RECORD = 200, 100
@@ -49,6 +52,16 @@ def sweep_fmu(path, freqs):
             fmi.do_step(inst, RECORD / f)
             fmi.get_values(inst, ["rms_u[1]", "Kd[1]", "sep_frac[1]"])
         return time.perf_counter() - t0
+
+
+def sweep_engine(path, freqs):
+    """Seconds of the harness's sweep of one direction (experiments/sweep.py on the engine),
+    instantiation included."""
+    direction = "forward" if freqs[0] < freqs[-1] else "backward"
+    t0 = time.perf_counter()
+    sweep_direction(path, direction, list(map(float, freqs)), SETTLE, RECORD,
+                    {"mesh_phase_source": 0})
+    return time.perf_counter() - t0
 
 
 def sweep_core(freqs):
@@ -177,10 +190,11 @@ def main(argv=None):
         fresh_process(path)                               # warm the cache for the FMU too
         periods = len(grid) * (SETTLE + RECORD) * 2
         # fmpy and the core alternate, best of two each, so a busy moment hits both alike
-        t_fmu, t_core = math.inf, math.inf
+        t_fmu, t_core, t_engine = math.inf, math.inf, math.inf
         for _ in range(2):
             t_fmu = min(t_fmu, sum(sweep_fmu(path, g) for g in (grid, grid[::-1])))
             t_core = min(t_core, sum(sweep_core(g) for g in (grid, grid[::-1])))
+            t_engine = min(t_engine, sum(sweep_engine(path, g) for g in (grid, grid[::-1])))
         print(f"baseline sweep, {len(grid)} points x {SETTLE}+{RECORD} mesh periods, "
               "forward + backward, one worker (best of 2; the loop in a ready instance, "
               "instantiation in section 4)")
@@ -190,6 +204,8 @@ def main(argv=None):
         print(f"  core called directly:{t_core:7.2f} s   ({t_core / periods * 1e6:.1f} us per "
               "mesh period)")
         print(f"  FMI overhead ratio:  {t_fmu / t_core:7.3f}   (target <= 1.3)")
+        print(f"  harness sweep (engine, Poincaré steps, instantiation): {t_engine:7.2f} s, "
+              f"{t_engine / t_fmu:.3f} x the bare loop")
 
         print("\nscipy solve_ivp RK45, Python right-hand side, against the core at rtol 1e-8;"
               " RK45's rtol tightened until its error is no larger\n(errors: max |delta| "

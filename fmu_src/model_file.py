@@ -16,7 +16,7 @@ Checks, each raising ModelFileError whose message starts with the file path and 
 unknown name (with the closest names), wrong type, wrong array length, out of range
 (Variable.check), and the cross-parameter rule sum(kappa) < 1 (the stiffness stays positive).
 
-A studies file (models/studies.toml) holds the sweep protocol of SPEC §6 and the studies, each
+A studies file (models/studies.toml) holds the sweep protocol of docs/model.md §6 and the studies, each
 a list of cases written like a model file (see load_studies).
 
 Pure standard library plus the variable table.
@@ -256,7 +256,7 @@ def load_model(path: str | Path) -> dict[str, Value]:
 
 
 # ---------------------------------------------------------------------------------------------
-# Studies (SPEC §6)
+# Studies (docs/model.md §6)
 
 @dataclass(frozen=True)
 class Protocol:

@@ -46,13 +46,14 @@ from typing import Callable, Iterable, Mapping, Optional, Sequence
 from harness.analysis import poincare
 from harness.analysis.curves import split_directions
 from harness.output.sweep_csv import read_csv
+from harness.protocol import DIRECTIONS
 
 HOLDS, PARTLY, FAILS, UNMEASURED = "holds", "partly", "does not hold", "not measured"
 VERDICTS = (HOLDS, PARTLY, FAILS, UNMEASURED)
 N_MESH, N_U = 4, 7
 MESH_DOFS, TWIST_DOFS, ALL_DOFS = (1, 2, 3, 4), (5, 6, 7), tuple(range(1, N_U + 1))
 MODE_NAMES = ("0", "I", "II", "III", "IV", "V")
-BRANCHES = ("forward", "backward")
+BRANCHES = DIRECTIONS                  # a sweep direction is the branch it reaches
 STUDIES = ("backlash", "kappa", "twist", "helix", "torque")
 
 # ---- thresholds, each with its reason --------------------------------------------------------

@@ -23,8 +23,8 @@ continue from later in another instance; `keep_end`: the deltas and rates read f
 outputs, to start the reference solver there). Each point comes back as a frozen `Point`
 which reads like the reference solver's `SweepPoint` (f_mesh, stats, poincare, final).
 
-A walk that fails raises `PartialResult` carrying the points finished before the failure and
-where it failed; every experiment reports failures this way.
+A stop that fails raises `StopFailed` naming its frequency; an experiment then raises
+`PartialResult`, carrying what it finished before the failure and where it failed.
 
 Why the two samplings step differently: a History window places its k-th communication point
 at t0 + k·h, so that thousands of sub-steps accumulate no rounding in the model's time; a
@@ -66,6 +66,23 @@ class PartialResult(fmi.FMUError):
 
     def __reduce__(self):   # picklable across worker processes, results included
         return (type(self), (str(self), self.done, self.where))
+
+
+class StopFailed(fmi.FMUError):
+    """The FMU failed at a stop of a walk: `f_mesh` [Hz] and `index` say which."""
+
+    def __init__(self, message: str, f_mesh: float, index: int):
+        super().__init__(message)
+        self.f_mesh, self.index = f_mesh, index
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.f_mesh, self.index))
+
+
+def failed_at(exc: fmi.FMUError, f_default: float) -> float:
+    """The mesh frequency a failure happened at: its stop's, else f_default (a failure
+    before the walk, such as a start value the FMU refuses at instantiation)."""
+    return exc.f_mesh if isinstance(exc, StopFailed) else f_default
 
 
 # ---- what a walk visits and records -------------------------------------------------------
@@ -266,40 +283,30 @@ def walk(inst: fmi.Instance, stops: Sequence[Stop], settle: int,
 
     Without a window no stop records (a continuation that only arrives, as the approach to an
     operating point; the caller may run its own measurement on `inst` before asking for the
-    next point). The caller may stop early; FMUError propagates (see walk_points).
+    next point). The caller may stop early. An FMU failure at a stop raises StopFailed,
+    which names the stop's frequency.
     """
     if int(settle) != settle or settle < 0:
         raise ValueError(f"settle = {settle!r}: must be an integer >= 0 mesh periods")
     for i, stop in enumerate(stops):
         if not (math.isfinite(stop.f_mesh) and stop.f_mesh > 0):
             raise ValueError(f"f_mesh = {stop.f_mesh!r} Hz at stop {i}: must be positive")
-        arrive(inst, stop, settle)
-        recorded = window is not None and stop.record
-        if recorded:
-            stats, samples, times, t0 = record(inst, stop.f_mesh, window)
-            names = tuple(window.sampling.names)
-        else:
-            stats, samples, times, t0, names = {}, np.zeros((0, 0)), np.zeros(0), inst.time, ()
-        yield Point(i, stop.f_mesh, dict(stop.values), recorded, stats, samples, times, names,
-                    t0, inst.time, save_state(inst) if keep_state else None,
-                    end_state(inst) if keep_end else None)
+        try:
+            point = _visit(inst, i, stop, settle, window, keep_state, keep_end)
+        except fmi.FMUError as exc:
+            raise StopFailed(str(exc), stop.f_mesh, i) from None
+        yield point
 
 
-def walk_points(inst: fmi.Instance, stops: Sequence[Stop], settle: int,
-                window: Optional[Window] = None, label: str = "walk", progress=None,
-                **options) -> list[Point]:
-    """All points of walk(); progress(i, n, point) after each. A failing stop raises
-    PartialResult naming the label and frequency, with the points before it."""
-    points: list[Point] = []
-    f = stops[0].f_mesh if stops else math.nan
-    try:
-        for point in walk(inst, stops, settle, window, **options):
-            points.append(point)
-            if progress is not None:
-                progress(point.index, len(stops), point)
-            if point.index + 1 < len(stops):
-                f = stops[point.index + 1].f_mesh
-    except fmi.FMUError as exc:
-        raise PartialResult(f"{label} failed at f_mesh = {f:g} Hz (after {len(points)} "
-                            f"points): {exc}", points, {"label": label, "f_mesh": f}) from None
-    return points
+def _visit(inst, i: int, stop: Stop, settle: int, window: Optional[Window], keep_state: bool,
+           keep_end: bool) -> Point:
+    arrive(inst, stop, settle)
+    recorded = window is not None and stop.record
+    if recorded:
+        stats, samples, times, t0 = record(inst, stop.f_mesh, window)
+        names = tuple(window.sampling.names)
+    else:
+        stats, samples, times, t0, names = {}, np.zeros((0, 0)), np.zeros(0), inst.time, ()
+    return Point(i, stop.f_mesh, dict(stop.values), recorded, stats, samples, times, names,
+                 t0, inst.time, save_state(inst) if keep_state else None,
+                 end_state(inst) if keep_end else None)

@@ -25,3 +25,9 @@ def jsonable(x: Any, nonfinite: Optional[Callable[[float], Any]] = None) -> Any:
     if isinstance(x, float) and not math.isfinite(x):
         return nonfinite(x) if nonfinite is not None else None
     return x
+
+
+def without_history(points) -> list[dict]:
+    """Points as files hold them: the time histories (key "history", kept in memory for the
+    figures) left out."""
+    return [{k: v for k, v in p.items() if k != "history"} for p in points]

@@ -1,5 +1,5 @@
 """Linear algebra of the train: mass and mean-stiffness matrices and the static equilibrium
-start of SPEC §4.
+start of docs/model.md §4.
 
 The cross-connection is statically indeterminate (the pinion halves are joined by a
 torsional coupling), so the static mesh forces come from solving K u = Q, not from a torque
@@ -50,7 +50,7 @@ def generalized_loads(C: np.ndarray, U: np.ndarray) -> np.ndarray:
 
 
 def static_state(C: np.ndarray, U: np.ndarray, w_in_start: float):
-    """y and contact modes of SPEC §4: static equilibrium under the start torques with the
+    """y and contact modes of docs/model.md §4: static equilibrium under the start torques with the
     mean stiffness, rigid-body speed from w_in_start, u_b2 = 0.
 
     If the torques do not balance, the rigid-body mode accelerates; the deflections are then

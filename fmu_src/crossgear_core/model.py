@@ -26,7 +26,7 @@ class ModelError(ValueError):
 
 
 class GearTrain:
-    """The cross-connected double helical gear train of SPEC §2 as a steppable model."""
+    """The cross-connected double helical gear train of docs/model.md §2 as a steppable model."""
 
     def __init__(self, parameters: dict | None = None, inputs: dict | None = None,
                  energy_bookkeeping: bool = False):

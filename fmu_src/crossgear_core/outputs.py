@@ -1,6 +1,6 @@
-"""fill_outputs(): every SPEC §5 output from the state, by the slots of variables.py.
+"""fill_outputs(): every docs/model.md §5 output from the state, by the slots of variables.py.
 
-Port sign convention (SPEC §5): each shaft's positive sense is the one it turns in when a
+Port sign convention (docs/model.md §5): each shaft's positive sense is the one it turns in when a
 positive input torque drives the train: w_in = theta_dot_b2, w_out1 = -theta_dot_a1,
 w_out2 = -theta_dot_c1.
 """

@@ -1,10 +1,10 @@
-"""SPEC §2: relative displacements, backlash, time-varying mesh stiffness, forces, and the
+"""docs/model.md §2: relative displacements, backlash, time-varying mesh stiffness, forces, and the
 equations of motion in absolute 6-DOF base-circle coordinates (rigid-body mode kept).
 
 y = [u_a1, u_a2, u_b1, u_b2, u_c1, u_c2, v_a1, ..., v_c2]. The contact state s_i of each mesh
 (1 drive flank, 0 separated, -1 back flank) is held by the integrator and switched only at
 located events, so within one step the right-hand side is smooth and the Runge-Kutta order
-holds. The backlash function f(delta) = delta - s*b (s != 0), 0 (s = 0) is SPEC's dead zone
+holds. The backlash function f(delta) = delta - s*b (s != 0), 0 (s = 0) is the dead zone of docs/model.md §2
 evaluated on the held contact state.
 """
 import math
@@ -32,7 +32,7 @@ PINION_HALF = (B1, B2, B1, B2)
 
 @njit(inline="always", **JIT)
 def relative(y, C, R):
-    """delta_1..7 into R[0] and their rates into R[1] (SPEC §2).
+    """delta_1..7 into R[0] and their rates into R[1] (docs/model.md §2).
 
     Work arrays are rows of 2-D arrays, never tuples of arrays: unpacking a tuple of arrays
     costs numba a reference-count pair per array, which was a third of a force evaluation.
@@ -137,7 +137,7 @@ def mesh_forces(y, s, C, base_phase, W):
 
 @njit(inline="always", **JIT)
 def rhs(y, s, C, U, base_phase, K, row, W):
-    """dy/dt of SPEC §2 into row `row` of the stage array K; the scratch array W is filled
+    """dy/dt of docs/model.md §2 into row `row` of the stage array K; the scratch array W is filled
     as a by-product.
 
     A row index, not the view K[row], which would cost a reference-count pair (see _jit).
@@ -163,7 +163,7 @@ def rhs(y, s, C, U, base_phase, K, row, W):
 
 @njit(inline="always", **JIT)
 def power_flow_mode(s1, s2, s3, s4):
-    """SPEC §7 mode from the contact states of meshes 1..4 (in contact on either flank)."""
+    """docs/model.md §7 mode from the contact states of meshes 1..4 (in contact on either flank)."""
     side_a = (s1 != 0) + (s2 != 0)
     side_c = (s3 != 0) + (s4 != 0)
     n = side_a + side_c

@@ -1,4 +1,4 @@
-"""SPEC §5 statistics, integrated over every accepted internal step.
+"""docs/model.md §5 statistics, integrated over every accepted internal step.
 
 The contact state is constant within a step (events end steps), so the time shares are exact
 sums of step lengths. The moments of delta, the shaft powers and the damping loss are

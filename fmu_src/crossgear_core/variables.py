@@ -1,4 +1,4 @@
-"""The one table of the FMU's public variables (SPEC §5).
+"""The one table of the FMU's public variables (docs/model.md §5).
 
 Every consumer reads this table: the slave registers exactly these variables, the exporter
 writes their units, ranges and descriptions into modelDescription.xml, and the model-file
@@ -105,7 +105,7 @@ def _build():
     def param(name, description, start, lo, hi, unit=None, type_="Real", **kw):
         add(name, type_, PARAMETER, description, unit=unit, start=start, min=lo, max=hi, **kw)
 
-    # --- parameters (SPEC §3 baseline as start values) ---
+    # --- parameters (docs/model.md §3 baseline as start values) ---
     for g in "abc":
         param(f"z_{g}", f"number of teeth of gear {g}", 55, 5, 500, type_="Integer")
     param("beta", "helix angle", 15 * DEG, 0.0, 45 * DEG, unit="rad", display_unit="deg")

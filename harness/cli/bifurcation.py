@@ -6,20 +6,17 @@ import time
 
 from harness import engine
 from harness.analysis.bifurcation import features
-from harness.cli.common import (Command, add_fmu_source, add_frequency_grid, add_out_dir,
-                                add_settings, add_studies_file, at_least, fmu_with_settings,
+from harness.cli.common import (CONTINUATION_DRIVEN, Command, add_frequency_grid,
+                                add_model_options, add_out_dir, at_least, fmu_with_settings,
                                 grid_from_args, optional_path)
 from harness.experiments import bifurcation as bf
 from harness.output.bifurcation_files import write_bifurcation
-from harness.protocol import DIRECTIONS, DRIVEN, SETTLE
+from harness.protocol import DIRECTIONS, SETTLE
 
-DRIVEN_HERE = DRIVEN + ("mesh_phase_source",)     # the sweeps prescribe f_mesh
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    add_fmu_source(p)
-    add_studies_file(p)
-    add_settings(p)
+    add_model_options(p)
     p.add_argument("--samples", metavar="K", type=int, default=bf.SAMPLES,
                    help=f"Poincaré samples per point, one per mesh period (default "
                         f"{bf.SAMPLES})")
@@ -51,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     at_least("--workers", args.workers, 1)
     grid_from_args(args)
     started = time.perf_counter()
-    with fmu_with_settings(args, DRIVEN_HERE) as (path, values):
+    with fmu_with_settings(args, CONTINUATION_DRIVEN) as (path, values):
         try:
             result = bf.bifurcation(path, args.df, args.samples, args.workers, values,
                                     progress=not args.no_progress, settle=args.settle,

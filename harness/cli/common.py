@@ -14,8 +14,13 @@ from typing import Callable, Iterator, Optional, Sequence
 
 from harness import fmi
 from harness.build import build_fmu
-from harness.protocol import (DEFAULT_MODEL, DEFAULT_STUDIES, DF, F_MAX, F_MIN, ProtocolError,
-                              frequencies, parse_settings, protocol_set)
+from harness.protocol import (DEFAULT_MODEL, DEFAULT_STUDIES, DF, DRIVEN, F_MAX, F_MIN,
+                              ProtocolError, frequencies, parse_settings, protocol_set)
+
+
+# What a continuation drives at every point: the mesh frequency it prescribes, the statistics
+# reset of each window, and the mesh phase source (prescribed, docs/model.md §6)
+CONTINUATION_DRIVEN = DRIVEN + ("mesh_phase_source",)
 
 
 class UsageError(ValueError):
@@ -52,6 +57,14 @@ def add_studies_file(p: argparse.ArgumentParser) -> None:
     p.add_argument("--studies", metavar="TOML", default=str(DEFAULT_STUDIES),
                    help="the studies file whose [protocol.set] gives the sweep's FMU values "
                         "(default models/studies.toml)")
+
+
+def add_model_options(p: argparse.ArgumentParser, studies: bool = True) -> None:
+    """--fmu | --model, --studies (the protocol's file) and --set."""
+    add_fmu_source(p)
+    if studies:
+        add_studies_file(p)
+    add_settings(p)
 
 
 def add_frequency_grid(p: argparse.ArgumentParser) -> None:

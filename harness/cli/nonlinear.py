@@ -7,20 +7,17 @@ import time
 
 from harness import engine
 from harness.analysis.poincare import MIN_REPEATS, P_MAX
-from harness.cli.common import (Command, UsageError, add_fmu_source, add_out_dir,
-                                add_settings, add_studies_file, fmu_with_settings,
-                                optional_path, partial_written)
+from harness.cli.common import (CONTINUATION_DRIVEN, Command, UsageError, add_model_options,
+                                add_out_dir, fmu_with_settings, optional_path,
+                                partial_written)
 from harness.experiments import state_point as sp
 from harness.output.nonlinear_files import write_nonlinear
-from harness.protocol import DRIVEN, F_MAX, F_MIN
+from harness.protocol import F_MAX, F_MIN
 
-DRIVEN_HERE = DRIVEN + ("mesh_phase_source",)     # the continuation prescribes f_mesh
 
 
 def configure(p: argparse.ArgumentParser) -> None:
-    add_fmu_source(p)
-    add_studies_file(p)
-    add_settings(p)
+    add_model_options(p)
     p.add_argument("--freq", metavar="HZ", type=float, nargs="+", action="extend",
                    default=[], help="more operating points in Hz, on --branch")
     p.add_argument("--branch", choices=("forward", "backward", "both"), default="both",
@@ -76,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     _check(args)
     points = points_from_args(args)
     started = time.perf_counter()
-    with fmu_with_settings(args, DRIVEN_HERE) as (path, values):
+    with fmu_with_settings(args, CONTINUATION_DRIVEN) as (path, values):
         try:
             result = sp.state_points(path, points, periods=args.periods, start_values=values,
                                      lyapunov_options={"intervals": args.intervals},

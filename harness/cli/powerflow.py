@@ -7,14 +7,13 @@ import time
 from pathlib import Path
 
 from harness import engine
-from harness.cli.common import (Command, UsageError, add_fmu_source, add_out_dir,
-                                add_settings, at_least, fmu_with_settings, optional_path,
-                                partial_written)
+from harness.cli.common import (CONTINUATION_DRIVEN, Command, UsageError, add_fmu_source,
+                                add_out_dir, add_settings, at_least, fmu_with_settings,
+                                optional_path, partial_written)
 from harness.experiments import powerflow as pf
 from harness.output import powerflow_files
-from harness.protocol import DF, DRIVEN, F_MAX, F_MIN, SETTLE
+from harness.protocol import DF, F_MAX, F_MIN, SETTLE
 
-DRIVEN_HERE = DRIVEN + ("mesh_phase_source",)     # the continuation prescribes f_mesh
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -59,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     _check(args, freqs)
     out = Path(args.out)
     started = time.perf_counter()
-    with fmu_with_settings(args, DRIVEN_HERE) as (path, start_values):
+    with fmu_with_settings(args, CONTINUATION_DRIVEN) as (path, start_values):
         try:
             points = pf.powerflow(path, freqs, args.periods, args.settle, args.df,
                                   args.coarse_df, start_values)

@@ -162,23 +162,25 @@ def run_branch(folder: str | Path, targets: Sequence[float], branch: str,
     path = approach(targets, branch, df, coarse_df if branch == "forward" else None)
     values = {**PROTOCOL_SET, "f_mesh": path[0][0], **(start_values or {})}
     points: list[dict] = []
-    f = path[0][0]
     try:
         with fmi.instance(folder, values, instance_name=f"powerflow-{branch}") as inst:
             for point in engine.walk(inst, stops(path), settle, window(periods, samples)):
-                f = point.f_mesh
                 if point.recorded:
                     points.append(point_result(point, branch, periods, samples))
                     points[-1]["approach"] = _approach_record(path, point.f_mesh, branch,
                                                               df, coarse_df, settle)
                 if progress is not None:
-                    progress(branch, f, point.recorded)
-                if point.index + 1 < len(path):
-                    f = path[point.index + 1][0]
+                    progress(branch, point.f_mesh, point.recorded)
     except fmi.FMUError as exc:
-        raise engine.PartialResult(f"{branch} branch failed at f_mesh = {f:g} Hz: {exc}",
-                                   points, {"branch": branch, "f_mesh": f}) from None
+        raise branch_failed(exc, branch, path, points) from None
     return points
+
+
+def branch_failed(exc: fmi.FMUError, branch: str, path, points) -> engine.PartialResult:
+    """The PartialResult of a branch that failed, with the points finished before."""
+    f = engine.failed_at(exc, path[0][0])
+    return engine.PartialResult(f"{branch} branch failed at f_mesh = {f:g} Hz: {exc}", points,
+                                {"branch": branch, "f_mesh": f})
 
 
 def _approach_record(path, f: float, branch: str, df, coarse_df, settle) -> dict:

@@ -35,13 +35,12 @@ import numpy as np
 from harness import engine, fmi
 from harness.analysis import nonlinear as nl
 from harness.analysis import poincare as pc
-from harness.experiments.powerflow import approach, stops
+from harness.experiments.powerflow import BRANCHES, approach, branch_failed, stops
 from harness.progress import counter_bar
-from harness.protocol import (B_C, CONTACT_NAMES, DF, DIRECTIONS, F_MAX, F_MIN, F_NAMES,
+from harness.protocol import (B_C, CONTACT_NAMES, DF, F_MAX, F_MIN, F_NAMES,
                               PROTOCOL_SET, SETTLE, U_NAMES, V_NAMES, omega_n)
 
 POINTS = ((550.0, "forward"), (1650.0, "forward"), (1650.0, "backward"))  # paper's points
-BRANCHES = DIRECTIONS
 PERIODS = 200            # mesh periods recorded: 200 Poincaré samples, spectrum resolution f/200
 SAMPLES = 32             # communication steps per mesh period: resolves up to the 16th harmonic
 MAX_EXTRA_SETTLE = 5000  # mesh periods an unsettled stable orbit may be settled longer
@@ -303,27 +302,23 @@ def run_branch(folder: str | Path, freqs: Sequence[float], branch: str,
     path = approach(freqs, branch, df)
     values = _start_values(start_values, path[0][0])
     points: list[dict] = []
-    f = path[0][0]
     try:
         with fmi.instance(folder, values, instance_name=f"state-{branch}-A") as a, \
                 fmi.instance(folder, values, instance_name=f"state-{branch}-B") as b:
             scales = _scales(a)
             started = time.perf_counter()
             for arrived in engine.walk(a, stops(path), settle):
-                f = arrived.f_mesh
                 if progress is not None:
-                    progress(branch, f, "continuation")
+                    progress(branch, arrived.f_mesh, "continuation")
                 if path[arrived.index][1]:
                     reach = time.perf_counter() - started
-                    points.append(_target(a, b, f, branch, scales, periods, samples,
-                                          max_extra_settle, lyapunov_options, progress, settle))
+                    points.append(_target(a, b, arrived.f_mesh, branch, scales, periods,
+                                          samples, max_extra_settle, lyapunov_options,
+                                          progress, settle))
                     points[-1]["seconds"]["approach"] = reach
                     started = time.perf_counter()
-                if arrived.index + 1 < len(path):
-                    f = path[arrived.index + 1][0]
     except fmi.FMUError as exc:
-        raise engine.PartialResult(f"{branch} branch failed at f_mesh = {f:g} Hz: {exc}",
-                                   points, {"branch": branch, "f_mesh": f}) from None
+        raise branch_failed(exc, branch, path, points) from None
     return points
 
 

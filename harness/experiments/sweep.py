@@ -105,23 +105,18 @@ def sweep_direction(fmu_path: str | Path, direction: str, freqs: Iterable[float]
                                                                            poincare)))
     values = start_values(freqs[0], settings)
     rows: list[Row] = []
-    label = f"{direction} sweep"
     try:
         with fmi.instance(fmu_path, values, instance_name=f"sweep-{direction}") as inst:
             w_n = omega_n(fmi.get_values(inst, OMEGA_N_NAMES))
-
-            def keep(i, n, point):
+            for point in engine.walk(inst, engine.frequency_path(freqs), settle, window):
                 rows.append(row(direction, point, w_n))
                 if progress is not None:
-                    progress(i, n, rows[-1])
-            engine.walk_points(inst, engine.frequency_path(freqs), settle, window, label, keep)
-    except engine.PartialResult as exc:
-        raise engine.PartialResult(str(exc), rows, {"direction": direction,
-                                                    "f_mesh": exc.where["f_mesh"]}) from None
+                    progress(point.index, len(freqs), rows[-1])
     except fmi.FMUError as exc:
-        raise engine.PartialResult(f"{label} failed at f_mesh = {freqs[0]:g} Hz (after 0 "
-                                   f"points): {exc}", rows,
-                                   {"direction": direction, "f_mesh": freqs[0]}) from None
+        f = engine.failed_at(exc, freqs[0])
+        raise engine.PartialResult(f"{direction} sweep failed at f_mesh = {f:g} Hz (after "
+                                   f"{len(rows)} points): {exc}", rows,
+                                   {"direction": direction, "f_mesh": f}) from None
     return rows
 
 

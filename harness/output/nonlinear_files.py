@@ -11,7 +11,7 @@ from typing import Any, Mapping, Optional, Sequence
 from harness.analysis.poincare import P_MAX, X_TOL
 from harness.experiments.state_point import PERIODS, SAMPLES
 from harness.output import nonlinear_plots
-from harness.jsondata import jsonable
+from harness.jsondata import jsonable, without_history
 from harness.protocol import B_C, DF, SETTLE
 
 NOTES = {
@@ -31,7 +31,7 @@ NOTES = {
 
 
 def to_json(points: Sequence[dict], settings: Optional[Mapping[str, Any]] = None) -> dict:
-    clean = [{k: v for k, v in p.items() if k != "history"} for p in points]
+    clean = without_history(points)
     return jsonable({"points": clean, "notes": NOTES, "settings": dict(settings or {})})
 
 

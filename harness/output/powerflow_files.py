@@ -13,6 +13,7 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
+from harness.jsondata import without_history  # noqa: E402
 from harness.experiments.powerflow import (PATH_NAMES, SAMPLES_PER_PERIOD,  # noqa: E402
                                            branch_difference)
 from harness.protocol import F_NAMES as MESH_NAMES, N_MODE  # noqa: E402
@@ -35,9 +36,8 @@ NOTES = {
 }
 
 
-
 def to_json(points: Sequence[dict], settings: Optional[Mapping[str, Any]] = None) -> dict:
-    clean = [{k: v for k, v in p.items() if k != "history"} for p in points]
+    clean = without_history(points)
     return {"points": clean, "hysteresis": branch_difference(points), "notes": NOTES,
             "settings": dict(settings or {})}
 
