@@ -42,7 +42,7 @@ from typing import Any, Iterable, Iterator, Mapping, Optional, Sequence
 import numpy as np
 
 from harness import fmi
-from harness.protocol import U_NAMES, V_NAMES
+from harness.protocol import POINCARE, RECORD, U_NAMES, V_NAMES
 
 SWEEP_STATS = (
     tuple(f"rms_u[{i}]" for i in range(1, 8))
@@ -114,7 +114,7 @@ def parameter_path(name: str, values: Iterable[Any], f_mesh: float) -> list[Stop
 class Poincare:
     """Sample `names` once per mesh period over the last `periods` periods of the window."""
 
-    periods: int = 20
+    periods: int = POINCARE
     names: tuple[str, ...] = tuple(U_NAMES)
 
 
@@ -129,16 +129,19 @@ class History:
 @dataclass(frozen=True)
 class Window:
     """The recorded part of a point: `record` mesh periods, statistics `stats` read at its end
-    (restarted at its start unless reset_stats is False), outputs sampled by `sampling`."""
+    (restarted at its start unless reset_stats is False), outputs sampled by `sampling`
+    (default: the sweeps' Poincaré samples of the last min(20, record) periods)."""
 
-    record: int = 100
+    record: int = RECORD
     stats: tuple[str, ...] = SWEEP_STATS
-    sampling: Poincare | History = Poincare()
+    sampling: Optional[Poincare | History] = None
     reset_stats: bool = True
 
     def __post_init__(self):
         if int(self.record) != self.record or self.record < 1:
             raise ValueError(f"record = {self.record!r}: must be an integer >= 1 mesh periods")
+        if self.sampling is None:
+            object.__setattr__(self, "sampling", Poincare(min(POINCARE, int(self.record))))
         s = self.sampling
         if isinstance(s, Poincare) and (int(s.periods) != s.periods
                                         or not 0 <= s.periods <= self.record):
