@@ -30,7 +30,7 @@ What we took the paper's words to mean (the paper is qualitative):
   would jump with a resonance peak entering or leaving a region.
 * "periodic", "chaotic": the sweep rows' Poincaré period (1..8, 0 = no period found: quasi-
   periodic or chaotic) where the studies carry it, and the nonlinear classification of the
-  operating points (harness/state_point.py: Poincaré period, Lyapunov exponent).
+  operating points (harness/experiments/state_point.py: Poincaré period, Lyapunov exponent).
 * "double-sided impacts": back-flank contact, back_frac > 0 (time share with δ < -b).
 * "more severe impacts": a higher maximum dynamic load factor Kd over the sweep.
 """

@@ -130,6 +130,14 @@ def _read(studies: str | Path, model: str | Path):
         raise ProtocolError(f"{exc.filename}: {exc.strerror}") from None
 
 
+def model_values(model: str | Path = DEFAULT_MODEL) -> dict:
+    """{FMU name: SI value} of every parameter and input of a model file."""
+    try:
+        return model_file.load_model(model)
+    except model_file.ModelFileError as exc:
+        raise ProtocolError(str(exc)) from None
+
+
 def protocol_set(studies: str | Path = DEFAULT_STUDIES,
                  model: Optional[str | Path] = None) -> dict:
     """The FMU values every sweep uses (studies file [protocol.set]), checked over the model."""

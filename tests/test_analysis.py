@@ -1,4 +1,4 @@
-"""harness/analysis.py: jumps, onset, hysteresis and maxima on synthetic curves with known
+"""harness/analysis/curves.py: jumps, onset, hysteresis and maxima on synthetic curves with known
 features, then on a real coarse sweep of the baseline FMU."""
 from __future__ import annotations
 

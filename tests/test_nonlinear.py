@@ -1,4 +1,4 @@
-"""The nonlinear state of a point and the bifurcation diagram (harness/nonlinear.py,
+"""The nonlinear state of a point and the bifurcation diagram (harness/analysis/nonlinear.py,
 state_point.py, bifurcation.py and their CLIs).
 
 Pure analysis on synthetic signals: period-p Poincaré sequences, a quasi-periodic signal, a

@@ -1,4 +1,4 @@
-"""harness/poincare.py on constructed Poincaré sequences: the period is found, never invented."""
+"""harness/analysis/poincare.py on constructed Poincaré sequences: the period is found, never invented."""
 from __future__ import annotations
 
 import numpy as np

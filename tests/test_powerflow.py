@@ -1,4 +1,4 @@
-"""`crossgear powerflow` (harness/powerflow.py, harness/powerflow_cli.py) on a fast protocol:
+"""`crossgear powerflow` (harness/experiments/powerflow.py, harness/cli/powerflow.py) on a fast protocol:
 settle 50, record 50 mesh periods, forward continuation in 50 Hz steps below 550 Hz and 10 Hz
 above, backward from 3000 Hz in 10 Hz steps. JSON schema, the periodic point 550 Hz (both
 branches agree; Kd1 = Kd3 < Kd2 = Kd4, paper §3.1), mode shares, figures, the continuation

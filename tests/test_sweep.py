@@ -1,4 +1,4 @@
-"""`crossgear sweep` and harness/sweep.py on a coarse grid (600..2400 Hz step 300, settle 50,
+"""`crossgear sweep` and harness/experiments/sweep.py on a coarse grid (600..2400 Hz step 300, settle 50,
 record 30): schema, forward/backward agreement below the jump, hysteresis, --set errors,
 serial == --workers 2, and failures keeping the rows computed so far."""
 from __future__ import annotations
@@ -173,7 +173,7 @@ def test_frequencies_grid():
 
 def test_poincare_section_marks_periodic_points(serial_csv):
     # Below the jump region (600..1200 Hz) the motion is a settled period-1 orbit: the Poincaré
-    # samples repeat to the integrator's error (harness/poincare.py X_TOL). The backward branch
+    # samples repeat to the integrator's error (harness/analysis/poincare.py X_TOL). The backward branch
     # at 1500 Hz separates (test above); whatever its period, the spread must be far above X_TOL
     # unless it is periodic, and a period-1 point has a spread of at most X_TOL.
     rows = _rows(serial_csv)

@@ -1,7 +1,7 @@
 """Features of frequency-response curves (docs/model.md §6): onset of separation, jumps, hysteresis.
 
-Pure functions on sweep rows, the lists of dicts harness.sweep produces (keys as
-harness.sweep.COLUMNS). A "curve" is the rows of one direction in sweep order: ascending for
+Pure functions on sweep rows, the lists of dicts harness/experiments/sweep.py produces (keys as
+its COLUMNS). A "curve" is the rows of one direction in sweep order: ascending for
 forward, descending for backward.
 
     fw, bw = split_directions(rows)

@@ -13,11 +13,11 @@ import os
 import sys
 from typing import Optional, Sequence
 
-from harness.cli import (bifurcation, export, nonlinear, powerflow, reproduce, run, study,
-                         sweep, verify)
+from harness.cli import (atlas, bifurcation, export, nonlinear, powerflow, reproduce, run,
+                         study, sweep, verify)
 
 COMMANDS = [m.COMMAND for m in (export, run, sweep, study, powerflow, nonlinear, bifurcation,
-                                 verify, reproduce)]
+                                 verify, reproduce, atlas)]
 
 
 # ---- entry point ------------------------------------------------------------------------
@@ -65,5 +65,3 @@ def entry() -> None:
     os._exit(code)
 
 
-if __name__ == "__main__":
-    entry()

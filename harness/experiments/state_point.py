@@ -45,7 +45,7 @@ PERIODS = 200            # mesh periods recorded: 200 Poincaré samples, spectru
 SAMPLES = 32             # communication steps per mesh period: resolves up to the 16th harmonic
 MAX_EXTRA_SETTLE = 5000  # mesh periods an unsettled stable orbit may be settled longer
 
-# Lyapunov estimate (harness/nonlinear.py lyapunov_intervals), separations in x units (b_c):
+# Lyapunov estimate (harness/analysis/nonlinear.py lyapunov_intervals), separations in x units (b_c):
 D_KICK = 1e-5            # separation the pulse kick_tau is made for (scaled linearly to the
                          # targets lyapunov_intervals asks for, 1e-6 .. 1e-4)
 FLOOR = 1e-7             # the integrator keeps each trajectory to atol + rtol|δ| ≈ 3e-8 b_c per

@@ -1,6 +1,6 @@
 """Figures of the nonlinear state of a point and of the bifurcation diagram (matplotlib, Agg).
 
-Per point (a dict of harness/state_point.py, with its "history"), four PNGs:
+Per point (a dict of harness/experiments/state_point.py, with its "history"), four PNGs:
 time history of x1..x4 over the last TAIL_PERIODS mesh periods, phase portrait x1' against x1
 with the Poincaré samples on it, the Poincaré map (x1, x1') once per mesh period, and the
 amplitude spectrum of x1 against f / f_mesh (Hz on the top axis). The bifurcation diagram:

@@ -165,7 +165,7 @@ def case_sweep(pb: Problem, freqs, settle, record):
 def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
                   quantities=("rms_u[1]", "rms_u[2]", "Kd[1]", "Kd[2]")):
     """One direction: point by point where both solvers find the same settled periodic
-    motion on the Poincaré section (harness/poincare.py), with or without separation; the
+    motion on the Poincaré section (harness/analysis/poincare.py), with or without separation; the
     same classification of the points; the jump-up frequencies within a grid step."""
     checks = []
     tol = pb.tol["sweep"].value

@@ -144,7 +144,7 @@ class Check:
     note: str = ""
     coexisting: bool = False  # outside its tolerance because the two solvers' own runs sit
                               # on coexisting attractors, shown by a shadow check (see
-                              # verify_full): reported, not failed
+                              # verification/full.py): reported, not failed
 
     @property
     def verdict(self) -> str:

@@ -1,0 +1,4 @@
+"""`python -m harness.cli ...` is `crossgear ...`."""
+from harness.cli import entry
+
+entry()
