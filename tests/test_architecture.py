@@ -25,7 +25,7 @@ HARNESS = ROOT / "harness"
 # Bottom to top. A module belongs to the first layer whose prefix matches its name.
 LAYERS = [
     ("base", ("harness.fmi", "harness.protocol", "harness.parallel", "harness.progress",
-              "harness.jsondata", "harness.build")),
+              "harness.jsondata", "harness.build", "harness.cluster")),
     ("engine", ("harness.engine",)),
     ("analysis", ("harness.analysis",)),
     ("reference", ("harness.reference",)),

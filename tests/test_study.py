@@ -84,6 +84,16 @@ def test_workers_give_identical_csv_files(fmu_path, serial_dir, tmp_path):
             (serial_dir / f"case{n}.csv").read_bytes()
 
 
+def test_a_dask_scheduler_gives_identical_csv_files(fmu_path, serial_dir, tmp_path):
+    from dask.distributed import LocalCluster
+    with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as cluster:
+        assert cli.main(["study", "kappa", "--fmu", str(fmu_path), *COARSE, "--scheduler",
+                         cluster.scheduler_address, "-o", str(tmp_path)]) == 0
+    for n in (1, 2, 3):
+        assert (tmp_path / "kappa" / f"case{n}.csv").read_bytes() == \
+            (serial_dir / f"case{n}.csv").read_bytes()
+
+
 def test_load_is_the_torque_study(fmu_path, tmp_path):
     args = ["load", "--fmu", str(fmu_path), "--fmin", "600", "--fmax", "900", "--df", "300",
             "--settle", "20", "--record", "10", "--no-progress", "--no-figures",

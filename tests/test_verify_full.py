@@ -123,6 +123,26 @@ def short_backward(fmu_path):
         yield pb, vf.sweep_direction(problem_spec(pb), "backward", [1650.0, 1660.0], 30, 10)
 
 
+def test_sweeps_on_a_dask_scheduler_equal_the_local_ones(fmu_path):
+    from dask.distributed import LocalCluster
+    freqs = [1650.0, 1660.0]
+    with fmi.extracted(fmu_path) as folder:
+        pb = make_problem(folder, fmi.model_description(folder), PROTOCOL)
+        here = vf.run_directions(pb, freqs, 30, 10, workers=1)
+        pb.fmu_file = fmu_path
+        with LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None) as c:
+            pb.scheduler = c.scheduler_address
+            there = vf.run_directions(pb, freqs, 30, 10)
+    for d in ("forward", "backward"):
+        assert [s.data for s in there[d]["fmu_states"]] == \
+            [s.data for s in here[d]["fmu_states"]]
+        for a, b in zip(there[d]["rows"], here[d]["rows"]):
+            assert a["rms_u[1]"] == b["rms_u[1]"] and np.array_equal(a["poincare"],
+                                                                     b["poincare"])
+        assert [p.stats.rms_u[0] for p in there[d]["points"]] == \
+            [p.stats.rms_u[0] for p in here[d]["points"]]
+
+
 def test_chaotic_case_compares_shadow_and_own_runs(short_backward):
     pb, backward = short_backward
     assert backward["freqs"] == [1660.0, 1650.0] and len(backward["fmu_ends"]) == 2

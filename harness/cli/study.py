@@ -44,8 +44,11 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="mesh periods settled at each point (default: the protocol's)")
     p.add_argument("--record", metavar="N", type=int, default=None,
                    help="mesh periods recorded at each point (default: the protocol's)")
-    p.add_argument("--workers", metavar="N", type=int, default=1,
-                   help="worker processes, one (case, direction) sweep each (default 1)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", metavar="N", type=int, default=1,
+                       help="worker processes, one (case, direction) sweep each (default 1)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the sweeps on the Dask cluster at ADDRESS (tcp://host:8786)")
     p.add_argument("--no-figures", action="store_true", help="write CSV and JSON only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-o", "--out", metavar="DIR", required=True,
@@ -83,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
             bar.update(done - bar.n)
         try:
             results = run_studies(plans, path, grid, workers=args.workers,
-                                  progress=None if args.no_progress else progress)
+                                  progress=None if args.no_progress else progress,
+                                  scheduler=args.scheduler)
         finally:
             bar.close()
     failures = []

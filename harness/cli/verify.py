@@ -37,6 +37,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tol", metavar="KEY=VALUE", action="append", default=[],
                    help="override a tolerance of harness/verification/tolerances.py "
                         "(repeatable)")
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="--full: run the two default sweeps on the Dask cluster at ADDRESS")
     p.add_argument("-o", "--out", metavar="DIR", default="out/verify",
                    help="directory for verify.json and verify.md (default out/verify)")
 
@@ -91,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
         path = fmu_from_args(args, tmp)
         values = settings_from_args(args, path)
         report = run_verify(path, args.level, values, tolerances, _progress,
-                            model_values=both, bars=True)
+                            model_values=both, bars=True, scheduler=args.scheduler)
     report.fmu = str(args.fmu or (args.model or DEFAULT_MODEL))
     print(verify_files.format_table(report.checks))
     json_path, md_path = verify_files.write_reports(report, args.out)

@@ -19,23 +19,20 @@ once by Dask, then reported with its error. Writing the store: harness/output/at
 """
 from __future__ import annotations
 
-import hashlib
 import itertools
 import math
 import os
-import tempfile
 import time
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterator, Mapping, Optional, Sequence
 
-from dask.distributed import Client, LocalCluster, WorkerPlugin, as_completed
+from dask.distributed import as_completed
 
 from fmu_src import model_file
 from harness import engine, fmi
+from harness.cluster import dask_client, ship_fmu, worker_fmu
 from harness.experiments.sweep import sweep_direction
-from harness.parallel import leave_without_teardown_at_exit
 from harness.protocol import DIRECTIONS, Grid, ProtocolError, check_direction
 
 COMBINATIONS = {
@@ -191,10 +188,8 @@ def run_tasks(plan: AtlasPlan, fmu_path: str | Path, tasks: Sequence[Task], work
             for task in tasks:
                 yield task, _with_one_retry(task_runner, folder, task, plan.grid)
         return
-    with _client(workers, scheduler) as client:
-        data = Path(fmu_path).read_bytes()
-        shipped = client.scatter(data, broadcast=True)
-        client.run(_warm, data)                        # compile cache, once per worker
+    with dask_client(workers, scheduler) as client:
+        shipped = ship_fmu(client, fmu_path)
         futures = {client.submit(_remote_task, shipped, task, plan.grid, task_runner,
                                  retries=1, pure=False, key=f"atlas-{n}-{os.getpid()}"): task
                    for n, task in enumerate(tasks)}
@@ -216,61 +211,5 @@ def _with_one_retry(runner, folder, task, grid) -> TaskResult:
             return TaskResult([], f"{task.label}: {type(exc).__name__}: {exc}")
 
 
-class _LeaveWithoutTeardown(WorkerPlugin):
-    """Dask workers run FMUs too: they leave without the interpreter's teardown
-    (harness/parallel.py explains why)."""
-
-    def setup(self, worker):
-        leave_without_teardown_at_exit()
-
-
-class _client:
-    """A Dask client on a new local cluster or on the scheduler at an address."""
-
-    def __init__(self, workers: int, scheduler: Optional[str]):
-        self.workers, self.scheduler = workers, scheduler
-        self.cluster = self.client = None
-
-    def __enter__(self) -> Client:
-        if self.scheduler is None:
-            self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                        processes=True, dashboard_address=None)
-            self.client = Client(self.cluster)
-        else:
-            self.client = Client(self.scheduler, timeout="20s")
-        self.client.register_plugin(_LeaveWithoutTeardown(), name="crossgear-teardown")
-        return self.client
-
-    def __exit__(self, *exc) -> None:
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
-
-
-_EXTRACTED: dict[str, Path] = {}          # per worker process: FMU digest -> extracted folder
-
-
-def _worker_fmu(data: bytes) -> Path:
-    """The shipped FMU extracted once per worker process (keyed by its content)."""
-    key = hashlib.sha256(data).hexdigest()
-    if key not in _EXTRACTED:
-        folder = Path(tempfile.mkdtemp(prefix="crossgear-atlas-"))
-        path = folder / "CrossGearTrain.fmu"
-        path.write_bytes(data)
-        with zipfile.ZipFile(path) as archive:
-            archive.extractall(folder / "unzipped")
-        _EXTRACTED[key] = folder / "unzipped"
-    return _EXTRACTED[key]
-
-
-def _warm(data: bytes) -> float:
-    """Instantiate the FMU once and take one step: the numba compile cache is filled (or
-    loaded) before the first task. Returns its seconds."""
-    started = time.perf_counter()
-    with fmi.instance(_worker_fmu(data), {"mesh_phase_source": 0}, echo=None) as inst:
-        fmi.do_step(inst, 1e-4)
-    return time.perf_counter() - started
-
-
 def _remote_task(data: bytes, task: Task, grid: Grid, runner) -> TaskResult:
-    return runner(_worker_fmu(data), task, grid)
+    return runner(worker_fmu(data), task, grid)

@@ -20,7 +20,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Optional, Sequence
 
+from dask.distributed import as_completed
+
 from harness import engine, fmi
+from harness.cluster import dask_client, ship_fmu, worker_fmu
 from harness.experiments.sweep import sweep_direction
 from harness.parallel import check_workers, manager, process_pool
 from harness.protocol import DIRECTIONS, Grid, StudyPlan
@@ -79,24 +82,28 @@ def _sweep_job(folder, direction: str, freqs: Sequence[float], settle: int, reco
 def _worker_job(folder: str, direction: str, freqs, settle, record, start_values, queue,
                 job_id: int):
     """_sweep_job in a worker process; progress goes to the parent through `queue`."""
-    report = None
-    if queue is not None:
-        def report(i, n, row):
-            queue.put((job_id, row["f_mesh"]))
+    report = None if queue is None else (lambda i, n, row: queue.put((job_id, row["f_mesh"])))
     return _sweep_job(folder, direction, freqs, settle, record, start_values, report)
 
 
 # ---- runs -----------------------------------------------------------------------------------
 
 def run_studies(plans: Sequence[StudyPlan], fmu_path: str | Path, grid: Grid = Grid(),
-                workers: int = 1, progress: Optional[Progress] = None) -> list[StudyResult]:
-    """Run every (study, case, direction) job, `workers` at a time; results per study.
+                workers: int = 1, progress: Optional[Progress] = None,
+                scheduler: Optional[str] = None) -> list[StudyResult]:
+    """Run every (study, case, direction) job, `workers` at a time (or on the Dask cluster at
+    `scheduler`, the FMU file shipped to its workers); results per study.
 
     The FMU is extracted once and every job reads the same folder. Jobs are spread over the
     whole list of studies, so `study all` keeps every worker busy to the end.
     """
     check_workers(workers)
     path = Path(fmu_path)
+    if scheduler is not None:
+        if not path.is_file():
+            raise ValueError(f"{path}: a cluster run needs the .fmu file, not a folder")
+        return _timed(_Jobs(plans, grid, workers, progress), _run_on_cluster, path, grid,
+                      scheduler)
     if path.is_dir():
         return _run_in(plans, path, grid, workers, progress)
     with fmi.extracted(path) as folder:
@@ -144,19 +151,46 @@ class _Jobs:
 
 
 def _run_in(plans, folder: Path, grid: Grid, workers, progress) -> list[StudyResult]:
+    runner = _run_serial if workers == 1 else _run_parallel
+    return _timed(_Jobs(plans, grid, workers, progress), runner, folder, grid, workers)
+
+
+def _timed(jobs: _Jobs, runner, *args) -> list[StudyResult]:
     started = time.perf_counter()
-    jobs = _Jobs(plans, grid, workers, progress)
-    if workers == 1:
-        for job in jobs.jobs:
-            jobs.store(job, _sweep_job(folder, job[2], jobs.freqs, grid.settle, grid.record,
-                                       jobs.start_values(job),
-                                       lambda i, n, row, job=job: jobs.tick(job, row["f_mesh"])))
-    else:
-        _run_parallel(jobs, folder, grid, workers)
+    runner(jobs, *args)
     wall = time.perf_counter() - started
     for res in jobs.results:
         res.wall_seconds = wall
     return jobs.results
+
+
+def _run_serial(jobs: _Jobs, folder: Path, grid: Grid, workers: int) -> None:
+    for job in jobs.jobs:
+        jobs.store(job, _sweep_job(folder, job[2], jobs.freqs, grid.settle, grid.record,
+                                   jobs.start_values(job),
+                                   lambda i, n, row, job=job: jobs.tick(job, row["f_mesh"])))
+
+
+def _run_on_cluster(jobs: _Jobs, fmu_file: Path, grid: Grid, scheduler: str) -> None:
+    """Every job on the Dask cluster; progress by finished job (its points at once)."""
+    with dask_client(1, scheduler) as client:
+        shipped = ship_fmu(client, fmu_file)
+        futures = {client.submit(_cluster_job, shipped, job[2], jobs.freqs, grid.settle,
+                                 grid.record, jobs.start_values(job), retries=1,
+                                 pure=False): job for job in jobs.jobs}
+        for future in as_completed(futures):
+            job = futures[future]
+            try:
+                jobs.store(job, future.result())
+            except Exception as exc:        # the worker died twice: keep the others' results
+                jobs.store(job, ([], math.nan, f"{job[2]} sweep failed: worker: "
+                                               f"{type(exc).__name__}: {exc}"))
+            for f in jobs.freqs:
+                jobs.tick(job, f)
+
+
+def _cluster_job(data: bytes, direction: str, freqs, settle, record, start_values):
+    return _sweep_job(worker_fmu(data), direction, freqs, settle, record, start_values)
 
 
 def _run_parallel(jobs: _Jobs, folder: Path, grid: Grid, workers: int) -> None:

@@ -38,6 +38,7 @@ from typing import Callable, Mapping, Optional, Sequence
 import numpy as np
 
 from harness import engine, fmi
+from harness.cluster import dask_client, ship_fmu, worker_fmu
 from harness import reference as ref
 from harness.parallel import process_pool
 from harness.progress import bar_reporter
@@ -108,8 +109,15 @@ def reference_start(end: engine.EndState) -> ref.State:
 
 def run_directions(pb: Problem, freqs, settle, record, workers: int = 2,
                    bars: bool = False) -> dict:
-    """{direction: sweep_direction(...)} for both, in `workers` processes (1: in this one)."""
+    """{direction: sweep_direction(...)} for both: on the Dask cluster at pb.scheduler, in
+    `workers` processes, or (workers = 1) in this one."""
     spec = problem_spec(pb)
+    if pb.scheduler is not None:
+        with dask_client(1, pb.scheduler) as client:
+            shipped = ship_fmu(client, pb.fmu_file)
+            jobs = {d: client.submit(_remote_direction, shipped, spec, d, list(freqs), settle,
+                                     record, pure=False) for d in DIRECTIONS}
+            return {d: job.result() for d, job in jobs.items()}
     if workers <= 1:
         return {d: sweep_direction(spec, d, freqs, settle, record, 0 if bars else None)
                 for d in DIRECTIONS}
@@ -118,6 +126,13 @@ def run_directions(pb: Problem, freqs, settle, record, workers: int = 2,
                                (k if bars else None))
                 for k, d in enumerate(DIRECTIONS)}
         return {d: job.result() for d, job in jobs.items()}
+
+
+def _remote_direction(data: bytes, spec: Mapping, direction: str, freqs, settle: int,
+                      record: int) -> dict:
+    """sweep_direction on a Dask worker, in the FMU shipped to it."""
+    return sweep_direction({**spec, "folder": str(worker_fmu(data))}, direction, freqs, settle,
+                           record)
 
 
 # ---- the chaotic point, continued from the backward sweep ---------------------------------

@@ -31,6 +31,8 @@ class Problem:
     tol: dict                         # case -> Tolerance
     say: Callable[[str], None] = lambda text: None     # progress inside a long case
     bars: bool = False                                 # progress bars in long sweeps
+    fmu_file: Optional[Path] = None                    # the .fmu itself, to ship to a cluster
+    scheduler: Optional[str] = None                    # a Dask scheduler for the long sweeps
 
     def start(self, extra: Optional[Mapping[str, Any]] = None) -> dict:
         return {**PROTOCOL_SET, **self.model_values, **self.fmu_values, **(extra or {})}

@@ -86,13 +86,14 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
                tolerances: Optional[Mapping[str, float]] = None,
                progress: Optional[Callable[[str, Optional[float], Optional[list]], None]]
                = None,
-               model_values: Optional[Mapping[str, Any]] = None, bars: bool = False
-               ) -> Report:
+               model_values: Optional[Mapping[str, Any]] = None, bars: bool = False,
+               scheduler: Optional[str] = None) -> Report:
     """Run the cases of `level` ('quick' or 'full'); `fmu_start_values` go to the FMU only,
     `tolerances` override TOLERANCES values by case key (e.g. {'static_forces': 1e-20}),
     `model_values` (parameters by FMU name: the study protocol's imperfection, a study case)
     go to the FMU and the reference alike. progress(case, seconds, checks) after each case;
-    progress(message, None, None) for progress inside a long case."""
+    progress(message, None, None) for progress inside a long case. `scheduler`: the full
+    level's two sweep directions run on the Dask cluster at that address."""
     tol = dict(TOLERANCES)
     for key, value in (tolerances or {}).items():
         if key not in tol:
@@ -106,6 +107,7 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
                           fmu_start_values, tol,
                           say=(lambda text: progress(text, None, None)) if progress else
                           (lambda text: None), bars=bars)
+        pb.fmu_file, pb.scheduler = Path(fmu_path), scheduler
         for name, func in cases:
             t0 = time.perf_counter()
             out = func(pb)
