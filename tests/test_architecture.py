@@ -70,8 +70,8 @@ def imports(path: Path) -> set[str]:
             for alias in node.names:
                 candidate = f"{base}.{alias.name}"
                 out.add(candidate if _is_module(candidate) else base)
-    # harness/__init__.py names its modules in a table for lazy loading
-    if path == HARNESS / "__init__.py":
+    # harness/__init__.py and harness/cli/__init__.py name modules in tables, loaded lazily
+    if path.name == "__init__.py":
         out |= {v.value for v in ast.walk(tree)
                 if isinstance(v, ast.Constant) and isinstance(v.value, str)
                 and v.value.startswith("harness.")}
@@ -168,3 +168,11 @@ def test_the_rules_can_fail(monkeypatch):
         test_layers_point_one_way()
     with pytest.raises(pytest.fail.Exception):
         test_no_cycles()
+
+
+def test_the_command_table_matches_the_command_modules():
+    from harness import cli
+    for name, (module, text) in cli.COMMANDS.items():
+        command = cli.command(name)
+        assert module in GRAPH["harness.cli"]
+        assert (command.name, command.help) == (name, text), name

@@ -24,10 +24,26 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
+from fmu_src.crossgear_core.variables import BY_NAME  # noqa: E402
 from harness.analysis.atlas import hysteresis, safe_frequency, separated  # noqa: E402
 
 DPI = 110
 SAFE_NAME = "safe_region.json"
+
+
+SUFFIX_UNITS = {"mm": "mm", "deg": "°", "rpm": "rpm"}
+NAMED = {"load": "load: input torque τ_in (N·m), outputs τ_in/2 each"}
+
+
+def label(name: str) -> str:
+    """An axis label for a varied quantity: its name and unit."""
+    if name in NAMED:
+        return NAMED[name]
+    stem, _, suffix = name.rpartition("_")
+    if suffix in SUFFIX_UNITS:
+        return f"{stem} ({SUFFIX_UNITS[suffix]})"
+    unit = getattr(BY_NAME.get(name) or BY_NAME.get(f"{name}[1]"), "unit", "")
+    return f"{name} ({unit})" if unit else name
 
 
 def varied(ds: xr.Dataset) -> list[str]:
@@ -62,10 +78,10 @@ def map_figure(ds: xr.Dataset, name: str, path: Path) -> Path:
         ax.contourf(f, y, hyst.transpose(name, "f_mesh").values.astype(float),
                     levels=[0.5, 1.5], colors="none", hatches=["//"])
     ax.set_xlabel("mesh frequency f_mesh (Hz)")
-    ax.set_ylabel(name)
+    ax.set_ylabel(label(name))
     worst = f" (worst case over {', '.join(others)})" if others else ""
-    ax.set_title(f"Kd1; white line: separation begins; hatched: the directions differ{worst}",
-                 fontsize=9)
+    ax.set_title(f"Kd1 (colour); inside the white line a mesh separates; hatched: forward and "
+                 f"backward differ{worst}", fontsize=9)
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
@@ -80,8 +96,8 @@ def pair_figure(ds: xr.Dataset, a: str, b: str, path: Path) -> Path:
     mesh = ax.pcolormesh(ds[a].values, ds[b].values, f_safe.transpose(b, a).values,
                          shading="nearest", cmap="magma")
     fig.colorbar(mesh, ax=ax, label="safe mesh frequency (Hz): no separation below it")
-    ax.set_xlabel(a)
-    ax.set_ylabel(b)
+    ax.set_xlabel(label(a))
+    ax.set_ylabel(label(b))
     fig.savefig(path, dpi=DPI)
     plt.close(fig)
     return path
