@@ -19,9 +19,10 @@ import zipfile
 from pathlib import Path
 from typing import Optional
 
+import dask
 from dask.distributed import Client, Future, LocalCluster, WorkerPlugin
 
-from harness import fmi
+from harness import engine, fmi
 from harness.parallel import leave_without_teardown_at_exit
 
 
@@ -42,6 +43,9 @@ class dask_client:
 
     def __enter__(self) -> Client:
         if self.scheduler is None:
+            # the workers' statistical profiler samples every thread 100 times a second: off,
+            # it costs the FMU's Python-heavy stepping a few per cent
+            dask.config.set({"distributed.worker.profile.enabled": False})
             self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
                                         processes=True, dashboard_address=None)
             self.client = Client(self.cluster)
@@ -73,11 +77,14 @@ def worker_fmu(data: bytes) -> Path:
 
 
 def warm(data: bytes) -> float:
-    """Instantiate the FMU once and take one step: the numba compile cache is filled (or
-    loaded) before the first task. Returns its seconds."""
+    """A short walk of the shipped FMU (two points, each with a window): every kernel the
+    tasks use is compiled into the numba cache (or loaded from it) before the first task.
+    Returns its seconds."""
     started = time.perf_counter()
-    with fmi.instance(worker_fmu(data), {"mesh_phase_source": 0}, echo=None) as inst:
-        fmi.do_step(inst, 1e-4)
+    window = engine.Window(record=2, sampling=engine.Poincare(1))
+    with fmi.instance(worker_fmu(data), {"mesh_phase_source": 0, "f_mesh": 1700.0},
+                      echo=None) as inst:
+        list(engine.walk(inst, engine.frequency_path([1700.0, 1710.0]), 2, window))
     return time.perf_counter() - started
 
 

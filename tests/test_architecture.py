@@ -25,8 +25,8 @@ HARNESS = ROOT / "harness"
 # Bottom to top. A module belongs to the first layer whose prefix matches its name.
 LAYERS = [
     ("base", ("harness.fmi", "harness.protocol", "harness.parallel", "harness.progress",
-              "harness.jsondata", "harness.build", "harness.cluster")),
-    ("engine", ("harness.engine",)),
+              "harness.jsondata", "harness.build")),
+    ("engine", ("harness.engine", "harness.cluster")),
     ("analysis", ("harness.analysis",)),
     ("reference", ("harness.reference",)),
     ("experiments", ("harness.experiments",)),
