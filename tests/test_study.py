@@ -1,4 +1,4 @@
-"""`crossgear study` (harness/study_cli.py, harness/study.py) on a coarse grid (1200..2400 Hz
+"""`crossgear study` (harness/cli/study.py, harness/experiments/study.py) on a coarse grid (1200..2400 Hz
 step 300, settle 50, record 30): the files written, the summary schema, the figures,
 serial == --workers 2 byte for byte, the `load` alias, failures kept per job, errors."""
 from __future__ import annotations
