@@ -42,16 +42,17 @@ from typing import Any, Iterable, Iterator, Mapping, Optional, Sequence
 import numpy as np
 
 from harness import fmi
-from harness.protocol import POINCARE, RECORD, U_NAMES, V_NAMES
+from harness.protocol import N_MESH, N_MODE, N_U, POINCARE, RECORD, U_NAMES, V_NAMES
 
+# the window statistics a sweep row is made of (docs/model.md §5)
 SWEEP_STATS = (
-    tuple(f"rms_u[{i}]" for i in range(1, 8))
-    + tuple(f"mean_u[{i}]" for i in range(1, 8))
-    + tuple(f"Kd[{i}]" for i in range(1, 5))
-    + tuple(f"sep_frac[{i}]" for i in range(1, 5))
-    + tuple(f"impacts[{i}]" for i in range(1, 5))
-    + tuple(f"mode_frac[{m}]" for m in range(6))
-    + tuple(f"back_frac[{i}]" for i in range(1, 5))
+    tuple(f"rms_u[{i}]" for i in range(1, N_U + 1))
+    + tuple(f"mean_u[{i}]" for i in range(1, N_U + 1))
+    + tuple(f"Kd[{i}]" for i in range(1, N_MESH + 1))
+    + tuple(f"sep_frac[{i}]" for i in range(1, N_MESH + 1))
+    + tuple(f"impacts[{i}]" for i in range(1, N_MESH + 1))
+    + tuple(f"mode_frac[{m}]" for m in range(N_MODE))
+    + tuple(f"back_frac[{i}]" for i in range(1, N_MESH + 1))
 )
 
 
