@@ -7,10 +7,9 @@ import argparse
 import sys
 import tempfile
 import time
-from dataclasses import replace
 
-from harness.cli.common import (Command, UsageError, add_fmu_source, at_least, fmu_from_args,
-                                protocol_values)
+from harness.cli.common import (Command, UsageError, add_fmu_source, add_protocol_grid,
+                                at_least, fmu_from_args, grid_over, protocol_values)
 from harness.experiments.atlas import COMBINATIONS, AtlasError, plan_atlas
 from harness.output import atlas_plots, atlas_store
 from harness.progress import counter_bar
@@ -27,15 +26,7 @@ def configure(p: argparse.ArgumentParser) -> None:
                         "or a combination: " + "; ".join(f"{k}: {v}"
                                                           for k, v in COMBINATIONS.items())
                         + " (repeatable)")
-    for opt, unit, what in (("--fmin", "HZ", "lowest mesh frequency"),
-                            ("--fmax", "HZ", "highest mesh frequency"),
-                            ("--df", "HZ", "frequency step")):
-        p.add_argument(opt, metavar=unit, type=float, default=None,
-                       help=f"{what} (default: the studies file's protocol)")
-    p.add_argument("--settle", metavar="N", type=int, default=None,
-                   help="mesh periods settled at each point (default: the protocol's, 200)")
-    p.add_argument("--record", metavar="N", type=int, default=None,
-                   help="mesh periods recorded at each point (default: the protocol's, 100)")
+    add_protocol_grid(p)
     p.add_argument("--direction", choices=("forward", "backward", "both"), default="both")
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", metavar="N", type=int, default=1,
@@ -53,16 +44,7 @@ def _grid(args: argparse.Namespace) -> Grid:
         grid, _, _ = load_protocol(model=args.model or DEFAULT_MODEL, names=[])
     except ProtocolError as exc:
         raise UsageError(str(exc)) from None
-    given = {"f_min": args.fmin, "f_max": args.fmax, "df": args.df, "settle": args.settle,
-             "record": args.record}
-    grid = replace(grid, **{k: v for k, v in given.items() if v is not None})
-    at_least("--settle", grid.settle, 0)
-    at_least("--record", grid.record, 1)
-    try:
-        grid.frequencies()
-    except ValueError as exc:
-        raise UsageError(f"--fmin/--fmax/--df: {exc}") from None
-    return grid
+    return grid_over(grid, args)
 
 
 def plan_from_args(args: argparse.Namespace):

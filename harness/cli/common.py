@@ -8,13 +8,13 @@ from __future__ import annotations
 import argparse
 import tempfile
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Callable, Iterator, Optional, Sequence
 
 from harness import fmi
 from harness.build import build_fmu
-from harness.protocol import (DEFAULT_MODEL, DEFAULT_STUDIES, DF, DRIVEN, F_MAX, F_MIN,
+from harness.protocol import (DEFAULT_MODEL, DEFAULT_STUDIES, DF, DRIVEN, F_MAX, F_MIN, Grid,
                               ProtocolError, frequencies, parse_settings, protocol_set)
 
 
@@ -89,6 +89,30 @@ def grid_from_args(args: argparse.Namespace) -> list[float]:
         return frequencies(args.fmin, args.fmax, args.df)
     except ValueError as exc:
         raise UsageError(f"--fmin/--fmax/--df: {exc}") from None
+
+
+def add_protocol_grid(p: argparse.ArgumentParser) -> None:
+    """--fmin/--fmax/--df/--settle/--record over the studies file's protocol (grid_over)."""
+    for opt, unit, what in (("--fmin", "HZ", "lowest mesh frequency"),
+                            ("--fmax", "HZ", "highest mesh frequency"),
+                            ("--df", "HZ", "frequency step")):
+        p.add_argument(opt, metavar=unit, type=float, default=None,
+                       help=f"{what} (default: the studies file's protocol)")
+    p.add_argument("--settle", metavar="N", type=int, default=None,
+                   help="mesh periods settled at each point (default: the protocol's, 200)")
+    p.add_argument("--record", metavar="N", type=int, default=None,
+                   help="mesh periods recorded at each point (default: the protocol's, 100)")
+
+
+def grid_over(grid: Grid, args: argparse.Namespace) -> Grid:
+    """The protocol's grid with the options of add_protocol_grid given, checked."""
+    given = {"f_min": args.fmin, "f_max": args.fmax, "df": args.df, "settle": args.settle,
+             "record": args.record}
+    grid = replace(grid, **{k: v for k, v in given.items() if v is not None})
+    at_least("--settle", grid.settle, 0)
+    at_least("--record", grid.record, 1)
+    grid_from_args(argparse.Namespace(fmin=grid.f_min, fmax=grid.f_max, df=grid.df))
+    return grid
 
 
 def at_least(option: str, value, low) -> None:

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import argparse
 import sys
-from dataclasses import replace
 import tempfile
 from pathlib import Path
 
-from harness.cli.common import Command, UsageError, at_least, fmu_from_args
+from harness.cli.common import (Command, UsageError, add_protocol_grid, at_least,
+                                fmu_from_args, grid_over)
 from harness.experiments.study import run_studies
 from harness.output.study_files import write_study
 from harness.progress import counter_bar
@@ -35,15 +35,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmu", metavar="PATH", default=None,
                    help="use this prebuilt FMU instead of building --model (it must have been "
                         "exported from --model)")
-    for opt, unit, what in (("--fmin", "HZ", "lowest mesh frequency"),
-                            ("--fmax", "HZ", "highest mesh frequency"),
-                            ("--df", "HZ", "frequency step")):
-        p.add_argument(opt, metavar=unit, type=float, default=None,
-                       help=f"{what} (default: the studies file's protocol)")
-    p.add_argument("--settle", metavar="N", type=int, default=None,
-                   help="mesh periods settled at each point (default: the protocol's)")
-    p.add_argument("--record", metavar="N", type=int, default=None,
-                   help="mesh periods recorded at each point (default: the protocol's)")
+    add_protocol_grid(p)
     where = p.add_mutually_exclusive_group()
     where.add_argument("--workers", metavar="N", type=int, default=1,
                        help="worker processes, one (case, direction) sweep each (default 1)")
@@ -61,16 +53,7 @@ def plans_from_args(args: argparse.Namespace):
         grid, plans, _ = load_protocol(args.studies, args.model, names=[args.study])
     except ProtocolError as exc:
         raise UsageError(str(exc)) from None
-    given = {"f_min": args.fmin, "f_max": args.fmax, "df": args.df, "settle": args.settle,
-             "record": args.record}
-    grid = replace(grid, **{k: v for k, v in given.items() if v is not None})
-    at_least("--settle", grid.settle, 0)
-    at_least("--record", grid.record, 1)
-    try:
-        grid.frequencies()
-    except ValueError as exc:
-        raise UsageError(f"--fmin/--fmax/--df: {exc}") from None
-    return grid, plans
+    return grid_over(grid, args), plans
 
 
 def run(args: argparse.Namespace) -> int:
