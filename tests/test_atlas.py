@@ -216,3 +216,13 @@ def test_usage_errors_are_one_line_exit_2(fmu_path, tmp_path, capsys, argv, mess
     assert cli.main(["atlas", "--fmu", str(fmu_path), *argv, "-o", str(tmp_path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and message in err
+
+
+def test_maps_of_a_single_frequency_or_value_are_drawn(fmu_path, tmp_path):
+    from harness.output.atlas_plots import atlas_figures
+    grid = Grid(f_min=1000.0, f_max=1000.0, df=10.0, settle=5, record=5)
+    plan = at.plan_atlas(["b_mm=0.05:0.06:2"], model_values(), protocol_set(), grid,
+                         ("forward",))
+    atlas_store.build_atlas(plan, fmu_path, tmp_path)
+    (png,) = atlas_figures(atlas_store.load(tmp_path), tmp_path)
+    assert png.stat().st_size > 5_000

@@ -67,9 +67,9 @@ def run(args: argparse.Namespace) -> int:
         except atlas_store.StoreMismatch as exc:
             raise UsageError(str(exc)) from None
     ds = atlas_store.load(args.out)
+    target = atlas_plots.write_safe_region(ds, args.out)
     if not args.no_figures:
         atlas_plots.atlas_figures(ds, args.out)
-    target = atlas_plots.write_safe_region(ds, args.out)
     busy = sum(outcome["seconds"])
     print(f"{outcome['store']}: {outcome['tasks']} tasks ({outcome['skipped']} already done), "
           f"{len(outcome['failed'])} failed; wall {time.perf_counter() - started:.1f} s, "

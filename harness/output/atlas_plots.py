@@ -72,7 +72,7 @@ def map_figure(ds: xr.Dataset, name: str, path: Path) -> Path:
     mesh = ax.pcolormesh(f, y, kd.transpose(name, "f_mesh").values, shading="nearest",
                          cmap="viridis")
     fig.colorbar(mesh, ax=ax, label="largest Kd1 of both directions")
-    if len(y) > 1:
+    if len(y) > 1 and len(f) > 1:           # contours need a 2 x 2 grid at least
         ax.contour(f, y, sep.transpose(name, "f_mesh").values.astype(float), levels=[0.5],
                    colors="w", linewidths=1.5)
         ax.contourf(f, y, hyst.transpose(name, "f_mesh").values.astype(float),
