@@ -12,12 +12,15 @@ without the interpreter's teardown, as every process that ran the FMU does
 """
 from __future__ import annotations
 
+import atexit
 import hashlib
+import shutil
 import tempfile
 import time
 import zipfile
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Optional
+from typing import Iterator, Optional
 
 import dask
 from dask.distributed import Client, Future, LocalCluster, WorkerPlugin
@@ -34,30 +37,27 @@ class _LeaveWithoutTeardown(WorkerPlugin):
         leave_without_teardown_at_exit()
 
 
-class dask_client:
-    """A Dask client on a new local cluster or on the scheduler at an address."""
-
-    def __init__(self, workers: int, scheduler: Optional[str]):
-        self.workers, self.scheduler = workers, scheduler
-        self.cluster = self.client = None
-
-    def __enter__(self) -> Client:
-        if self.scheduler is None:
-            # the workers' statistical profiler samples every thread 100 times a second: off,
-            # it costs the FMU's Python-heavy stepping a few per cent
-            dask.config.set({"distributed.worker.profile.enabled": False})
-            self.cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1,
-                                        processes=True, dashboard_address=None)
-            self.client = Client(self.cluster)
-        else:
-            self.client = Client(self.scheduler, timeout="20s")
-        self.client.register_plugin(_LeaveWithoutTeardown(), name="crossgear-teardown")
-        return self.client
-
-    def __exit__(self, *exc) -> None:
-        self.client.close()
-        if self.cluster is not None:
-            self.cluster.close()
+@contextmanager
+def dask_client(workers: int, scheduler: Optional[str]) -> Iterator[Client]:
+    """A Dask client on a new local cluster of `workers` processes, or on the scheduler at
+    an address; closed (and the local cluster stopped) when the block ends."""
+    cluster = None
+    if scheduler is None:
+        # the workers' statistical profiler samples every thread 100 times a second: off,
+        # it costs the FMU's Python-heavy stepping a few per cent
+        with dask.config.set({"distributed.worker.profile.enabled": False}):
+            cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
+                                   dashboard_address=None)
+    try:
+        client = Client(cluster if cluster is not None else scheduler, timeout="20s")
+        try:
+            client.register_plugin(_LeaveWithoutTeardown(), name="crossgear-teardown")
+            yield client
+        finally:
+            client.close()
+    finally:
+        if cluster is not None:
+            cluster.close()
 
 
 EXTRACTED: dict[str, Path] = {}          # per worker process: FMU digest -> extracted folder
@@ -67,7 +67,8 @@ def worker_fmu(data: bytes) -> Path:
     """The shipped FMU extracted once per worker process (keyed by its content)."""
     key = hashlib.sha256(data).hexdigest()
     if key not in EXTRACTED:
-        folder = Path(tempfile.mkdtemp(prefix="crossgear-atlas-"))
+        folder = Path(tempfile.mkdtemp(prefix="crossgear-worker-fmu-"))
+        atexit.register(shutil.rmtree, folder, True)    # runs before the teardown-less exit
         path = folder / "CrossGearTrain.fmu"
         path.write_bytes(data)
         with zipfile.ZipFile(path) as archive:
