@@ -69,6 +69,12 @@ def test_a_combination_breaking_a_model_rule_is_refused():
         _plan(["kappa[1]=0.2:1.0:2", "kappa[2]=0.3:0.3:1"])
 
 
+def test_a_combination_of_valid_values_breaking_a_rule_is_refused():
+    # each value alone keeps sum(kappa) < 1; together 0.6 + 0.5 does not
+    with pytest.raises(at.AtlasError, match="kappa.*must stay below 1"):
+        _plan(["kappa[1]=0.2:0.6:2", "kappa[2]=0.5:0.5:1"])
+
+
 def test_safe_frequency():
     freqs = [100.0, 200.0, 300.0, 400.0]
     sep = np.array([[False, False, True, True], [False] * 4, [True, False, False, False]])

@@ -147,10 +147,11 @@ def plan_atlas(varies: Sequence[str], model: Mapping[str, Any], protocol: Mappin
             if hit:
                 raise AtlasError(f"--vary {v.name}: sets {sorted(hit)[0]}, which the sweep "
                                  "drives")
-    try:
-        model_file.expand({}, base={**model, **plan.tasks()[0].settings})
-    except model_file.ModelFileError as exc:
-        raise AtlasError(str(exc)) from None
+    for task in plan.tasks()[::len(plan.directions)]:     # each combination once
+        try:
+            model_file.expand(task.settings, base=model, source=task.label)
+        except model_file.ModelFileError as exc:
+            raise AtlasError(f"--vary: {exc}") from None
     return plan
 
 
