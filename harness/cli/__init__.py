@@ -4,9 +4,11 @@ Each module of this package defines COMMAND = Command(name, help, configure, run
 the experiment, output and verification layers it presents; nothing outside this package
 imports it. Only the module of the command given is imported: each pulls in its own stack
 (xarray and Dask for atlas, scipy.signal for nonlinear, matplotlib for the figures), and
-loading all of them would add a second to every command's start. Errors a user can cause (a bad model file, an unknown variable, a value out of
-range, an FMU that fails) are printed as one line on stderr with exit code 2; --traceback
-shows the traceback instead. A failed verification exits 1.
+loading all of them would add a second to every command's start.
+
+Errors a user can cause (a bad model file, an unknown variable, a value out of range, an FMU
+that fails) are printed as one line on stderr with exit code 2; --traceback shows the
+traceback instead. A failed verification exits 1.
 """
 from __future__ import annotations
 

@@ -9,7 +9,8 @@ import tempfile
 import time
 
 from harness.cli.common import (Command, UsageError, add_fmu_source, add_protocol_grid,
-                                at_least, fmu_from_args, grid_over, protocol_values)
+                                add_where, at_least, fmu_from_args, grid_over,
+                                protocol_values)
 from harness.experiments.atlas import COMBINATIONS, AtlasError, plan_atlas
 from harness.output import atlas_plots, atlas_store
 from harness.progress import counter_bar
@@ -28,11 +29,7 @@ def configure(p: argparse.ArgumentParser) -> None:
                         + " (repeatable)")
     add_protocol_grid(p)
     p.add_argument("--direction", choices=("forward", "backward", "both"), default="both")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", metavar="N", type=int, default=1,
-                       help="1: in this process; N > 1: a local Dask cluster of N processes")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run the tasks on the Dask cluster at ADDRESS (tcp://host:8786)")
+    add_where(p, "1: in this process; N > 1: a local Dask cluster of N processes")
     p.add_argument("--no-figures", action="store_true", help="the store and JSON only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-o", "--out", metavar="DIR", required=True,

@@ -77,6 +77,14 @@ def add_frequency_grid(p: argparse.ArgumentParser) -> None:
                    help=f"frequency step (default {DF:g})")
 
 
+def add_where(p: argparse.ArgumentParser, workers_help: str) -> None:
+    """--workers N | --scheduler ADDRESS: where the sweeps run."""
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", metavar="N", type=int, default=1, help=workers_help)
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run the sweeps on the Dask cluster at ADDRESS (tcp://host:8786)")
+
+
 def add_out_dir(p: argparse.ArgumentParser, default: str = "out") -> None:
     p.add_argument("-o", "--out", metavar="DIR", default=default,
                    help=f"output directory (default: {default})")

@@ -15,8 +15,8 @@ import sys
 import tempfile
 from pathlib import Path
 
-from harness.cli.common import (Command, UsageError, add_protocol_grid, at_least,
-                                fmu_from_args, grid_over)
+from harness.cli.common import (Command, UsageError, add_protocol_grid, add_where,
+                                at_least, fmu_from_args, grid_over)
 from harness.experiments.study import run_studies
 from harness.output.study_files import write_study
 from harness.progress import counter_bar
@@ -36,11 +36,7 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="use this prebuilt FMU instead of building --model (it must have been "
                         "exported from --model)")
     add_protocol_grid(p)
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", metavar="N", type=int, default=1,
-                       help="worker processes, one (case, direction) sweep each (default 1)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="run the sweeps on the Dask cluster at ADDRESS (tcp://host:8786)")
+    add_where(p, "worker processes, one (case, direction) sweep each (default 1)")
     p.add_argument("--no-figures", action="store_true", help="write CSV and JSON only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-o", "--out", metavar="DIR", required=True,
