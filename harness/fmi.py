@@ -15,10 +15,12 @@ and removes the folder it extracted. Failures raise FMUError with the FMU's own 
 from __future__ import annotations
 
 import difflib
+import hashlib
 import math
 import shutil
 import sys
 import tempfile
+import zipfile
 from contextlib import contextmanager
 from ctypes import byref
 from dataclasses import dataclass, field
@@ -126,6 +128,22 @@ def check_value(var, value) -> Value:
 
 def settable(var) -> bool:
     return var.causality in ("parameter", "input")
+
+
+def build_identity(fmu: str | Path) -> str:
+    """A digest of what an FMU computes with, the same for two builds of one model by the
+    same code: its resources' contents (the slave and its Python packages; the build's own
+    identifiers left out) and every declared start value. Builds get a new GUID each time, so
+    the GUID cannot say whether results made with one FMU hold for another."""
+    digest = hashlib.sha256()
+    with zipfile.ZipFile(fmu) as archive:
+        for name in sorted(archive.namelist()):
+            if name.startswith("resources/") and not name.endswith(
+                    ("crossgear_build.json", "slavemodule.txt", "/")):   # these name the build
+                digest.update(archive.read(name))
+    md = model_description(fmu, validate=False)
+    digest.update(repr(sorted((v.name, v.start) for v in md.modelVariables)).encode())
+    return digest.hexdigest()
 
 
 # ---- extraction and instances ------------------------------------------------------------

@@ -9,6 +9,7 @@ import pytest
 
 from harness import cli
 from harness.experiments import study as st
+from harness.experiments import sweep as sw
 from harness.output import study_files
 from harness.protocol import Grid, StudyPlan
 from harness.output.sweep_csv import read_csv, write_csv
@@ -92,6 +93,50 @@ def test_a_dask_scheduler_gives_identical_csv_files(fmu_path, serial_dir, tmp_pa
     for n in (1, 2, 3):
         assert (tmp_path / "kappa" / f"case{n}.csv").read_bytes() == \
             (serial_dir / f"case{n}.csv").read_bytes()
+
+
+def test_an_interrupted_study_resumes_to_the_same_files(fmu_path, serial_dir, tmp_path,
+                                                        monkeypatch, capsys):
+    # Ctrl-C after 2 of the 6 sweeps: they are kept; the same command runs the other 4 only
+    from harness.output import study_files as sf
+    kept = []
+    original = sf.JobCache.keep
+
+    def keep_then_interrupt(self, key, rows, seconds):
+        original(self, key, rows, seconds)
+        kept.append(key)
+        if len(kept) == 2:
+            raise KeyboardInterrupt
+    monkeypatch.setattr(sf.JobCache, "keep", keep_then_interrupt)
+    assert cli.main(["study", "kappa", "--fmu", str(fmu_path), *COARSE,
+                     "-o", str(tmp_path)]) == 130                   # interrupted, as Ctrl-C
+    assert len(list((tmp_path / "kappa" / sf.JOBS_DIR).glob("*.json"))) == 2
+    monkeypatch.setattr(sf.JobCache, "keep", original)
+    ran = []
+    monkeypatch.setattr(st, "sweep_direction",
+                        lambda *a, **k: ran.append(a[1]) or sw.sweep_direction(*a, **k))
+    assert cli.main(["study", "kappa", "--fmu", str(fmu_path), *COARSE,
+                     "-o", str(tmp_path)]) == 0
+    assert len(ran) == 4 and "2 sweeps taken from an interrupted run" in capsys.readouterr().err
+    for n in (1, 2, 3):
+        assert (tmp_path / "kappa" / f"case{n}.csv").read_bytes() == \
+            (serial_dir / f"case{n}.csv").read_bytes()
+    assert not (tmp_path / "kappa" / sf.JOBS_DIR).exists()      # removed once written whole
+
+
+def test_kept_sweeps_of_other_arguments_are_not_used(fmu_path, tmp_path):
+    from harness.output.study_files import JobCache
+    plan = StudyPlan("kappa", "κ", (0.1,), ({"kappa[1]": 0.1},))
+    grid = Grid(600.0, 900.0, 300.0, 20, 10)
+    identity = "build-a"
+    JobCache(tmp_path, [plan], grid, identity).keep(("kappa", 0, "forward"), [{"x": 1}], 1.0)
+    assert JobCache(tmp_path, [plan], grid, identity).finished() == \
+        {("kappa", 0, "forward"): ([{"x": 1}], 1.0)}
+    assert JobCache(tmp_path, [plan], grid, "build-b").finished() == {}
+    assert JobCache(tmp_path, [plan], Grid(600.0, 900.0, 300.0, 20, 11),
+                    identity).finished() == {}
+    other = StudyPlan("kappa", "κ", (0.2,), ({"kappa[1]": 0.2},))
+    assert JobCache(tmp_path, [other], grid, identity).finished() == {}
 
 
 def test_load_is_the_torque_study(fmu_path, tmp_path):

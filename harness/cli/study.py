@@ -18,7 +18,8 @@ from pathlib import Path
 from harness.cli.common import (Command, UsageError, add_protocol_grid, add_where,
                                 at_least, fmu_from_args, grid_over)
 from harness.experiments.study import run_studies
-from harness.output.study_files import write_study
+from harness.fmi import build_identity
+from harness.output.study_files import JobCache, write_study
 from harness.progress import counter_bar
 from harness.protocol import DEFAULT_MODEL, DEFAULT_STUDIES, ProtocolError, load_protocol
 
@@ -63,15 +64,27 @@ def run(args: argparse.Namespace) -> int:
         def progress(done, total, text):
             bar.set_postfix_str(text, refresh=False)
             bar.update(done - bar.n)
+        cache = JobCache(args.out, plans, grid, build_identity(path))
+        finished = cache.finished()
+        if finished:
+            print(f"{len(finished)} sweeps taken from an interrupted run of these arguments",
+                  file=sys.stderr)
         try:
             results = run_studies(plans, path, grid, workers=args.workers,
                                   progress=None if args.no_progress else progress,
-                                  scheduler=args.scheduler)
+                                  scheduler=args.scheduler, finished=finished,
+                                  on_job=cache.keep)
+        except KeyboardInterrupt:
+            print(f"\ncrossgear study: interrupted; the sweeps finished are kept in "
+                  f"{args.out}/<study>/.jobs: the same command again runs the rest",
+                  file=sys.stderr)
+            raise
         finally:
             bar.close()
     failures = []
     for res in results:
         folder = write_study(res, Path(args.out), figures=not args.no_figures)
+        cache.clear(res)
         seconds = [s for c in res.cases for s in c.seconds.values()]
         print(f"{folder}: {len(res.cases)} cases, {sum(len(c.rows) for c in res.cases)} "
               f"curves, {sum(seconds):.1f} s of sweeps ({sum(seconds) / max(len(seconds), 1):.1f}"

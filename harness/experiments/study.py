@@ -88,26 +88,35 @@ def _worker_job(folder: str, direction: str, freqs, settle, record, start_values
 
 # ---- runs -----------------------------------------------------------------------------------
 
+JobKey = tuple[str, int, str]        # (study name, 0-based case index, direction)
+Finished = Mapping[JobKey, tuple]      # job -> (rows, seconds) computed before
+OnJob = Callable[[JobKey, list, float], None]   # a job finished without error
+
+
 def run_studies(plans: Sequence[StudyPlan], fmu_path: str | Path, grid: Grid = Grid(),
                 workers: int = 1, progress: Optional[Progress] = None,
-                scheduler: Optional[str] = None) -> list[StudyResult]:
+                scheduler: Optional[str] = None, finished: Optional[Finished] = None,
+                on_job: Optional[OnJob] = None) -> list[StudyResult]:
     """Run every (study, case, direction) job, `workers` at a time (or on the Dask cluster at
     `scheduler`, the FMU file shipped to its workers); results per study.
 
     The FMU is extracted once and every job reads the same folder. Jobs are spread over the
-    whole list of studies, so `study all` keeps every worker busy to the end.
+    whole list of studies, so `study all` keeps every worker busy to the end. Jobs in
+    `finished` are taken as they are, not run again (a resumed study); on_job(key, rows,
+    seconds) is called as each job finishes without error (to keep it).
     """
     check_workers(workers)
     path = Path(fmu_path)
+    jobs = _Jobs(plans, grid, workers, progress, finished or {}, on_job)
     if scheduler is not None:
         if not path.is_file():
             raise ValueError(f"{path}: a cluster run needs the .fmu file, not a folder")
-        return _timed(_Jobs(plans, grid, workers, progress), _run_on_cluster, path, grid,
-                      scheduler)
+        return _timed(jobs, _run_on_cluster, path, grid, scheduler)
+    runner = _run_serial if workers == 1 else _run_parallel
     if path.is_dir():
-        return _run_in(plans, path, grid, workers, progress)
+        return _timed(jobs, runner, path, grid, workers)
     with fmi.extracted(path) as folder:
-        return _run_in(plans, folder, grid, workers, progress)
+        return _timed(jobs, runner, folder, grid, workers)
 
 
 def run_study(plan: StudyPlan, fmu_path: str | Path, grid: Grid = Grid(), workers: int = 1,
@@ -119,16 +128,29 @@ def run_study(plan: StudyPlan, fmu_path: str | Path, grid: Grid = Grid(), worker
 class _Jobs:
     """The (study, case, direction) jobs of a run, their results and the progress count."""
 
-    def __init__(self, plans, grid: Grid, workers: int, progress: Optional[Progress]):
+    def __init__(self, plans, grid: Grid, workers: int, progress: Optional[Progress],
+                 finished: Finished, on_job: Optional[OnJob]):
         self.results = [StudyResult(p, grid, [CaseResult(i, p.value(i), dict(c))
                                               for i, c in enumerate(p.cases)], 0.0, workers)
                         for p in plans]
-        self.jobs = [(s, c, d) for s, res in enumerate(self.results)
-                     for c in range(len(res.cases)) for d in DIRECTIONS]
+        every = [(s, c, d) for s, res in enumerate(self.results)
+                 for c in range(len(res.cases)) for d in DIRECTIONS]
         self.freqs = grid.frequencies()
-        self.total = len(self.jobs) * len(self.freqs)
+        self.total = len(every) * len(self.freqs)
         self.done = 0
-        self.progress = progress
+        self.progress, self.on_job = progress, on_job
+        self.jobs = []                  # the jobs to run; the finished ones are stored now
+        for job in every:
+            kept = finished.get(self.key(job))
+            if kept is None:
+                self.jobs.append(job)
+            else:
+                self.store(job, (list(kept[0]), kept[1], None), keep=False)
+                self.done += len(self.freqs)
+
+    def key(self, job) -> JobKey:
+        s, c, d = job
+        return (self.results[s].plan.name, c, d)
 
     def start_values(self, job) -> dict:
         s, c, _ = job
@@ -141,23 +163,21 @@ class _Jobs:
             self.progress(self.done, self.total,
                           f"{self.results[s].plan.name} case {c + 1} {d} {f:g} Hz")
 
-    def store(self, job, outcome) -> None:
+    def store(self, job, outcome, keep: bool = True) -> None:
         s, c, d = job
         rows, seconds, error = outcome
         case = self.results[s].cases[c]
         case.rows[d], case.seconds[d] = rows, seconds
         if error is not None:
             case.errors[d] = error
-
-
-def _run_in(plans, folder: Path, grid: Grid, workers, progress) -> list[StudyResult]:
-    runner = _run_serial if workers == 1 else _run_parallel
-    return _timed(_Jobs(plans, grid, workers, progress), runner, folder, grid, workers)
+        elif keep and self.on_job is not None:
+            self.on_job(self.key(job), rows, seconds)
 
 
 def _timed(jobs: _Jobs, runner, *args) -> list[StudyResult]:
     started = time.perf_counter()
-    runner(jobs, *args)
+    if jobs.jobs:                            # nothing to run when every job was finished
+        runner(jobs, *args)
     wall = time.perf_counter() - started
     for res in jobs.results:
         res.wall_seconds = wall
