@@ -41,8 +41,10 @@ Never import this module outside an FMU: it expects the resources folder beside 
 import importlib
 import importlib.util
 import json
+import math
 import os
 import sys
+import threading
 from pathlib import Path
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -67,8 +69,16 @@ _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _ALIVE = []
 
 
+_LOADER_LOCK = threading.Lock()   # two threads instantiating at once must not both load it
+
+
 def _load_loader(path: Path):
     """core_loader.py by file location, under a module name unique to this FMU's script."""
+    with _LOADER_LOCK:
+        return _load_loader_locked(path)
+
+
+def _load_loader_locked(path: Path):
     name = f"{__name__}_core_loader"
     module = sys.modules.get(name)
     if module is None:
@@ -97,6 +107,8 @@ class CrossGearTrain(Fmi2Slave):
         self._provisional = None   # outputs computed for getters in initialization mode
         self._load_report = ""
         self._refusal = None       # first refused call: the instance will not step
+        self.stop_time = None      # setupExperiment's stopTime when it is defined
+        self._terminated = False
         try:
             self._setup(Path(self.resources))
         except Exception as exc:
@@ -169,6 +181,70 @@ class CrossGearTrain(Fmi2Slave):
                 self._refuse(f"{name} is an output: it cannot be set")
         return get, set_
 
+    # ---- values by value reference: pythonfmu's own raise on a bad reference (fatal) ----
+    def get_real(self, vrs):
+        return self._get(vrs, Real, float, 0.0, "getReal")
+
+    def get_integer(self, vrs):
+        return self._get(vrs, Integer, int, 0, "getInteger")
+
+    def get_boolean(self, vrs):
+        return self._get(vrs, Boolean, bool, False, "getBoolean")
+
+    def get_string(self, vrs):
+        self._misuse(f"getString: this FMU has no String variables (value references "
+                     f"{list(vrs)})")
+        return ["" for _ in vrs]
+
+    def set_real(self, vrs, values):
+        self._set(vrs, values, Real, "setReal")
+
+    def set_integer(self, vrs, values):
+        self._set(vrs, values, Integer, "setInteger")
+
+    def set_boolean(self, vrs, values):
+        self._set(vrs, values, Boolean, "setBoolean")
+
+    def set_string(self, vrs, values):
+        self._misuse(f"setString: this FMU has no String variables (value references "
+                     f"{list(vrs)})")
+
+    def _variable(self, vr, kind, call: str):
+        var = self.vars.get(vr) if isinstance(vr, int) else None
+        if var is None or not isinstance(var, kind):
+            what = "no variable" if var is None else f"{var.name}, not a {kind.__name__}"
+            self._misuse(f"{call}: value reference {vr!r} is {what} (this FMU's value "
+                         f"references are 0..{len(self.vars) - 1})")
+            return None
+        return var
+
+    def _get(self, vrs, kind, convert, missing, call: str) -> list:
+        out = []
+        for vr in vrs:
+            var = self._variable(vr, kind, call)
+            try:
+                out.append(convert(var.getter()) if var is not None else missing)
+            except Exception as exc:          # a getter must never take the host down
+                self._misuse(f"{call}: {var.name}: {type(exc).__name__}: {exc}")
+                out.append(missing)
+        return out
+
+    def _set(self, vrs, values, kind, call: str) -> None:
+        for vr, value in zip(vrs, values):
+            var = self._variable(vr, kind, call)
+            if var is None:
+                continue
+            try:
+                var.setter(value)
+            except Exception as exc:
+                self._refuse(f"{call}: {var.name} = {value!r}: {type(exc).__name__}: {exc}")
+
+    def _misuse(self, message: str) -> None:
+        """A call the standard answers with fmi2Error but pythonfmu 0.7 cannot without the
+        fatal path: logged with fmi2Error and answered with a safe value; the instance goes
+        on (what it computed is still right)."""
+        self.log(message, Fmi2Status.error)
+
     # ---- values ----
     def _apply(self, method, name, value) -> None:
         try:
@@ -203,13 +279,21 @@ class CrossGearTrain(Fmi2Slave):
 
     # ---- life cycle ----
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if not (isinstance(start_time, (int, float)) and math.isfinite(start_time)):
+            self._refuse(f"setupExperiment: start time {start_time!r} is not a finite number")
+            return
         self.start_time = float(start_time)
+        self.stop_time = float(stop_time) if stop_time is not None else None
         self._provisional = None
         if tolerance is not None:
             self.log(f"tolerance {tolerance:g} from setupExperiment is ignored: the integrator "
                      "uses the parameters rtol and atol of the model file", Fmi2Status.ok)
 
     def exit_initialization_mode(self):
+        if self.model.initialized:
+            self._misuse("exitInitializationMode called again: the instance is already "
+                         "initialized (its state is kept; call fmi2Reset to start over)")
+            return
         if self._load_report:
             self.log(self._load_report, Fmi2Status.ok)
         if self._refusal is not None:
@@ -221,9 +305,21 @@ class CrossGearTrain(Fmi2Slave):
             self._refuse(f"initialization failed: {exc}")
         self._provisional = None
 
+    def terminate(self):
+        self._terminated = True
+
     def do_step(self, current_time, step_size):
         if self._refusal is not None:
             self.log(f"doStep refused: {self._refusal}", Fmi2Status.discard)
+            return False
+        if self._terminated:
+            self.log("doStep after fmi2Terminate: the simulation has ended (fmi2Reset to "
+                     "start over)", Fmi2Status.error)
+            return False
+        if self.stop_time is not None and current_time + step_size > \
+                self.stop_time * (1.0 + 1e-12) + 1e-12:
+            self.log(f"doStep to t = {current_time + step_size!r} s passes the stopTime "
+                     f"{self.stop_time!r} s given to setupExperiment", Fmi2Status.error)
             return False
         try:
             ok, message = self.model.do_step(current_time, step_size)
@@ -239,16 +335,38 @@ class CrossGearTrain(Fmi2Slave):
         return {"format": STATE_FORMAT, "version": STATE_VERSION, "uid": self.uid,
                 "start_time": self.start_time, "model": self.model.get_state()}
 
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes):
+        # bytes from the master: anything that is not our JSON becomes a refusable value
+        try:
+            return json.loads(bytes(state).decode("utf-8"))
+        except Exception as exc:
+            return {"format": None, "unreadable": f"{type(exc).__name__}: {exc}"}
+
     def _set_fmu_state(self, state):
         if not isinstance(state, dict) or state.get("format") != STATE_FORMAT \
                 or state.get("version") != STATE_VERSION:
-            got = (state.get("format"), state.get("version")) if isinstance(state, dict) \
-                else type(state).__name__
-            self._refuse(f"not a CrossGearTrain FMU state of version {STATE_VERSION}: {got}")
+            got = (state.get("unreadable") or (state.get("format"), state.get("version"))
+                   if isinstance(state, dict) else type(state).__name__)
+            self._misuse(f"setFMUstate: not a CrossGearTrain FMU state of version "
+                         f"{STATE_VERSION}: {got}; the instance keeps its state")
+            return
+        if state.get("uid") != self.uid:
+            self._misuse(f"setFMUstate: the state was taken from another build of the FMU "
+                         f"(build {state.get('uid')!r}, this is {self.uid!r}): its parameters "
+                         "would replace this build's; the instance keeps its state")
+            return
+        start = state.get("start_time")
+        if not (isinstance(start, (int, float)) and math.isfinite(start)):
+            self._misuse(f"setFMUstate: start time {start!r} is not a finite number")
             return
         try:
-            self.model.set_state(state["model"])
-            self.start_time = float(state["start_time"])
-        except (self.ModelError, KeyError, TypeError, ValueError) as exc:
-            self._refuse(f"cannot restore the FMU state: {exc}")
+            self.model.set_state(state.get("model"))
+        except Exception as exc:                # ModelError names what is wrong
+            self._misuse(f"setFMUstate: cannot restore the FMU state: {exc}; the instance "
+                         "keeps its state")
+            return
+        self.start_time = float(start)
+        self._terminated = False
+        self._refusal = None       # the restored state is consistent: the instance may step
         self._provisional = None

@@ -127,18 +127,66 @@ class GearTrain:
                 "C": self.C.tolist(), "S": self.S.tolist()}
 
     def set_state(self, state: dict) -> None:
-        if state.get("format") != STATE_FORMAT or state.get("version") != L.STATE_VERSION:
-            raise ModelError(f"not a CrossGearTrain state of version {L.STATE_VERSION}: "
-                             f"format={state.get('format')!r} version={state.get('version')!r}")
+        """Restore a state of get_state(), every part of it checked first: its format and
+        lengths, every parameter and input against its range, the model's rules (the
+        constants are derived again from the parameters, never taken from the state), and
+        the integrator state finite and inside the bounds the integrator keeps (phase in
+        [0, 2 pi), modes -1/0/1, the rigid-body coordinate within a pitch). A state that
+        fails raises ModelError and changes nothing."""
+        if not isinstance(state, dict) or state.get("format") != STATE_FORMAT \
+                or state.get("version") != L.STATE_VERSION:
+            got = ((state.get("format"), state.get("version")) if isinstance(state, dict)
+                   else type(state).__name__)
+            raise ModelError(f"not a CrossGearTrain state of version {L.STATE_VERSION}: {got}")
+        arrays = {}
         for key, n in (("P", V.N_PARAMETERS), ("U", V.N_INPUTS), ("C", L.N_C), ("S", L.N_S)):
-            if len(state[key]) != n:
-                raise ModelError(f"state field {key} has {len(state[key])} values, expected {n}")
-        self.P = np.array(state["P"], dtype=np.float64)
-        self.U = np.array(state["U"], dtype=np.float64)
-        self.C = np.array(state["C"], dtype=np.float64)
-        self.S = np.array(state["S"], dtype=np.float64)
-        self.initialized = bool(state["initialized"])
+            arrays[key] = _numbers(state.get(key), key, n)
+        P, U, S = arrays["P"], arrays["U"], arrays["S"]
+        for group, values in ((V.PARAMETER, P), (V.INPUT, U)):
+            for var, value in zip(V.of(group), values):
+                _check(var, bool(value) if var.type == "Boolean" and value in (0.0, 1.0)
+                       else value)
+        try:
+            C = derive_constants(P)
+        except ValueError as exc:
+            raise ModelError(f"state: {exc}") from None
+        C[L.C_ENERGY_BOOKKEEPING] = 1.0 if self.energy_bookkeeping else 0.0
+        initialized = state.get("initialized")
+        if not isinstance(initialized, bool):
+            raise ModelError(f"state field initialized is {initialized!r}, not true or false")
+        if initialized:
+            _check_integrator_state(S, C)
+        self.P, self.U, self.C, self.S = P, U, C, S
+        self.initialized = initialized
         self._outputs_valid = False
+
+
+def _numbers(values, key: str, n: int) -> np.ndarray:
+    """A state field as n float64 values; ModelError if it is not a list of n numbers."""
+    if not isinstance(values, list) or len(values) != n or \
+            not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        got = f"{len(values)} values" if isinstance(values, list) else type(values).__name__
+        raise ModelError(f"state field {key}: expected a list of {n} numbers, got {got}")
+    return np.array(values, dtype=np.float64)
+
+
+def _check_integrator_state(S: np.ndarray, C: np.ndarray) -> None:
+    """The bounds advance() relies on: without them a restored state could make it loop for
+    ever (a phase of 1e300 wraps one turn at a time) or step on NaN."""
+    bad = np.flatnonzero(~np.isfinite(S))
+    if bad.size:
+        raise ModelError(f"state field S: {bad.size} values are not finite (first at {bad[0]})")
+    if not 0.0 <= S[L.S_PHASE] < 2.0 * math.pi:
+        raise ModelError(f"state: mesh phase {float(S[L.S_PHASE])!r} rad is outside [0, 2 pi)")
+    modes = S[L.S_MODE:L.S_MODE + L.N_MESH]
+    if not np.isin(modes, (-1.0, 0.0, 1.0)).all():
+        raise ModelError(f"state: contact modes {modes.tolist()} are not -1, 0 or 1")
+    pitch = C[L.C_PITCH]
+    if abs(S[L.S_Y + L.B2]) > pitch * (1.0 + 1e-9):
+        raise ModelError(f"state: pinion coordinate {float(S[L.S_Y + L.B2])!r} m is more than a "
+                         f"pitch ({pitch:g} m) from the origin")
+    if S[L.S_H] < 0.0 or S[L.S_ST_TIME] < 0.0:
+        raise ModelError("state: a negative step size or statistics window")
 
 
 def _variable(name: str, causality: str) -> V.Variable:

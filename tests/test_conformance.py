@@ -1,0 +1,224 @@
+"""Misuse of the FMU through raw FMI 2.0 calls, as a compliance tester makes it: each case in a
+process of its own under a timeout, so a crash or a hang fails the case instead of the suite.
+
+A case is a script run against the FMU with fmpy's FMU2Slave (logging on, every message kept);
+it prints one JSON line of what it saw. The process must end by itself (no signal, no hang),
+and the misuse must be answered with a message naming it, the instance going on where it
+can.
+"""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from harness.build import build_fmu
+
+ROOT = Path(__file__).resolve().parents[1]
+TIMEOUT = 120            # s: a case takes 1-3 s; far longer is a hang
+
+PRELUDE = '''
+import json, os, sys, threading
+from ctypes import byref
+sys.path.insert(0, {root!r})
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+from harness import fmi
+FMU = {fmu!r}
+md = read_model_description(FMU)
+folder = extract(FMU)
+vr = {{v.name: v.valueReference for v in md.modelVariables}}
+logged = []
+def logger(component, name, status, category, message):
+    logged.append((int(status), message.decode("utf-8", "replace")))
+def make(name="case"):
+    slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    callbacks = fmi._callbacks([], None)
+    callbacks.logger = fmi.fmi2CallbackLoggerTYPE(logger)
+    slave.instantiate(callbacks=callbacks, loggingOn=True)
+    slave._keep = callbacks
+    return slave
+def ready(slave, stop=None):
+    slave.setupExperiment(startTime=0.0, stopTime=stop)
+    slave.setInteger([vr["mesh_phase_source"]], [0])
+    slave.enterInitializationMode()
+    slave.exitInitializationMode()
+    return slave
+def step(slave, t, h):
+    try:
+        slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
+        return "OK"
+    except Exception as exc:
+        return type(exc).__name__ + ": " + str(exc)
+def done(**result):
+    result["errors"] = [m for s, m in logged if s >= 3]
+    print("RESULT " + json.dumps(result), flush=True)
+    os._exit(0)
+'''
+
+
+def run_case(fmu: Path, body: str) -> dict:
+    script = PRELUDE.format(root=str(ROOT), fmu=str(fmu)) + textwrap.dedent(body)
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=TIMEOUT)
+    assert proc.returncode == 0, f"exit {proc.returncode}: {proc.stderr[-2000:]}"
+    line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT ")]
+    assert line, proc.stdout[-2000:] + proc.stderr[-2000:]
+    return json.loads(line[-1][7:])
+
+
+def test_unknown_and_wrong_type_value_references_are_refused_by_name(fmu_path):
+    out = run_case(fmu_path, '''
+        s = ready(make())
+        a = s.getReal([9999]); b = s.getReal([9999]); c = s.getReal([vr["mesh_phase_source"]])
+        s.setReal([9999], [1.0])
+        r = step(s, 0.0, 1e-3)
+        done(a=a, b=b, c=c, step=r, w=s.getReal([vr["w_in"]]))
+    ''')
+    assert out["a"] == out["b"] == [0.0] and out["c"] == [0.0] and out["step"] == "OK"
+    assert out["w"][0] > 0
+    assert any("value reference 9999 is no variable" in m for m in out["errors"])
+    assert any("mesh_phase_source, not a Real" in m for m in out["errors"])
+
+
+def test_unreadable_state_bytes_are_refused_and_the_instance_goes_on(fmu_path):
+    out = run_case(fmu_path, '''
+        s = ready(make())
+        step(s, 0.0, 1e-3)
+        results = []
+        for data in (b"", b"\\x00\\xff garbage", b"[1, 2, 3]", b'{"format": 1}'):
+            state = s.deSerializeFMUstate(data)
+            s.setFMUstate(state)
+            results.append(step(s, 1e-3 * (len(results) + 1), 1e-3))
+        done(results=results)
+    ''')
+    assert out["results"] == ["OK"] * 4
+    assert sum("not a CrossGearTrain FMU state" in m for m in out["errors"]) == 4
+
+
+@pytest.mark.parametrize("damage, message", [
+    ("S[17] = 1e300", "mesh phase 1e+300 rad is outside [0, 2 pi)"),
+    ("S[1:13] = [float('nan')] * 12", "are not finite"),
+    ("S[4] = 1e9", "more than a pitch"),
+    ("S[13] = 7.0", "contact modes"),
+    ("P[0] = -5.0", None),                       # a parameter outside its range
+    ("C[:] = [1e9] * len(C)", "RESTORED"),       # constants are derived, never trusted
+    ("S = S[:10]", "expected a list of 74 numbers"),
+])
+def test_a_corrupt_state_is_refused_or_repaired_never_crashes(fmu_path, damage, message):
+    out = run_case(fmu_path, f'''
+        s = ready(make())
+        step(s, 0.0, 2e-3)
+        good = s.getFMUstate()
+        doc = json.loads(bytes(s.serializeFMUstate(good)).decode())
+        P, C, S = doc["model"]["P"], doc["model"]["C"], doc["model"]["S"]
+        {damage}
+        doc["model"].update(P=P, C=C, S=S)
+        bad = s.deSerializeFMUstate(json.dumps(doc).encode())
+        s.setFMUstate(bad)
+        after = step(s, 2e-3, 1e-3)
+        s.setFMUstate(good)
+        again = step(s, 2e-3, 1e-3)
+        done(after=after, again=again, F=s.getReal([vr["F_mesh[1]"]]))
+    ''')
+    assert out["after"] == "OK" and out["again"] == "OK" and out["F"][0] > 0
+    if message == "RESTORED":
+        assert not out["errors"]                 # restored, with the constants rebuilt
+    else:
+        assert len(out["errors"]) == 1 and "cannot restore the FMU state" in out["errors"][0]
+        assert message is None or message in out["errors"][0]
+
+
+def test_bit_flipped_and_truncated_states_never_crash(fmu_path):
+    # 200 damaged copies of a real state (bits flipped, or cut short), each restored; then
+    # the good state again: the instance must still step
+    out = run_case(fmu_path, '''
+        import random
+        rng = random.Random(20261215)
+        s = ready(make())
+        step(s, 0.0, 1e-3)
+        good = s.getFMUstate()
+        data = bytearray(s.serializeFMUstate(good))
+        for k in range(200):
+            bad = bytearray(data)
+            if k % 2:
+                for _ in range(1 + k % 5):
+                    i = rng.randrange(len(bad))
+                    bad[i] ^= 1 << rng.randrange(8)
+            else:
+                bad = bad[:rng.randrange(len(bad))]
+            s.setFMUstate(s.deSerializeFMUstate(bytes(bad)))
+            s.setFMUstate(good)
+        done(ok=step(s, 1e-3, 1e-3))
+    ''')
+    assert out["ok"] == "OK"
+
+
+def test_another_builds_state_is_refused(fmu_path, tmp_path):
+    other = build_fmu(ROOT / "models" / "baseline.toml", tmp_path)
+    out = run_case(fmu_path, f'''
+        s = ready(make())
+        step(s, 0.0, 1e-3)
+        md_other = read_model_description({str(other)!r})
+        o = FMU2Slave(guid=md_other.guid, unzipDirectory=extract({str(other)!r}),
+                      modelIdentifier=md_other.coSimulation.modelIdentifier, instanceName="o")
+        cb = fmi._callbacks([], None); cb.logger = fmi.fmi2CallbackLoggerTYPE(logger)
+        o.instantiate(callbacks=cb, loggingOn=True)
+        ready(o)
+        data = bytes(o.serializeFMUstate(o.getFMUstate()))
+        s.setFMUstate(s.deSerializeFMUstate(data))
+        done(step=step(s, 1e-3, 1e-3))
+    ''')
+    assert out["step"] == "OK"
+    assert any("another build of the FMU" in m for m in out["errors"])
+
+
+def test_calls_out_of_sequence_are_refused_with_a_message(fmu_path):
+    out = run_case(fmu_path, '''
+        s = ready(make())
+        for k in range(20):
+            step(s, k * 1e-3, 1e-3)
+        t_before = s.getReal([vr["phi_in"]])[0]
+        s.exitInitializationMode()                  # a second time: refused, state kept
+        after_second = step(s, 20e-3, 1e-3)
+        t_after = s.getReal([vr["phi_in"]])[0]
+        s.terminate()
+        after_terminate = step(s, 21e-3, 1e-3)
+        t = make("stop")
+        ready(t, stop=2e-3)
+        within = step(t, 0.0, 2e-3)
+        beyond = step(t, 2e-3, 1e-3)
+        done(after_second=after_second, moved=t_after > t_before,
+             after_terminate=after_terminate, within=within, beyond=beyond)
+    ''')
+    assert out["after_second"] == "OK" and out["moved"]
+    assert out["after_terminate"].startswith("FMICallException") and out["within"] == "OK"
+    assert out["beyond"].startswith("FMICallException")
+    text = " | ".join(out["errors"])
+    assert "exitInitializationMode called again" in text
+    assert "doStep after fmi2Terminate" in text and "passes the stopTime" in text
+
+
+def test_two_threads_instantiate_and_step_at_once(fmu_path):
+    out = run_case(fmu_path, '''
+        results = {}
+        def work(name):
+            try:
+                s = ready(make(name))
+                for k in range(50):
+                    step(s, k * 1e-4, 1e-4)
+                results[name] = s.getReal([vr["w_in"]])[0]
+            except Exception as exc:
+                results[name] = repr(exc)
+        threads = [threading.Thread(target=work, args=(f"t{i}",)) for i in range(2)]
+        for th in threads: th.start()
+        for th in threads: th.join()
+        done(results=results)
+    ''')
+    a, b = out["results"]["t0"], out["results"]["t1"]
+    assert isinstance(a, float) and a == b, out["results"]
