@@ -7,6 +7,7 @@ copy and serializes as versioned JSON data.
 from __future__ import annotations
 
 import math
+import threading
 
 import numpy as np
 
@@ -19,6 +20,10 @@ from .outputs import fill_outputs
 from .statistics import reset_statistics
 
 STATE_FORMAT = "crossgeartrain-state"
+# The start equilibrium is numpy linear algebra (OpenBLAS). Two threads initializing
+# instances at once used BLAS concurrently, and about one such process in ten aborted at exit
+# ("corrupted double-linked list"; never with OPENBLAS_NUM_THREADS=1): one solve at a time.
+_LINALG = threading.Lock()
 
 
 class ModelError(ValueError):
@@ -82,7 +87,8 @@ class GearTrain:
         self.C[L.C_ENERGY_BOOKKEEPING] = 1.0 if self.energy_bookkeeping else 0.0
         self.S = np.zeros(L.N_S)
         self.S[L.S_T] = start_time
-        y, modes = static_state(self.C, self.U, self.P[L.P_W_START])
+        with _LINALG:
+            y, modes = static_state(self.C, self.U, self.P[L.P_W_START])
         self.S[L.S_Y:L.S_Y + L.N_Y] = y
         self.S[L.S_MODE:L.S_MODE + L.N_MESH] = modes
         self.S[L.S_PHASE] = 0.0

@@ -6,7 +6,7 @@
 
 Study names are those of the studies file; `load` is accepted for `torque` (the paper's "load
 torque" study). A failing sweep job does not stop the others: every result is written, then
-each failure is reported on one line (exit 2).
+each failure is reported on one line (exit 1; usage errors exit 2).
 """
 from __future__ import annotations
 
@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
               f"worker utilization {busy / (wall * args.workers):.0%}")
     for text in failures:
         print(f"crossgear study: error: {' '.join(text.split())}", file=sys.stderr)
-    return 2 if failures else 0
+    return 1 if failures else 0
 
 
 COMMAND = Command("study", "run the paper's parameter studies (sweeps both ways per case), "
