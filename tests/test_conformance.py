@@ -222,3 +222,58 @@ def test_two_threads_instantiate_and_step_at_once(fmu_path):
     ''')
     a, b = out["results"]["t0"], out["results"]["t1"]
     assert isinstance(a, float) and a == b, out["results"]
+
+
+# ---- fuzzing values: hypothesis draws what a careless master sets --------------------------
+
+from hypothesis import HealthCheck, given, settings           # noqa: E402
+from hypothesis import strategies as st                        # noqa: E402
+
+from fmu_src.crossgear_core.variables import VARIABLES       # noqa: E402  (the variable table)
+
+SETTABLE = [v for v in VARIABLES if v.causality in ("parameter", "input")]
+NASTY = st.one_of(st.sampled_from([float("nan"), float("inf"), -float("inf"), 0.0, -1.0,
+                                   1e300, -1e300, 5e-324]),
+                  st.floats(allow_nan=False, allow_infinity=False, width=64))
+
+
+@pytest.mark.slow
+@settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.lists(st.tuples(st.sampled_from(range(len(SETTABLE))), NASTY, st.booleans()),
+                min_size=1, max_size=12))
+def test_any_values_before_and_after_initialization_never_crash(fmu_path, settings_):
+    # each setting is (variable, value, before initialization?); Integers and Booleans get
+    # the value's nearest int / its truth; the instance must end by itself, and whatever it
+    # refused must be named in an error message
+    cases = [(SETTABLE[i].name, SETTABLE[i].type, value, early)
+             for i, value, early in settings_]
+    out = run_case(fmu_path, f'''
+        cases = json.loads({json.dumps(cases)!r})
+        def put(s, name, kind, value):
+            ref = [vr[name]]
+            if kind == "Real":
+                s.setReal(ref, [value])
+            elif kind == "Integer":
+                s.setInteger(ref, [int(max(min(value, 2**31 - 1), -2**31)) if value == value
+                                   else 0])
+            else:
+                s.setBoolean(ref, [bool(value)])
+        s = make()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        for name, kind, value, early in cases:
+            if early:
+                put(s, name, kind, value)
+        s.exitInitializationMode()
+        for name, kind, value, early in cases:
+            if not early:
+                put(s, name, kind, value)
+        steps = [step(s, k * 1e-4, 1e-4) for k in range(3)]
+        outputs = s.getReal([v.valueReference for v in md.modelVariables
+                             if v.causality == "output" and v.type == "Real"])
+        done(steps=steps, finite=all(x == x and abs(x) != float("inf") for x in outputs))
+    ''')
+    if all(r == "OK" for r in out["steps"]):
+        assert out["finite"] or out["errors"]
+    else:
+        assert out["errors"], out          # a refused step always says why
