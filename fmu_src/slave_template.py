@@ -243,7 +243,15 @@ class CrossGearTrain(Fmi2Slave):
         """A call the standard answers with fmi2Error but pythonfmu 0.7 cannot without the
         fatal path: logged with fmi2Error and answered with a safe value; the instance goes
         on (what it computed is still right)."""
+        self._error(message)
+
+    def _error(self, message: str) -> None:
+        """An fmi2Error message: to the master's logger, and to stderr as well, because
+        pythonfmu 0.7 forwards nothing when the master instantiated with loggingOn false
+        (fmpy's default), and the slave cannot tell which it was."""
         self.log(message, Fmi2Status.error)
+        print(f"CrossGearTrain {self.instance_name}: error: {message}", file=sys.stderr,
+              flush=True)
 
     # ---- values ----
     def _apply(self, method, name, value) -> None:
@@ -255,7 +263,7 @@ class CrossGearTrain(Fmi2Slave):
 
     def _refuse(self, message: str) -> None:
         """Log, and mark the instance refused (see the module doc: never raise)."""
-        self.log(message, Fmi2Status.error)
+        self._error(message)
         if self._refusal is None:
             self._refusal = message
 
@@ -297,7 +305,7 @@ class CrossGearTrain(Fmi2Slave):
         if self._load_report:
             self.log(self._load_report, Fmi2Status.ok)
         if self._refusal is not None:
-            self.log(f"not initialized: {self._refusal}", Fmi2Status.error)
+            self._error(f"not initialized: {self._refusal}")
             return
         try:
             self.model.initialize(self.start_time)
@@ -313,13 +321,13 @@ class CrossGearTrain(Fmi2Slave):
             self.log(f"doStep refused: {self._refusal}", Fmi2Status.discard)
             return False
         if self._terminated:
-            self.log("doStep after fmi2Terminate: the simulation has ended (fmi2Reset to "
-                     "start over)", Fmi2Status.error)
+            self._error("doStep after fmi2Terminate: the simulation has ended (fmi2Reset to "
+                        "start over)")
             return False
         if self.stop_time is not None and current_time + step_size > \
                 self.stop_time * (1.0 + 1e-12) + 1e-12:
-            self.log(f"doStep to t = {current_time + step_size!r} s passes the stopTime "
-                     f"{self.stop_time!r} s given to setupExperiment", Fmi2Status.error)
+            self._error(f"doStep to t = {current_time + step_size!r} s passes the stopTime "
+                        f"{self.stop_time!r} s given to setupExperiment")
             return False
         try:
             ok, message = self.model.do_step(current_time, step_size)

@@ -62,14 +62,16 @@ def done(**result):
 '''
 
 
-def run_case(fmu: Path, body: str) -> dict:
+def run_case(fmu: Path, body: str, logging_on: bool = True) -> dict:
     script = PRELUDE.format(root=str(ROOT), fmu=str(fmu)) + textwrap.dedent(body)
+    if not logging_on:
+        script = script.replace("loggingOn=True", "loggingOn=False")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                           timeout=TIMEOUT)
     assert proc.returncode == 0, f"exit {proc.returncode}: {proc.stderr[-2000:]}"
     line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT ")]
     assert line, proc.stdout[-2000:] + proc.stderr[-2000:]
-    return json.loads(line[-1][7:])
+    return {**json.loads(line[-1][7:]), "stderr": proc.stderr}
 
 
 def test_unknown_and_wrong_type_value_references_are_refused_by_name(fmu_path):
@@ -84,6 +86,20 @@ def test_unknown_and_wrong_type_value_references_are_refused_by_name(fmu_path):
     assert out["w"][0] > 0
     assert any("value reference 9999 is no variable" in m for m in out["errors"])
     assert any("mesh_phase_source, not a Real" in m for m in out["errors"])
+
+
+def test_a_refusal_reaches_the_user_with_logging_off(fmu_path):
+    # fmpy's default loggingOn=False: pythonfmu forwards no message; the reason is on stderr
+    out = run_case(fmu_path, '''
+        s = make()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.setReal([vr["zeta_mesh"]], [5.0])
+        s.exitInitializationMode()
+        done(step=step(s, 0.0, 1e-3))
+    ''', logging_on=False)
+    assert out["errors"] == [] and "discard" in out["step"]
+    assert "error: refused: zeta_mesh = 5.0 is out of range: allowed [0, 1]" in out["stderr"]
 
 
 def test_unreadable_state_bytes_are_refused_and_the_instance_goes_on(fmu_path):
