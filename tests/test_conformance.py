@@ -293,3 +293,65 @@ def test_any_values_before_and_after_initialization_never_crash(fmu_path, settin
         assert out["finite"] or out["errors"]
     else:
         assert out["errors"], out          # a refused step always says why
+
+
+def test_results_do_not_depend_on_the_process_or_its_hash_seed(fmu_path, tmp_path):
+    import os
+    outs = []
+    for seed in ("0", "4242"):
+        out = tmp_path / f"sweep-{seed}.csv"
+        subprocess.run([sys.executable, "-m", "harness.cli", "sweep", "--fmu", str(fmu_path),
+                        "--fmin", "1600", "--fmax", "1800", "--df", "100", "--settle", "30",
+                        "--record", "20", "--no-progress", "-o", str(out)], cwd=ROOT,
+                       env={**os.environ, "PYTHONHASHSEED": seed}, check=True,
+                       capture_output=True, timeout=TIMEOUT)
+        outs.append(out.read_bytes())
+    assert outs[0] == outs[1]
+
+
+CALLS = st.sampled_from(["setup", "enter", "exit", "step", "step_bad", "get_state",
+                         "set_state", "terminate", "reset", "set_input", "get"])
+
+
+@pytest.mark.slow
+@settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+@given(st.lists(st.tuples(CALLS, st.floats(-1.0, 1.0)), min_size=1, max_size=25))
+def test_any_call_sequence_never_crashes_or_hangs(fmu_path, calls):
+    # FMI calls in any order, with step sizes good and bad: the process must end by itself
+    out = run_case(fmu_path, f'''
+        calls = json.loads({json.dumps(calls)!r})
+        s = make()
+        t, states, seen = 0.0, [], []
+        for call, x in calls:
+            try:
+                if call == "setup":
+                    s.setupExperiment(startTime=0.0)
+                elif call == "enter":
+                    s.enterInitializationMode()
+                elif call == "exit":
+                    s.exitInitializationMode()
+                elif call == "step":
+                    s.doStep(currentCommunicationPoint=t, communicationStepSize=1e-4)
+                    t += 1e-4
+                elif call == "step_bad":
+                    s.doStep(currentCommunicationPoint=t + x, communicationStepSize=x * 1e-3)
+                elif call == "get_state":
+                    states.append(s.getFMUstate())
+                elif call == "set_state" and states:
+                    s.setFMUstate(states[-1])
+                elif call == "terminate":
+                    s.terminate()
+                elif call == "reset":
+                    s.reset()
+                    t = 0.0
+                elif call == "set_input":
+                    s.setReal([vr["tau_in"]], [x * 1e4])
+                elif call == "get":
+                    s.getReal([vr["F_mesh[1]"], vr["Kd[1]"]])
+                seen.append(call + ": OK")
+            except Exception as exc:
+                seen.append(call + ": " + type(exc).__name__ + " " + str(exc)[:80])
+        done(seen=seen)
+    ''')
+    assert len(out["seen"]) == len(calls)
+    assert not any("fatal" in s for s in out["seen"]), out["seen"]
