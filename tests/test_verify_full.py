@@ -241,3 +241,33 @@ def test_chaotic_case_is_the_same_with_its_reference_runs_in_two_processes(short
     two = vf.case_chaotic(pb, backward, 1650.0, 20, block=10, workers=2)
     assert one[1] == two[1]                           # bit for bit: the same computation
     assert [c.measured for c in one[0]] == [c.measured for c in two[0]]
+
+
+@pytest.mark.slow
+def test_an_interrupted_full_verification_resumes_to_the_same_checks(fmu_path, tmp_path,
+                                                                     monkeypatch):
+    # Ctrl-C in the chaotic case: the two sweeps are kept; the same run again reads them back
+    # (no sweep runs) and its checks equal those of an uninterrupted run
+    from harness.verification import run as verification
+    monkeypatch.setattr(verification, "FULL_SWEEP",
+                        verification.FullSweep((1640.0, 1650.0, 1660.0), 20, 10, 1650.0, 20,
+                                               10, workers=1))
+    whole = verification.run_verify(fmu_path, "full", model_values=PROTOCOL)
+    original = vf.case_chaotic
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+    resume = tmp_path / ".resume"
+    monkeypatch.setattr(vf, "case_chaotic", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        verification.run_verify(fmu_path, "full", model_values=PROTOCOL, resume_dir=resume)
+    assert sorted(p.name for p in resume.glob("*.pickle")) == ["sweep_backward.pickle",
+                                                              "sweep_forward.pickle"]
+    monkeypatch.setattr(vf, "case_chaotic", original)
+    swept = []
+    monkeypatch.setattr(vf, "sweep_direction", lambda *a, **k: swept.append(a) or None)
+    again = verification.run_verify(fmu_path, "full", model_values=PROTOCOL,
+                                    resume_dir=resume)
+    assert swept == [] and not resume.exists()
+    assert [(c.case, c.quantity, c.measured, c.passed) for c in again.checks] == \
+        [(c.case, c.quantity, c.measured, c.passed) for c in whole.checks]

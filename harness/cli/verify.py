@@ -6,6 +6,7 @@ import argparse
 import sys
 import tempfile
 import time
+from pathlib import Path
 
 from harness.cli.common import (Command, UsageError, add_fmu_source, add_settings,
                                 fmu_from_args, settings_from_args)
@@ -14,6 +15,8 @@ from harness.protocol import (DEFAULT_MODEL, DEFAULT_STUDIES, ProtocolError, pro
                               study_case)
 from harness.verification.run import run_verify
 from harness.verification.tolerances import TOLERANCES
+
+RESUME_DIR = ".resume"     # DIR/.resume: what verify --full finished, while it runs
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -92,8 +95,13 @@ def run(args: argparse.Namespace) -> int:
     with tempfile.TemporaryDirectory(prefix="crossgear-verify-") as tmp:
         path = fmu_from_args(args, tmp)
         values = settings_from_args(args, path)
+        resume = Path(args.out) / RESUME_DIR
+        if args.level == "full" and resume.exists():
+            print(f"  continuing from {resume}: parts an interrupted run of these arguments "
+                  "finished are read back", file=sys.stderr)
         report = run_verify(path, args.level, values, tolerances, _progress,
-                            model_values=both, bars=True, scheduler=args.scheduler)
+                            model_values=both, bars=True, scheduler=args.scheduler,
+                            resume_dir=resume)
     report.fmu = str(args.fmu or (args.model or DEFAULT_MODEL))
     print(verify_files.format_table(report.checks))
     json_path, md_path = verify_files.write_reports(report, args.out)

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from concurrent.futures import Future
+from concurrent.futures import Future, as_completed
 from contextlib import contextmanager
 from typing import Callable, Mapping, Optional, Sequence
 
@@ -110,22 +110,37 @@ def reference_start(end: engine.EndState) -> ref.State:
 def run_directions(pb: Problem, freqs, settle, record, workers: int = 2,
                    bars: bool = False) -> dict:
     """{direction: sweep_direction(...)} for both: on the Dask cluster at pb.scheduler, in
-    `workers` processes, or (workers = 1) in this one."""
+    `workers` processes, or (workers = 1) in this one. A direction kept by an interrupted
+    run of the same arguments (pb.resume) is read back, not run again."""
     spec = problem_spec(pb)
-    if pb.scheduler is not None:
+    done = {d: pb.resume.get(f"sweep {d}") if pb.resume is not None else None
+            for d in DIRECTIONS}
+    todo = [d for d in DIRECTIONS if done[d] is None]
+    if pb.scheduler is not None and todo:
         with dask_client(1, pb.scheduler) as client:
             shipped = ship_fmu(client, pb.fmu_file)
             jobs = {d: client.submit(_remote_direction, shipped, spec, d, list(freqs), settle,
-                                     record, pure=False) for d in DIRECTIONS}
-            return {d: job.result() for d, job in jobs.items()}
-    if workers <= 1:
-        return {d: sweep_direction(spec, d, freqs, settle, record, 0 if bars else None)
-                for d in DIRECTIONS}
-    with process_pool(2) as pool:
-        jobs = {d: pool.submit(sweep_direction, spec, d, list(freqs), settle, record,
-                               (k if bars else None))
-                for k, d in enumerate(DIRECTIONS)}
-        return {d: job.result() for d, job in jobs.items()}
+                                     record, pure=False) for d in todo}
+            for d in todo:
+                done[d] = _keep(pb, d, jobs[d].result())
+    elif workers <= 1 or len(todo) <= 1:
+        for d in todo:
+            done[d] = _keep(pb, d, sweep_direction(spec, d, freqs, settle, record,
+                                                   0 if bars else None))
+    else:
+        with process_pool(2) as pool:
+            jobs = {pool.submit(sweep_direction, spec, d, list(freqs), settle, record,
+                                (k if bars else None)): d
+                    for k, d in enumerate(todo)}
+            for job in as_completed(jobs):          # each kept as soon as it is done
+                done[jobs[job]] = _keep(pb, jobs[job], job.result())
+    return done
+
+
+def _keep(pb: Problem, direction: str, run: dict) -> dict:
+    if pb.resume is not None:
+        pb.resume.put(f"sweep {direction}", run)
+    return run
 
 
 def _remote_direction(data: bytes, spec: Mapping, direction: str, freqs, settle: int,
@@ -405,14 +420,16 @@ def case_full_sweep(pb: Problem, freqs, settle, record, f_chaotic: float, window
     """Sweep both ways, then the chaotic point and the exit spread from the backward sweep."""
     runs = run_directions(pb, freqs, settle, record, workers, bars)
     say(f"default sweep done ({len(freqs)} points each way)")
+    kept = pb.resume.get_or_run if pb.resume is not None else (lambda name, compute: compute())
     checks, info = [], {}
     for direction in DIRECTIONS:
         run = runs[direction]
         c, i = compare_sweep(pb, direction, run["freqs"], run["rows"], run["points"])
         checks += c
         info[direction] = i
-    c, info["chaotic"] = case_chaotic(pb, runs["backward"], f_chaotic, window, block,
-                                      workers)
+    c, info["chaotic"] = kept("chaotic backward",
+                              lambda: case_chaotic(pb, runs["backward"], f_chaotic, window,
+                                                   block, workers))
     checks += c
     say(f"chaotic {f_chaotic:g} Hz (backward) done")
     f_forward = forward_chaotic_point(runs["forward"], f_chaotic)
@@ -421,9 +438,11 @@ def case_full_sweep(pb: Problem, freqs, settle, record, f_chaotic: float, window
         say(f"the forward sweep is periodic at and above {f_chaotic:g} Hz: no forward chaotic "
             "point")
     else:
-        c, info["chaotic_forward"] = case_chaotic(pb, runs["forward"], f_forward, window,
-                                                  block, workers)
+        c, info["chaotic_forward"] = kept("chaotic forward",
+                                          lambda: case_chaotic(pb, runs["forward"], f_forward,
+                                                               window, block, workers))
         checks += c
         say(f"chaotic {f_forward:g} Hz (forward) done")
-    c, info["exit"] = case_exit_spread(pb, runs["backward"], settle, record, say)
+    c, info["exit"] = kept("exit spread",
+                           lambda: case_exit_spread(pb, runs["backward"], settle, record, say))
     return checks + c, info

@@ -33,6 +33,7 @@ class Problem:
     bars: bool = False                                 # progress bars in long sweeps
     fmu_file: Optional[Path] = None                    # the .fmu itself, to ship to a cluster
     scheduler: Optional[str] = None                    # a Dask scheduler for the long sweeps
+    resume: Any = None                                 # verification/resume.py Resume, or None
 
     def start(self, extra: Optional[Mapping[str, Any]] = None) -> dict:
         return {**PROTOCOL_SET, **self.model_values, **self.fmu_values, **(extra or {})}

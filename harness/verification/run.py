@@ -21,6 +21,7 @@ from harness.verification import full
 from harness.verification.cases import (case_modes, case_periodic, case_static, case_sweep,
                                         case_transient)
 from harness.verification.problem import Problem, make_problem
+from harness.verification.resume import Resume, fingerprint
 from harness.verification.tolerances import TOLERANCES, Report, Tolerance
 
 # Mesh periods of a chaotic point's statistics: over 8 FMU runs 1e-6 apart the mean of the
@@ -87,13 +88,16 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
                progress: Optional[Callable[[str, Optional[float], Optional[list]], None]]
                = None,
                model_values: Optional[Mapping[str, Any]] = None, bars: bool = False,
-               scheduler: Optional[str] = None) -> Report:
+               scheduler: Optional[str] = None,
+               resume_dir: Optional[str | Path] = None) -> Report:
     """Run the cases of `level` ('quick' or 'full'); `fmu_start_values` go to the FMU only,
     `tolerances` override TOLERANCES values by case key (e.g. {'static_forces': 1e-20}),
     `model_values` (parameters by FMU name: the study protocol's imperfection, a study case)
     go to the FMU and the reference alike. progress(case, seconds, checks) after each case;
     progress(message, None, None) for progress inside a long case. `scheduler`: the full
-    level's two sweep directions run on the Dask cluster at that address."""
+    level's two sweep directions run on the Dask cluster at that address. `resume_dir`: the
+    full level keeps its long parts there as they finish and reads back what an interrupted
+    run of the same arguments kept (verification/resume.py); removed when the run ends."""
     tol = dict(TOLERANCES)
     for key, value in (tolerances or {}).items():
         if key not in tol:
@@ -108,6 +112,12 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
                           say=(lambda text: progress(text, None, None)) if progress else
                           (lambda text: None), bars=bars)
         pb.fmu_file, pb.scheduler = Path(fmu_path), scheduler
+        if resume_dir is not None and level == "full":
+            pb.resume = Resume(resume_dir, fingerprint({
+                "build": fmi.build_identity(fmu_path), "level": level,
+                "model": pb.model_values, "fmu": pb.fmu_values,
+                "tolerances": {k: t.value for k, t in tol.items()},
+                "sweep": asdict(FULL_SWEEP)}))
         for name, func in cases:
             t0 = time.perf_counter()
             out = func(pb)
@@ -117,6 +127,8 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
             report.cases[name] = {"seconds": seconds, **({"data": extra} if extra else {})}
             if progress is not None:
                 progress(name, seconds, checks)
+    if pb.resume is not None:
+        pb.resume.clear()                       # every case ran: nothing left to resume
     report.seconds = time.perf_counter() - started
     report.cases["_tolerances"] = {k: asdict(v) for k, v in tol.items()}
     report.cases["_model_values"] = {k: jsonable(v, str) for k, v in pb.model_values.items()}
