@@ -278,7 +278,7 @@ class CrossGearTrain(Fmi2Slave):
             try:
                 self.model.initialize(self.start_time)
                 self._provisional = self.model.outputs().copy()
-            except self.ModelError as exc:
+            except Exception as exc:        # ModelError names it; anything else: no escape
                 self._refuse(f"cannot compute the initial outputs: {exc}")
                 return self.model.O
             finally:
@@ -309,7 +309,7 @@ class CrossGearTrain(Fmi2Slave):
             return
         try:
             self.model.initialize(self.start_time)
-        except self.ModelError as exc:
+        except Exception as exc:            # ModelError names it; anything else: no escape
             self._refuse(f"initialization failed: {exc}")
         self._provisional = None
 

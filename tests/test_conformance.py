@@ -102,6 +102,22 @@ def test_a_refusal_reaches_the_user_with_logging_off(fmu_path):
     assert "error: refused: zeta_mesh = 5.0 is out of range: allowed [0, 1]" in out["stderr"]
 
 
+def test_torques_without_a_static_equilibrium_are_refused_not_fatal(fmu_path):
+    # found by the call-sequence fuzzing: a small negative tau_in against the loads leaves a
+    # gear held by no mesh; its start equilibrium does not exist (a singular system)
+    out = run_case(fmu_path, '''
+        s = make()
+        s.setReal([vr["tau_in"]], [-39.0625])
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        done(step=step(s, 0.0, 1e-3))
+    ''')
+    assert "discard" in out["step"]
+    assert any("no static start equilibrium under tau_in = -39.0625" in m
+               for m in out["errors"])
+
+
 def test_unreadable_state_bytes_are_refused_and_the_instance_goes_on(fmu_path):
     out = run_case(fmu_path, '''
         s = ready(make())

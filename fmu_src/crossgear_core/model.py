@@ -87,8 +87,15 @@ class GearTrain:
         self.C[L.C_ENERGY_BOOKKEEPING] = 1.0 if self.energy_bookkeeping else 0.0
         self.S = np.zeros(L.N_S)
         self.S[L.S_T] = start_time
-        with _LINALG:
-            y, modes = static_state(self.C, self.U, self.P[L.P_W_START])
+        try:
+            with _LINALG:
+                y, modes = static_state(self.C, self.U, self.P[L.P_W_START])
+        except np.linalg.LinAlgError:
+            raise ModelError(
+                f"no static start equilibrium under tau_in = {self.U[L.U_TAU_IN]:g}, tau_load1 "
+                f"= {self.U[L.U_TAU_L1]:g}, tau_load2 = {self.U[L.U_TAU_L2]:g} N.m: a gear "
+                "would be held by no mesh (every mesh of it separates); set torques that load "
+                "the teeth before exitInitializationMode") from None
         self.S[L.S_Y:L.S_Y + L.N_Y] = y
         self.S[L.S_MODE:L.S_MODE + L.N_MESH] = modes
         self.S[L.S_PHASE] = 0.0
