@@ -93,6 +93,13 @@ def _resolve(key: str) -> Optional[_Key]:
     return None
 
 
+def array_length(key: str) -> int:
+    """How many elements a model-file key sets as a whole array (k_twist, b_mm: 3, 4), or 0
+    for a scalar or an element key (beta_deg, "kappa[1]") and for an unknown key."""
+    resolved = _resolve(key)
+    return len(resolved.names) if resolved is not None and resolved.array else 0
+
+
 def _spellings() -> list[str]:
     """Every key a model file may use, for suggestions."""
     out = set(_SETTABLE) | set(_ARRAYS)

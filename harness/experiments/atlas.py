@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import itertools
 import math
-import os
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -63,13 +62,12 @@ class Vary:
 
 def _expand(mapping: Mapping[str, Any], broadcast: bool = False) -> dict:
     """model_file.expand, with a scalar spread over every element of an indexed name."""
+    if broadcast:
+        mapping = {k: [v] * model_file.array_length(k) if model_file.array_length(k) else v
+                   for k, v in mapping.items()}
     try:
         return model_file.expand(mapping, source="--vary")
     except model_file.ModelFileError as exc:
-        if broadcast and "is indexed: expected an array of" in str(exc):
-            ((key, value),) = mapping.items()
-            n = int(str(exc).split("expected an array of ")[1].split()[0])
-            return _expand({key: [value] * n})
         raise AtlasError(str(exc)) from None
 
 
@@ -192,8 +190,8 @@ def run_tasks(plan: AtlasPlan, fmu_path: str | Path, tasks: Sequence[Task], work
     with dask_client(workers, scheduler) as client:
         shipped = ship_fmu(client, fmu_path)
         futures = {client.submit(_remote_task, shipped, task, plan.grid, task_runner,
-                                 retries=1, pure=False, key=f"atlas-{n}-{os.getpid()}"): task
-                   for n, task in enumerate(tasks)}
+                                 retries=1, pure=False): task
+                   for task in tasks}
         for future in as_completed(futures):
             task = futures[future]
             try:
