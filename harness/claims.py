@@ -122,7 +122,7 @@ def _json(path: Path) -> Optional[dict]:
 def load_results(out_dir: str | Path) -> dict:
     """The results under DIR as written by `crossgear reproduce` (any part may be missing):
     {"studies": {name: {"summary", "cases": [{"value", "rows"}]}}, "powerflow",
-    "nonlinear", "bifurcation", "verify", "reproduce"}."""
+    "nonlinear", "bifurcation", "verify", "orbits", "reproduce"}."""
     out = Path(out_dir)
     studies = {}
     for folder in sorted((out / "studies").glob("*/summary.json")):
@@ -139,6 +139,7 @@ def load_results(out_dir: str | Path) -> dict:
             "nonlinear": _json(out / "nonlinear" / "nonlinear.json"),
             "bifurcation": _json(out / "bifurcation" / "bifurcation.json"),
             "verify": _json(out / "verify" / "verify.json"),
+            "orbits": _json(out / "orbits" / "summary.json"),
             "reproduce": _json(out / "reproduce.json")}
 
 
@@ -1083,6 +1084,93 @@ DERIVED: tuple[tuple[str, str, str, tuple[str, ...]], ...] = (
 )
 
 
+# ---- the bifurcations behind jumps and hysteresis (the orbits stage) --------------------------
+# A sweep finds a jump to a grid step; the periodic-orbit branches say which bifurcation it is
+# and where it lies to 0.01 Hz (experiments/orbit_studies.py). The claims about jumps,
+# hysteresis and onsets cite them beside the sweep's numbers, under keys "orbits_*"; the
+# verdicts stay those of the sweeps, the paper's own method, so that both can be read.
+
+def _orbit_cases(results: Mapping, study: str) -> list:
+    orbits = results.get("orbits") or {}
+    return ((orbits.get("studies") or {}).get(study) or {}).get("cases") or []
+
+
+def _orbit_baseline(results: Mapping) -> Optional[Mapping]:
+    for study in STUDIES:
+        for case in _orbit_cases(results, study):
+            if case["key"] == "baseline":
+                return case
+    return None
+
+
+def _hz(x):
+    return None if x is None else round(float(x), 2)
+
+
+def _cite_jumps(results: Mapping) -> dict:
+    base = _orbit_baseline(results)
+    if base is None:
+        return {}
+    hyst = base["hysteresis"] or {}
+    return {"orbits_jumps": [[j["direction"], j["f_from"], j["f_to"], j["text"]]
+                             for j in base["jumps"]],
+            "orbits_hysteresis_hz": [_hz(f) for f in hyst.get("band_hz") or []] or None,
+            "orbits_multivalued_hz": [_hz(f) for f in base["landmarks"]["multivalued_hz"] or []]
+            or None}
+
+
+def _cite_separation(results: Mapping) -> dict:
+    base = _orbit_baseline(results)
+    if base is None:
+        return {}
+    marks, hyst = base["landmarks"], base["hysteresis"] or {}
+    return {"orbits_grazing_hz": _hz(marks["first_grazing_hz"]),
+            "orbits_grazing_meshes": marks["first_grazing_meshes"],
+            "orbits_contact_branch_ends": [marks["stability_lost_by"],
+                                           _hz(marks["stability_lost_hz"])],
+            "orbits_backward_returns_hz": _hz(hyst.get("backward_returns_hz"))}
+
+
+def _cite_onsets(study: str) -> Callable[[Mapping], dict]:
+    def cite(results: Mapping) -> dict:
+        cases = _orbit_cases(results, study)
+        if not cases:
+            return {}
+        return {"orbits_grazing_hz": {str(c["value"]): _hz(c["landmarks"]["first_grazing_hz"])
+                                      for c in cases},
+                "orbits_contact_branch_ends_hz": {
+                    str(c["value"]): _hz(c["landmarks"]["stability_lost_hz"]) for c in cases}}
+    return cite
+
+
+def _cite_width(results: Mapping) -> dict:
+    cases = _orbit_cases(results, "backlash")
+    if not cases:
+        return {}
+    return {"orbits_multivalued_hz": {str(c["value"]): [_hz(f) for f in
+                                                        c["landmarks"]["multivalued_hz"] or []]
+                                      for c in cases}}
+
+
+def _cite_1650(results: Mapping) -> dict:
+    base = _orbit_baseline(results)
+    if base is None:
+        return {}
+    band = (base["hysteresis"] or {}).get("band_hz")
+    return {"orbits_hysteresis_hz": [_hz(f) for f in band] if band else None,
+            "orbits_1650_in_band": bool(band and band[0] <= 1650.0 <= band[1])}
+
+
+CITES: dict[str, Callable[[Mapping], dict]] = {
+    "S2.1.jump": _cite_jumps,
+    "S2.1.separation": _cite_separation,
+    "T2.onset": _cite_onsets("backlash"),
+    "T2.width": _cite_width,
+    "S2.2.onset": _cite_onsets("kappa"),
+    "S3.2.in_jump_region": _cite_1650,
+}
+
+
 def evaluate(results: Mapping) -> list[Claim]:
     """Every claim record: the detailed ones (SPECS order), then Table 3 and conclusions."""
     claims: list[Claim] = []
@@ -1091,6 +1179,9 @@ def evaluate(results: Mapping) -> list[Claim]:
         try:
             measured, c.verdict, c.note = spec.rule(results)
             c.measured = _rounded(measured)
+            cite = CITES.get(spec.id)
+            if cite is not None:           # already to 0.01 Hz (_hz): not to 4 digits
+                c.measured.update(cite(results))
         except Missing as exc:
             c.verdict, c.note = UNMEASURED, f"missing: {exc}"
         claims.append(c)

@@ -320,6 +320,100 @@ def _bifurcation(page: Page, root: Path, results: Mapping) -> None:
                 f"forward and backward sweeps ({fmt(grid)}).")
 
 
+def _hz(x) -> str:
+    return "–" if x is None else f"{x:.2f}"
+
+
+def _band(band) -> str:
+    return f"{band[0]:.2f}–{band[1]:.2f}" if band else "–"
+
+
+def _freqs(values, most: int = 3) -> str:
+    shown = ", ".join(f"{f:.2f}" for f in values[:most])
+    return (shown + (f" (+{len(values) - most})" if len(values) > most else "")) or "–"
+
+
+def _orbit_cases_table(studies: Mapping) -> str:
+    rows = []
+    for name in cl.STUDIES:
+        study = studies.get(name)
+        for c in (study or {}).get("cases", []):
+            m, h = c["landmarks"], c["hysteresis"] or {}
+            explained = [j for j in c["jumps"] if j.get("explained") is not None]
+            rows.append([name, fmt(c["value"]), c["max_period"],
+                         (_hz(m["first_grazing_hz"]), "num"),
+                         f"{(m['stability_lost_by'] or '–').replace('_', ' ')} "
+                         f"{_hz(m['stability_lost_hz'])}",
+                         _band(m["multivalued_hz"]), _band(h.get("band_hz")),
+                         _freqs(m["period_doublings_hz"]), _freqs(m["neimark_sacker_hz"]),
+                         f"{sum(bool(j['explained']) for j in explained)}/{len(explained)}"
+                         f" ({len(c['jumps']) - len(explained)} from chaos)"])
+    return table(("study", "value", "periods traced", "grazing onset (Hz)",
+                  "stable contact branch ends (Hz)", "period-1 multi-valued (Hz)",
+                  "hysteresis, bifurcation ends (Hz)", "period doublings (Hz)",
+                  "Neimark–Sacker (Hz)", "jumps explained"), rows)
+
+
+def _orbits(page: Page, root: Path, results: Mapping) -> None:
+    page.section("orbits", "Periodic orbits and stability")
+    summary = results.get("orbits")
+    if not summary:
+        page.add("<p class=\"missing\">no periodic-orbit results (orbits stage failed or not "
+                 "run).</p>")
+        return
+    page.add("<p>Periodic orbits by shooting through the FMU (Newton on the stroboscopic map "
+             "over n mesh periods), their Floquet multipliers, and pseudo-arclength branches "
+             "in the mesh frequency on each study's sweep grid, through folds and on unstable "
+             "parts; folds, period doublings, Neimark–Sacker points and grazings (a mesh's "
+             "smallest gap on the orbit reaching zero) located to 0.01 Hz "
+             "(harness/experiments/orbits.py). A sweep jump is matched to the bifurcation "
+             "where the stable stretch it leaves ends; a jump out of a motion without a "
+             "period (chaos, quasi-periodicity) has no periodic branch to explain it and is "
+             "listed as such.</p>")
+    studies = summary.get("studies") or {}
+    base = next((c for s in studies.values() for c in s["cases"] if c["key"] == "baseline"),
+                None)
+    if base is not None:
+        m, h = base["landmarks"], base["hysteresis"] or {}
+        page.add("<h3>The baseline's sweep jumps</h3>")
+        page.add(table(("sweep", "jump (Hz)", "what it is"),
+                       [[j["direction"], f"{fmt(j['f_from'])} → {fmt(j['f_to'])}", j["text"]]
+                        for j in base["jumps"]]))
+        text = (f"<p>The period-1 branch grazes at {_hz(m['first_grazing_hz'])} Hz (meshes "
+                f"{', '.join(map(str, m['first_grazing_meshes']))}: tooth separation begins) "
+                f"and its stable contact stretch ends at the "
+                f"{esc((m['stability_lost_by'] or '').replace('_', ' '))} at "
+                f"{_hz(m['stability_lost_hz'])} Hz; the branch is multi-valued between its "
+                f"outer folds, {_band(m['multivalued_hz'])} Hz.")
+        if h.get("band_hz"):
+            lo, hi = h["band_hz"]
+            text += (f" The hysteresis the sweeps show is bounded exactly by two bifurcations: "
+                     f"the forward sweep leaves the contact branch at {hi:.2f} Hz and the "
+                     f"backward sweep falls back onto it at {lo:.2f} Hz.")
+        if m["coexistence_hz"]:
+            text += (" Stable periodic orbits coexist at "
+                     + ", ".join(_band(b) for b in m["coexistence_hz"]) + " Hz (elsewhere "
+                     "in the loop a stable periodic orbit coexists with a motion without a "
+                     "period).")
+        page.add(text + "</p>")
+        page.figure(root / "orbits" / base["key"] / "orbits.png",
+                    "Baseline: Kd1 and the RMS of x1 along the periodic-orbit branches "
+                    "(stable solid, unstable dashed; colour = period), bifurcations marked, "
+                    "the forward and backward sweep points overlaid.")
+    page.add("<h3>How the bifurcations move across the five studies</h3>")
+    page.add("<p>Per case, on the period-1 branch: the grazing onset, where its stable contact "
+             "stretch ends, its multi-valued band, its period doublings and Neimark–Sacker "
+             "points; the hysteresis band where the sweeps' jumps are explained at both ends. "
+             "The baseline is traced to period 2, the other cases to period 1 (a jump out of "
+             "a period-2 stretch is then unexplained by a traced branch). Cases of the same "
+             "model (the baseline in four studies) are computed once.</p>")
+    page.add(_orbit_cases_table(studies))
+    page.figure(root / "orbits" / "landmarks.png",
+                "Grazing onset, the end of the stable contact branch, the period-1 "
+                "multi-valued band and the sweeps' hysteresis band against each study's "
+                "value.")
+
+
 def _figure_path(root: Path, folder: Path, name: Optional[str]) -> Optional[Path]:
     if not name:
         return None
@@ -512,6 +606,7 @@ def write_report(out_dir: str | Path, results: Optional[Mapping] = None,
     _claims(page, claims)
     _studies(page, results)
     _bifurcation(page, root, results)
+    _orbits(page, root, results)
     _nonlinear(page, root, results)
     _powerflow(page, root, results)
     _verify(page, root, results.get("verify"))

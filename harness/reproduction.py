@@ -13,6 +13,10 @@ Stages, in order, each through the public function of its module, each writing u
     nonlinear    experiments.state_point at 550 fwd, 1650 fwd, 1650 bwd -> DIR/nonlinear/
     bifurcation  experiments.bifurcation, Poincaré samples along both sweeps
                  -> DIR/bifurcation/
+    orbits       experiments.orbit_studies: the periodic-orbit branches, Floquet multipliers
+                 and bifurcations of every distinct study case on its sweep grid (the
+                 baseline to period 2), each sweep jump matched to a bifurcation
+                 -> DIR/orbits/<case>/, DIR/orbits/summary.json and landmarks.png
     verify       verification.run run_verify + output.verify_files -> DIR/verify/
     claims       harness.claims on the files written -> DIR/claims.json
 
@@ -43,10 +47,12 @@ from harness import claims as cl
 from harness import engine, report
 from harness.build import build_fmu
 from harness.experiments import bifurcation as bf
+from harness.experiments import orbit_studies
 from harness.experiments import powerflow as pf
 from harness.experiments import state_point
 from harness.experiments import study as st
-from harness.output import bifurcation_files, nonlinear_files, plots, powerflow_files
+from harness.output import bifurcation_files, nonlinear_files, orbits_plots, plots
+from harness.output import powerflow_files
 from harness.output import study_files, verify_files
 from harness.jsondata import jsonable
 from harness.output.sweep_csv import read_csv
@@ -224,6 +230,24 @@ def _stage_bifurcation(fmu_path: Path, out: Path, protocol: Mapping, s: Settings
             f"{s.bifurcation_samples} Poincaré samples each, step {s.bifurcation_df:g} Hz")
 
 
+def _stage_orbit_case(fmu_path: Path, out: Path, job: orbit_studies.CaseJob) -> str:
+    """One distinct study model's branches (a job of the orbits stage, on one core)."""
+    orbit_studies.run_case(fmu_path, job, out / "orbits", figure=job.baseline)
+    return job.key
+
+
+def _stage_orbits_summary(out: Path) -> str:
+    summary = orbit_studies.studies_summary(out / "orbits")
+    orbits_plots.landmarks_figure(summary, out / "orbits" / "landmarks.png")
+    cases = [c for s in summary["studies"].values() for c in s["cases"]]
+    base = next((c for c in cases if c["key"] == "baseline"), None)
+    text = f"{len(cases)} study cases ({len({c['key'] for c in cases})} distinct models)"
+    if base and base["hysteresis"] and base["hysteresis"]["band_hz"]:
+        lo, hi = base["hysteresis"]["band_hz"]
+        text += f"; baseline hysteresis between bifurcations at {lo:.2f} and {hi:.2f} Hz"
+    return text
+
+
 def _study_figures(folder: Path) -> str:
     """The figures of one study written by the studies stage (its CSVs and summary.json)."""
     summary = json.loads((folder / "summary.json").read_text())
@@ -343,7 +367,8 @@ def _run_concurrently(jobs: list, workers: int, progress: Progress) -> None:
             _record(futures[fut], outcome, progress)
 
 
-STAGES = ("fmu", "studies", "study_figures", "powerflow", "nonlinear", "bifurcation", "verify")
+STAGES = ("fmu", "studies", "study_figures", "powerflow", "nonlinear", "bifurcation", "orbits",
+          "verify")
 
 
 def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
@@ -361,8 +386,9 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
     `progress(text)` receives one line per stage event (default: stderr).
 
     Scheduling on `workers` cores: the studies (their own worker pool), then the one-core
-    stages side by side (study figures, power flow, nonlinear states, and a quick
-    verification), then the bifurcation diagram (two directions in parallel) and a full
+    stages side by side (the orbits of each study case, baseline first, study figures, power
+    flow, nonlinear states, and a quick verification), the orbits' summary, then the
+    bifurcation diagram (two directions in parallel) and a full
     verification (its own worker pool)."""
     check_workers(workers)
     s = QUICK if quick else FULL
@@ -451,7 +477,7 @@ class _Run:
         if self.ready("studies"):
             _run_here(run["studies"], _stage_studies,
                       (fmu, out, self.grid, self.plans, self.workers, self.bars), self.progress)
-        one_core = []
+        one_core = self.orbit_jobs()
         if self.level == "quick" and self.ready("verify", needs_protocol=False):
             one_core.append((run["verify"], _stage_verify, (fmu, out, self.level, protocol)))
         if self.ready("nonlinear"):
@@ -465,6 +491,8 @@ class _Run:
                 run["study_figures"].status = "failed"
                 run["study_figures"].error = "no study results to draw"
         _run_concurrently(one_core, self.workers, self.progress)
+        if "orbits" in self.wanted and any((out / "orbits").glob("*/members.json")):
+            _run_here(run["orbits"], _stage_orbits_summary, (out,), self.progress)
         if self.ready("bifurcation"):
             _run_here(run["bifurcation"], _stage_bifurcation,
                       (fmu, out, protocol, s, self.workers, self.bars), self.progress)
@@ -472,6 +500,22 @@ class _Run:
             _run_here(run["verify"], _stage_verify, (fmu, out, self.level, protocol),
                       self.progress)
         _run_here(run["claims"], _stage_claims, (out,), self.progress)
+
+    def orbit_jobs(self) -> list:
+        """The orbits stage's jobs, one per distinct model of the studies in DIR (the
+        baseline first: it is the longest), for the one-core pool."""
+        if not self.ready("orbits"):
+            return []
+        stage = self.stages["orbits"]
+        try:
+            jobs = orbit_studies.case_jobs(self.out / "studies", self.fmu, self.protocol)
+        except Exception as exc:
+            stage.status, stage.error = "failed", f"{type(exc).__name__}: {exc}"
+            return []
+        if not jobs:
+            stage.status, stage.error = "failed", "no study results to follow"
+            return []
+        return [(stage, _stage_orbit_case, (self.fmu, self.out, job)) for job in jobs]
 
     def finish(self) -> dict:
         """DIR/reproduce.json and DIR/report.html; the run record."""

@@ -45,13 +45,16 @@ CHECKED = ("sweep.csv", "verify/verify.json", "reproduce/claims.json",
 # numbers of every case that existed are still held bit for bit.
 ADDED_CASES = ("runup ",)
 ADDED_TOLERANCES = ("runup_",)
+# What the claims cite of the periodic-orbit branches (the orbits stage, issue 13), measured
+# keys added beside the sweeps' numbers: left out, the sweeps' numbers and verdicts held.
+ADDED_KEYS = ("orbits_",)
 
 
 def _reduced(x):
     if isinstance(x, dict):
         out = {}
         for k, v in x.items():
-            if k in DROPPED:
+            if k in DROPPED or str(k).startswith(ADDED_KEYS):
                 continue
             if k == "checks" and isinstance(v, list):
                 v = [c for c in v if not str(c.get("case", "")).startswith(ADDED_CASES)]
@@ -152,6 +155,21 @@ def test_digest_leaves_out_the_cases_added_since(tmp_path):
     assert digest(path) == before
     added["checks"][0]["measured"] = 2e-12
     path.write_text(json.dumps(added))
+    assert digest(path) != before
+
+
+def test_digest_leaves_out_the_orbit_citations_only(tmp_path):
+    path = tmp_path / "claims.json"
+    base = {"claims": [{"id": "S2.1.jump", "measured": {"forward_jumps": [[1740.0, 1750.0]]},
+                        "verdict": "holds"}]}
+    path.write_text(json.dumps(base))
+    before = digest(path)
+    cited = json.loads(json.dumps(base))
+    cited["claims"][0]["measured"]["orbits_hysteresis_hz"] = [1377.11, 1748.88]
+    path.write_text(json.dumps(cited))
+    assert digest(path) == before
+    cited["claims"][0]["verdict"] = "partly"
+    path.write_text(json.dumps(cited))
     assert digest(path) != before
 
 

@@ -271,6 +271,19 @@ def test_reproduce_quick_end_to_end(quick_run):
     feats = cl.case_features(s)[1]
     assert feats["separated_points"] > 0
     assert feats["lowest_separated"] < feats["onset_forward"]
+    # the orbits stage: every study case followed, the baseline's hysteresis bounded by the
+    # bifurcations the full grid finds too (the forward sweep leaves the contact branch at the
+    # period-1 fold 1748.88 Hz, the backward one falls back at the period-2 fold 1377.11 Hz;
+    # located to 0.01 Hz on either grid, so 0.05 Hz covers the two grids' location error)
+    orbits = json.loads((out / "orbits" / "summary.json").read_text())["studies"]
+    assert sorted(orbits) == sorted(cl.STUDIES)
+    assert all(len(orbits[n]["cases"]) == len(s_["summary"]["cases"])
+               for n, s_ in cl.load_results(out)["studies"].items())
+    base = next(c for c in orbits["torque"]["cases"] if c["key"] == "baseline")
+    lo, hi = base["hysteresis"]["band_hz"]
+    assert abs(hi - 1748.88) < 0.05 and abs(lo - 1377.11) < 0.05
+    assert (out / "orbits" / "landmarks.png").is_file()
+    assert "Periodic orbits and stability" in (out / "report.html").read_text()
 
 
 @pytest.mark.slow

@@ -110,3 +110,44 @@ def multiplier_figure(doc: Mapping, branch_id: int, path: str | Path) -> Path:
     finally:
         plt.close(fig)
     return Path(path)
+
+
+STUDY_ORDER = ("backlash", "kappa", "twist", "helix", "torque")
+
+
+def landmarks_figure(summary: Mapping, path: str | Path) -> Path:
+    """How the bifurcations move across the studies (experiments/orbit_studies.py summary):
+    one panel per study, against the studied value, the period-1 branch's grazing onset and
+    the fold where its stable stretch ends, the multi-valued band between its outer folds,
+    and the hysteresis band the sweeps' jumps bound (where traced)."""
+    studies = [s for s in STUDY_ORDER if s in summary["studies"]]
+    studies += sorted(set(summary["studies"]) - set(studies))
+    fig, axes = plt.subplots(1, max(1, len(studies)), figsize=(3.2 * max(1, len(studies)), 3.6),
+                             sharey=True, squeeze=False)
+    for ax, name in zip(axes[0], studies):
+        study = summary["studies"][name]
+        cases = [c for c in study["cases"] if c["value"] is not None]
+        xs = np.arange(len(cases))
+        marks = [c["landmarks"] for c in cases]
+        band = [m["multivalued_hz"] or [np.nan, np.nan] for m in marks]
+        ax.vlines(xs - 0.08, [b[0] for b in band], [b[1] for b in band], colors="0.7", lw=6,
+                  label="period-1 multi-valued (outer folds)")
+        hyst = [(c["hysteresis"] or {}).get("band_hz") or [np.nan, np.nan] for c in cases]
+        ax.vlines(xs + 0.08, [h[0] for h in hyst], [h[1] for h in hyst], colors="tab:purple",
+                  lw=3, label="sweep hysteresis (bifurcation ends)")
+        ax.plot(xs, [m["first_grazing_hz"] or np.nan for m in marks], "^", color="tab:green",
+                label="grazing onset")
+        ax.plot(xs, [m["stability_lost_hz"] or np.nan for m in marks], "o", mfc="none",
+                color="tab:red", label="stable contact branch ends")
+        ax.set_xticks(xs, [f"{c['value']:g}" for c in cases])
+        ax.set_xlabel(study.get("label", name))
+        ax.set_title(name)
+        ax.grid(True, alpha=0.3)
+    axes[0][0].set_ylabel("mesh frequency (Hz)")
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=8, frameon=False)
+    fig.tight_layout(rect=(0, 0.08, 1, 1))
+    path = Path(path)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

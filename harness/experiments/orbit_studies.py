@@ -1,0 +1,166 @@
+"""Periodic orbits of every study case: where the bifurcations lie and how they move.
+
+    jobs = case_jobs("out/studies", fmu)        # one per distinct model of the studies
+    doc = run_case(fmu, jobs[0], "out/orbits")  # its orbits.json, with every member's jumps
+    summary = studies_summary("out/orbits", "out/studies")   # landmarks per study and case
+
+A study case is run as its sweeps were (the start values recorded in the study's
+summary.json: the protocol's plus the case's), on the study's frequency grid (the branch's
+largest step and grid = the sweep step, so the sweep's points compare one to one and a jump
+is explained within one grid step). Cases that build the same model are run once: the four
+baseline cases (κ 0.2, β 15°, k_u 1e8, τ 100 N·m) are one model, and a case value equal to
+the FMU's own start value changes nothing.
+
+The baseline (the FMU's own model under the protocol) is traced to period 2 (the period-1
+branch, and the period-2 branches born at its period doublings: the backward sweep's
+hysteresis ends at a period-2 fold); the other cases to period 1 (grazing onset, folds,
+period doublings and Neimark-Sacker points of the period-1 branch), which keeps the stage at
+some 13 s per case on the full grid. A jump out of a period-2 stretch of a non-baseline case
+is therefore listed as not explained by a traced branch, not as a failure.
+"""
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Mapping, Optional
+
+from harness import fmi
+from harness.analysis import orbit_landmarks as marks
+from harness.experiments import orbits as ob
+from harness.output.orbits_files import orbits_document, sweep_jumps, write_orbits
+from harness.output.sweep_csv import read_csv
+
+BASELINE_PERIOD = 2          # the longest period traced for the baseline model
+CASE_PERIOD = 1              # and for every other case
+SUMMARY = "summary.json"
+
+
+@dataclass(frozen=True)
+class Member:
+    """A study case that runs a job's model."""
+
+    study: str
+    label: str                # the studied quantity and its unit
+    case: int                 # 1-based, as the study's CSV names
+    value: Optional[float]    # the studied quantity, in the study's label unit
+    csv: str                  # the case's sweep CSV (both directions)
+
+
+@dataclass(frozen=True)
+class CaseJob:
+    key: str                  # folder under DIR/orbits: the first member's <study>_case<k>
+    values: dict              # FMU start values (SI) of the sweeps
+    changed: dict             # those that differ from the FMU's own start values
+    grid: tuple               # (f_min, f_max, df) Hz
+    members: tuple            # Member, ...
+
+    @property
+    def baseline(self) -> bool:
+        return not self.changed
+
+    @property
+    def max_period(self) -> int:
+        return BASELINE_PERIOD if self.baseline else CASE_PERIOD
+
+
+def _starts(fmu: str | Path) -> dict[str, float]:
+    out = {}
+    for v in fmi.model_description(fmu).modelVariables:
+        try:
+            out[v.name] = float(v.start)
+        except (TypeError, ValueError):
+            pass
+    return out
+
+
+def _changed(values: Mapping[str, Any], starts: Mapping[str, float],
+             protocol: Mapping[str, Any]) -> dict:
+    """The values that make a case differ from the FMU's model run under the protocol."""
+    out = {}
+    for name, value in values.items():
+        if name in protocol and protocol[name] == value:
+            continue
+        start = starts.get(name)
+        if start is not None and math.isclose(float(value), start, rel_tol=1e-12,
+                                              abs_tol=1e-300):
+            continue
+        out[name] = value
+    return out
+
+
+def case_jobs(studies_dir: str | Path, fmu: str | Path,
+              protocol: Optional[Mapping[str, Any]] = None) -> list[CaseJob]:
+    """One job per distinct model of DIR/studies/*/summary.json, the baseline first (it is
+    the longest); `protocol` (the [protocol.set] values) is left out of the comparison."""
+    starts = _starts(fmu)
+    protocol = dict(protocol or {})
+    jobs: dict[tuple, dict] = {}
+    for path in sorted(Path(studies_dir).glob("*/summary.json")):
+        summary = json.loads(path.read_text())
+        g = summary["grid"]
+        grid = (float(g["f_min"]), float(g["f_max"]), float(g["df"]))
+        for case in summary["cases"]:
+            values = dict(case["start_values"])
+            changed = _changed(values, starts, protocol)
+            identity = (grid, tuple(sorted((k, repr(v)) for k, v in changed.items())))
+            member = Member(summary["study"], summary["label"], int(case["case"]), case.get("value"),
+                            str(path.parent / case["csv"]))
+            key = "baseline" if not changed else f"{summary['study']}_case{case['case']}"
+            job = jobs.setdefault(identity, {"key": key,
+                                             "values": values, "changed": changed,
+                                             "grid": grid, "members": []})
+            job["members"].append(member)
+    out = [CaseJob(j["key"], j["values"], j["changed"], j["grid"], tuple(j["members"]))
+           for j in jobs.values()]
+    return sorted(out, key=lambda j: not j.baseline)
+
+
+def run_case(fmu: str | Path, job: CaseJob, out_dir: str | Path, figure: bool = True,
+             progress: Optional[ob.Progress] = None) -> dict:
+    """The job's branches into OUT/<key>/orbits.json (its first member's sweep jumps in it,
+    and the figures with that member's sweep points) and every member's jumps in
+    OUT/<key>/members.json; returns the orbits document."""
+    f_min, f_max, df = job.grid
+    result = ob.orbits(fmu, values=job.values, parameter=ob.frequency_parameter(f_min, f_max, df),
+                       max_period=job.max_period, progress=progress)
+    folder = Path(out_dir) / job.key
+    rows = [read_csv(Path(m.csv)) for m in job.members]
+    write_orbits(result, folder, rows[0], figure=figure)
+    doc = orbits_document(result, rows[0])
+    members = [{"study": m.study, "label": m.label, "case": m.case, "value": m.value, "csv": m.csv,
+                "sweep_jumps": sweep_jumps(r, doc, tol=df)} for m, r in zip(job.members, rows)]
+    (folder / "members.json").write_text(json.dumps(
+        {"key": job.key, "changed": job.changed, "max_period": job.max_period,
+         "members": members}, indent=1) + "\n")
+    return doc
+
+
+def case_record(doc: Mapping, jumps: list) -> dict:
+    """A case's landmarks, its hysteresis ends and its jumps described (one member)."""
+    with_jumps = {**doc, "sweep_jumps": jumps}
+    return {"landmarks": marks.landmarks(doc),
+            "hysteresis": marks.hysteresis_ends(with_jumps),
+            "jumps": [{**j, "text": marks.jump_text(j, doc)} for j in jumps]}
+
+
+def studies_summary(orbits_dir: str | Path) -> dict:
+    """{"studies": {study: {"label", "cases": [{"value", "case", "key", "max_period",
+    "landmarks", "hysteresis", "jumps"}]}}} from OUT/*/orbits.json and members.json,
+    written to OUT/summary.json."""
+    root = Path(orbits_dir)
+    studies: dict[str, dict] = {}
+    for path in sorted(root.glob("*/members.json")):
+        info = json.loads(path.read_text())
+        doc = json.loads((path.parent / "orbits.json").read_text())
+        for m in info["members"]:
+            rec = {"value": m["value"], "case": m["case"], "key": info["key"],
+                   "max_period": info["max_period"], **case_record(doc, m["sweep_jumps"])}
+            study = studies.setdefault(m["study"], {"label": m["label"], "cases": []})
+            study["cases"].append(rec)
+    for study in studies.values():
+        study["cases"].sort(key=lambda c: c["case"])
+    summary = {"studies": studies}
+    (root / SUMMARY).write_text(json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    return summary
