@@ -339,19 +339,20 @@ def _orbit_cases_table(studies: Mapping) -> str:
         study = studies.get(name)
         for c in (study or {}).get("cases", []):
             m, h = c["landmarks"], c["hysteresis"] or {}
-            explained = [j for j in c["jumps"] if j.get("explained") is not None]
+            named = [j for j in c["jumps"] if j.get("explained")
+                     or (j.get("delayed") or {}).get("bifurcations")]
+            chaos = [j for j in c["jumps"] if j.get("explained") is None and j not in named]
             rows.append([name, fmt(c["value"]), c["max_period"],
                          (_hz(m["first_grazing_hz"]), "num"),
                          f"{(m['stability_lost_by'] or '–').replace('_', ' ')} "
                          f"{_hz(m['stability_lost_hz'])}",
                          _band(m["multivalued_hz"]), _band(h.get("band_hz")),
                          _freqs(m["period_doublings_hz"]), _freqs(m["neimark_sacker_hz"]),
-                         f"{sum(bool(j['explained']) for j in explained)}/{len(explained)}"
-                         f" ({len(c['jumps']) - len(explained)} from chaos)"])
+                         f"{len(named)} of {len(c['jumps'])} ({len(chaos)} from chaos)"])
     return table(("study", "value", "periods traced", "grazing onset (Hz)",
                   "stable contact branch ends (Hz)", "period-1 multi-valued (Hz)",
                   "hysteresis, bifurcation ends (Hz)", "period doublings (Hz)",
-                  "Neimark–Sacker (Hz)", "jumps explained"), rows)
+                  "Neimark–Sacker (Hz)", "sweep jumps named"), rows)
 
 
 def _orbits(page: Page, root: Path, results: Mapping) -> None:
@@ -404,9 +405,10 @@ def _orbits(page: Page, root: Path, results: Mapping) -> None:
     page.add("<p>Per case, on the period-1 branch: the grazing onset, where its stable contact "
              "stretch ends, its multi-valued band, its period doublings and Neimark–Sacker "
              "points; the hysteresis band where the sweeps' jumps are explained at both ends. "
-             "The baseline is traced to period 2, the other cases to period 1 (a jump out of "
-             "a period-2 stretch is then unexplained by a traced branch). Cases of the same "
-             "model (the baseline in four studies) are computed once.</p>")
+             "The baseline is traced to period 2, the other cases as the table says (the "
+             "quick run traces them to period 1 only: a jump out of a period-2 stretch is then "
+             "not explained by a traced branch). Cases of the same model (the baseline in four "
+             "studies) are computed once.</p>")
     page.add(_orbit_cases_table(studies))
     page.figure(root / "orbits" / "landmarks.png",
                 "Grazing onset, the end of the stable contact branch, the period-1 "

@@ -83,13 +83,16 @@ class Settings:
     bifurcation_samples: int           # Poincaré samples per point
     bifurcation_settle: int            # mesh periods settled at every point
     verify_level: str                  # "quick" or "full"
+    orbits_period: int                 # longest period traced for the non-baseline cases
 
 
+# orbits_period: the full run traces every study case to period 2, so that the backward end of
+# each case's hysteresis (a period-2 fold in the baseline) is found, not only the baseline's.
 FULL = Settings(quick=False, study_df=None, study_settle=None, study_record=None,
                 continuation_df=10.0, continuation_settle=200, powerflow_periods=1000,
                 nonlinear_periods=200,
                 bifurcation_df=10.0, bifurcation_samples=50, bifurcation_settle=200,
-                verify_level="quick")
+                verify_level="quick", orbits_period=2)
 # The full run verifies at the quick level: `crossgear verify --full` (the whole default sweep
 # in both solvers) takes ~20 minutes on 2 cores, twice the run's 10-minute budget. Its reports,
 # written to DIR/verify_full/<case>/ by `crossgear verify --full -o DIR/verify_full/<case>`,
@@ -102,12 +105,14 @@ FULL = Settings(quick=False, study_df=None, study_settle=None, study_record=None
 # the branches the quick studies show. 100 settle periods are 17 time constants of the least damped mode (decay 94 1/s) at
 # 550 Hz and still 3 at 3000 Hz, where continuation starts each point next to its orbit;
 # 50 recorded periods are exact for periodic points (whole periods) and a shorter average in
-# the chaotic band. The other windows are halved or less in the same spirit.
+# the chaotic band. The other windows are halved or less in the same spirit. The orbits
+# trace the cases other than the baseline to period 1 only (the baseline to period 2 in
+# both): period-2 branches are most of the stage's cost.
 QUICK = Settings(quick=True, study_df=50.0, study_settle=100, study_record=50,
                  continuation_df=50.0, continuation_settle=100, powerflow_periods=200,
                  nonlinear_periods=100,
                  bifurcation_df=50.0, bifurcation_samples=20, bifurcation_settle=100,
-                 verify_level="quick")
+                 verify_level="quick", orbits_period=1)
 
 
 @dataclass
@@ -508,7 +513,8 @@ class _Run:
             return []
         stage = self.stages["orbits"]
         try:
-            jobs = orbit_studies.case_jobs(self.out / "studies", self.fmu, self.protocol)
+            jobs = orbit_studies.case_jobs(self.out / "studies", self.fmu, self.protocol,
+                                           self.s.orbits_period)
         except Exception as exc:
             stage.status, stage.error = "failed", f"{type(exc).__name__}: {exc}"
             return []

@@ -86,7 +86,7 @@ def test_jumps_without_a_branch_to_explain_them_say_so(doc):
     untraced = _jump("backward", 1380.0, 1370.0, 4, [], explained=False)
     assert ol.jump_text(untraced, doc) == ("from a period-4 motion: no period-4 branch was "
                                            "traced for this case")
-    delayed = _jump("forward", 2700.0, 2710.0, 1, [], explained=False,
+    delayed = _jump("forward", 2700.0, 2710.0, 0, [], explained=None,
                     delayed={"bifurcations": [5], "unstable_from": 2670.0,
                              "log10_growth": 3.3})
     text = ol.jump_text(delayed, doc)
@@ -117,3 +117,11 @@ def test_cases_of_one_model_are_followed_once(tmp_path, fmu_path):
     assert [(m.study, m.case) for m in base.members] == [("helix", 1), ("kappa", 2)]
     assert jobs[2].changed == {"kappa[1]": 0.1}
     assert jobs[2].max_period == orbit_studies.CASE_PERIOD
+
+
+def test_a_stretch_that_goes_on_past_the_jump_is_not_the_one_left(doc):
+    # the period-2 stretch 1377.1-1575.5 holds 1500 Hz, but a sweep jumping at 1500 -> 1490
+    # did not reach its end: it was on another orbit, and the text says only what is near
+    away = _jump("backward", 1500.0, 1490.0, 2, [7])
+    assert ol.left_run(doc, away) is None
+    assert ol.jump_text(away, doc) == "within one grid step: neimark sacker 1575.50 Hz"

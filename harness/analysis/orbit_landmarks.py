@@ -148,38 +148,47 @@ def _describe(bif: Mapping) -> str:
 
 def left_run(doc: Mapping, jump: Mapping) -> Optional[dict]:
     """The stable stretch a sweep jump leaves: of the branches with the period the sweep had
-    before it, the stable stretch that holds the jump's start; {"branch", "end_hz", "kind"}
-    with the end in the sweep's direction, None if no stretch holds it (the sweep was on an
-    unstable orbit, or on a branch not traced)."""
+    before it, the stable stretch that holds the jump's start and ends (in the sweep's
+    direction) within one grid step of the jump; {"branch", "period", "end_hz", "kind"},
+    None if there is none (the sweep was on an unstable orbit, on another orbit of that
+    period, or on a branch not traced)."""
     period = int(jump.get("from_period") or 0)
     f = float(jump["f_from"])
     forward = jump["direction"] == "forward"
     pad = 1e-6 * max(1.0, f)
+    step = float(doc["parameter"]["step"])
+    reach = sorted((f, float(jump["f_to"])))
     for b in doc["branches"]:
         if b["period"] != period:
             continue
         for lo, hi, kinds in stable_runs(doc, b["id"]):
             if lo - pad <= f <= hi + pad:
                 end, kind = (hi, kinds[1]) if forward else (lo, kinds[0])
-                return {"branch": b["id"], "period": period, "end_hz": end, "kind": kind}
+                # only an end the sweep reached, within one grid step of its jump; a
+                # stretch that goes on past the jump was not the orbit the sweep was on
+                if reach[0] - step - pad <= end <= reach[1] + step + pad:
+                    return {"branch": b["id"], "period": period, "end_hz": end,
+                            "kind": kind}
     return None
 
 
 def jump_text(jump: Mapping, doc: Mapping) -> str:
     """One line on what a sweep jump (an entry of orbits.json's sweep_jumps) is."""
     bifs = doc["bifurcations"]
-    if jump.get("explained") is None:
-        last = jump.get("last_periodic")
-        where = (f"; the last settled point before it: {last['f_mesh']:g} Hz, period "
-                 f"{last['period']}" if last else "")
-        return f"starts from a motion without a period (chaotic or quasi-periodic){where}"
     delayed = jump.get("delayed")
     if delayed and delayed.get("bifurcations"):
+        # the sweep stayed on the orbit past its loss of stability until the deviation grew
+        # (through a short unsettled stretch, if the jump starts from one)
         lost = [bifs[k] for k in delayed["bifurcations"]]
         return (", ".join(_describe(b) for b in lost) + f": the branch is unstable from "
                 f"{delayed['unstable_from']:g} Hz and the sweep stays on it (growth "
                 f"10^{delayed['log10_growth']:.1f} over those points), a delayed loss of "
                 "stability")
+    if jump.get("explained") is None:
+        last = jump.get("last_periodic")
+        where = (f"; the last settled point before it: {last['f_mesh']:g} Hz, period "
+                 f"{last['period']}" if last else "")
+        return f"starts from a motion without a period (chaotic or quasi-periodic){where}"
     period = int(jump.get("from_period") or 0)
     if not any(b["period"] == period for b in doc["branches"]):
         return (f"from a period-{period} motion: no period-{period} branch was traced for this "

@@ -11,12 +11,13 @@ is explained within one grid step). Cases that build the same model are run once
 baseline cases (κ 0.2, β 15°, k_u 1e8, τ 100 N·m) are one model, and a case value equal to
 the FMU's own start value changes nothing.
 
-The baseline (the FMU's own model under the protocol) is traced to period 2 (the period-1
-branch, and the period-2 branches born at its period doublings: the backward sweep's
-hysteresis ends at a period-2 fold); the other cases to period 1 (grazing onset, folds,
-period doublings and Neimark-Sacker points of the period-1 branch), which keeps the stage at
-some 13 s per case on the full grid. A jump out of a period-2 stretch of a non-baseline case
-is therefore listed as not explained by a traced branch, not as a failure.
+The baseline (the FMU's own model under the protocol) is always traced to period 2: the
+period-1 branch and the period-2 branches born at its period doublings (the backward sweep's
+hysteresis ends at a period-2 fold). The other cases are traced to `case_period`: the full
+reproduction traces them to period 2 too (some 50 s per case on the full grid, against 13 s
+for the period-1 branch alone), the quick one to period 1 (grazing onset, folds, period
+doublings and Neimark-Sacker points of the period-1 branch); a jump out of a period-2
+stretch of a case traced to period 1 is listed as not explained by a traced branch.
 """
 from __future__ import annotations
 
@@ -33,7 +34,7 @@ from harness.output.orbits_files import orbits_document, sweep_jumps, write_orbi
 from harness.output.sweep_csv import read_csv
 
 BASELINE_PERIOD = 2          # the longest period traced for the baseline model
-CASE_PERIOD = 1              # and for every other case
+CASE_PERIOD = 1              # and for every other case, unless case_jobs is told otherwise
 SUMMARY = "summary.json"
 
 
@@ -55,6 +56,7 @@ class CaseJob:
     changed: dict             # those that differ from the FMU's own start values
     grid: tuple               # (f_min, f_max, df) Hz
     members: tuple            # Member, ...
+    case_period: int = CASE_PERIOD   # the longest period traced if not the baseline
 
     @property
     def baseline(self) -> bool:
@@ -62,7 +64,7 @@ class CaseJob:
 
     @property
     def max_period(self) -> int:
-        return BASELINE_PERIOD if self.baseline else CASE_PERIOD
+        return max(BASELINE_PERIOD, self.case_period) if self.baseline else self.case_period
 
 
 def _starts(fmu: str | Path) -> dict[str, float]:
@@ -91,9 +93,13 @@ def _changed(values: Mapping[str, Any], starts: Mapping[str, float],
 
 
 def case_jobs(studies_dir: str | Path, fmu: str | Path,
-              protocol: Optional[Mapping[str, Any]] = None) -> list[CaseJob]:
+              protocol: Optional[Mapping[str, Any]] = None,
+              case_period: int = CASE_PERIOD) -> list[CaseJob]:
     """One job per distinct model of DIR/studies/*/summary.json, the baseline first (it is
-    the longest); `protocol` (the [protocol.set] values) is left out of the comparison."""
+    the longest); `protocol` (the [protocol.set] values) is left out of the comparison;
+    `case_period`: the longest period traced for the cases other than the baseline."""
+    if not 1 <= int(case_period) <= ob.MAX_PERIOD:
+        raise ValueError(f"case_period = {case_period!r}: must be 1..{ob.MAX_PERIOD}")
     starts = _starts(fmu)
     protocol = dict(protocol or {})
     jobs: dict[tuple, dict] = {}
@@ -112,8 +118,8 @@ def case_jobs(studies_dir: str | Path, fmu: str | Path,
                                              "values": values, "changed": changed,
                                              "grid": grid, "members": []})
             job["members"].append(member)
-    out = [CaseJob(j["key"], j["values"], j["changed"], j["grid"], tuple(j["members"]))
-           for j in jobs.values()]
+    out = [CaseJob(j["key"], j["values"], j["changed"], j["grid"], tuple(j["members"]),
+                   int(case_period)) for j in jobs.values()]
     return sorted(out, key=lambda j: not j.baseline)
 
 
