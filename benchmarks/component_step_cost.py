@@ -5,7 +5,9 @@ Builds the three FMUs (timing each build), then per FMU, through fmpy's FMU2Slav
   - setReal of the input + doStep + getReal of the outputs (what a co-simulation loop does),
 and the same for FanLoad with fan inertia (J = 0.05: RK4 substeps inside each step).
 
-Run: python benchmarks/component_step_cost.py [--steps N]   (default 20000 steps of 1e-4 s)
+Run: python benchmarks/component_step_cost.py [--steps N] [--components python|compiled]
+(default 20000 steps of 1e-4 s, the pythonfmu builds; fmpy's Python wrapper around each call
+is then most of what a compiled build's numbers measure)
 Ends with os._exit: pythonfmu 0.7's teardown can corrupt the heap at exit.
 """
 from __future__ import annotations
@@ -49,12 +51,15 @@ def slave_of(path: Path, start: dict):
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=20000)
-    n = parser.parse_args().steps
+    parser.add_argument("--components", choices=("python", "compiled"), default="python")
+    args = parser.parse_args()
+    n = args.steps
     with tempfile.TemporaryDirectory() as tmp:
         built = {}
         for name in ("governor", "fan", "clock"):
             t0 = time.perf_counter()
-            built[name] = build_component(name, Path(tmp) / name)
+            built[name] = build_component(name, Path(tmp) / name,
+                                          implementation=args.components)
             print(f"build {built[name].name}: {time.perf_counter() - t0:.2f} s")
         for name, start, input_, outputs in CASES:
             label = built[name].stem + (f" {start}" if start else "")

@@ -138,7 +138,8 @@ def build(out: Path, components: str, gear_fmu: Path | None = None) -> Path:
     _unpack(gear_fmu or build_fmu(ROOT / "models" / "baseline.toml", out), out / "gear")
     for role in ("governor", "fan"):
         if components == "real":
-            _unpack(build_component(role, out), out / role)
+            # the pythonfmu builds: the exit fault under study is pythonfmu's
+            _unpack(build_component(role, out, implementation="python"), out / role)
             continue
         src = out / "standin_src"
         src.mkdir(exist_ok=True)

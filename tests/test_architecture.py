@@ -44,7 +44,8 @@ LAYERS = [
 # output layer's jsonable (one conversion for every file the harness writes).
 ALLOWED_UP = {("harness.verification.run", "harness.jsondata")}
 FMU_SRC_ALLOWED = {"fmu_src.model_file", "fmu_src.crossgear_core.variables"}
-EXPORTERS = {"fmu_src.exporter", "fmu_src.components.exporter"}   # harness/build.py only
+EXPORTERS = {"fmu_src.exporter", "fmu_src.components.exporter",      # harness/build.py only
+             "fmu_src.components.compiled_exporter"}
 
 
 def module_name(path: Path) -> str:

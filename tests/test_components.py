@@ -36,7 +36,9 @@ NAMES = {"governor": "PIGovernor", "fan": "FanLoad", "clock": "WindowClock"}
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("components")
-    return {name: build_component(name, out) for name in MODELS}
+    # the pythonfmu builds (their slave and shipped physics are under test here; the compiled
+    # builds, the default, are checked against these in tests/test_components_compiled.py)
+    return {name: build_component(name, out, implementation="python") for name in MODELS}
 
 
 # ---- running FMUs in a subprocess -----------------------------------------------------------

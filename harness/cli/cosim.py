@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from harness.build import DEFAULT_IMPLEMENTATION, IMPLEMENTATIONS
 from harness.cli.common import Command, UsageError
 from harness.cosim.recording import MASTERS
 from harness.cosim.ssp import SspError
@@ -34,6 +35,10 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="co-simulation master: our fmpy loop (reads the .ssp), libcosim "
                         "through libcosimpy (reads the OSP system structure), ecos through "
                         "ecospy (reads the .ssp); default fmpy")
+    p.add_argument("--components", choices=IMPLEMENTATIONS, default=DEFAULT_IMPLEMENTATION,
+                   help="the governor, fan and clock FMUs: compiled C (built with gcc) or "
+                        "python (pythonfmu); the same model descriptions and numbers to "
+                        f"rounding; default {DEFAULT_IMPLEMENTATION}")
     p.add_argument("--scenario", action="append", metavar="NAME",
                    help=f"a scenario of the system file ({', '.join(SCENARIOS)} in the "
                         "drivetrain); repeatable; default: runup and coastdown")
@@ -64,7 +69,8 @@ def run(args: argparse.Namespace) -> int:
     for scenario in args.scenario or DEFAULT_SCENARIOS:
         try:
             prepared = prepare(args.system, scenario, out, args.settings, args.step,
-                               args.window, fmus=prepared.fmus if results else None)
+                               args.window, fmus=prepared.fmus if results else None,
+                               implementation=args.components)
         except (SystemDescriptionError, SspError, OSError) as exc:
             raise UsageError(str(exc)) from None
         system = prepared.system
@@ -81,7 +87,8 @@ def run(args: argparse.Namespace) -> int:
         finally:
             bar.close()
         results.append(result)
-        print(f"{scenario} ({args.master}): {system.duration:g} s simulated in "
+        print(f"{scenario} ({args.master}, {args.components} components): "
+              f"{system.duration:g} s simulated in "
               f"{result.timing.total:.1f} s wall, {result.wall_per_simulated_second:.3f} s "
               f"per simulated second (step {system.step:g} s, {windows} windows)")
     if not results:
@@ -90,7 +97,8 @@ def run(args: argparse.Namespace) -> int:
     csv_path = cosim_files.write_csv(results, out / "cosim.csv")
     cosim_files.write_json(results, out / "cosim.json",
                            {"system_file": args.system, "master": args.master,
-                            "ssp": str(prepared.ssp), "osp": str(prepared.osp)})
+                            "components": args.components, "ssp": str(prepared.ssp),
+                            "osp": str(prepared.osp)})
     if not args.no_figures:
         cosim_plots.time_figure(results, out / "cosim_time.png")
         cosim_plots.envelope_figure(results, out / "cosim_envelope.png",

@@ -9,7 +9,11 @@ connection in the file's order (Gauss-Seidel), repeated until no input changes; 
 settles in two or three passes.
 
 Values move by value reference in one getReal/setReal per component and type per step, not by
-name: the loop's own cost per step is then ten calls into the FMUs.
+name, each through the FMU's C function itself (fmpy's FMU2Slave.dll attribute: fmpy's Python
+wrapper around every call, its logging hook and status check, costs 1-1.5 us a call, as much as
+a call into a compiled component; the status is checked here instead). A set call whose values
+are all what the target already holds is skipped (the clock's reset changes once a window, and
+a pythonfmu call costs some 5 us): the target's inputs are the same either way.
 """
 from __future__ import annotations
 
@@ -21,7 +25,6 @@ from pathlib import Path
 from typing import Callable, Optional
 
 import numpy as np
-from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import fmi2Boolean, fmi2True, fmi2Integer, fmi2Real, fmi2ValueReference
 from lxml import etree
 
@@ -63,19 +66,27 @@ class _Side:
         return var.type, len(self.vrs[var.type]) - 1
 
 
+_FAILED = 1           # a status above fmi2Warning: fmi2Discard, fmi2Error, fmi2Fatal, fmi2Pending
+
+
 class _Call:
     """One fmi2Get/fmi2Set call with its arrays allocated once (fmpy's getReal allocates
-    two ctypes arrays per call, which was most of the loop's cost)."""
+    two ctypes arrays per call, which was most of the loop's cost), through the C function."""
 
-    def __init__(self, slave, kind: str, type_: str, vrs: list[int]):
-        self.function = getattr(slave, f"fmi2{kind}{type_}")
+    def __init__(self, slave, kind: str, type_: str, vrs: list[int], component: str):
+        self.name = f"{component}: fmi2{kind}{type_}"
+        self.function = getattr(slave.dll, f"fmi2{kind}{type_}")
         self.component = slave.component
         self.vrs = (fmi2ValueReference * len(vrs))(*vrs)
         self.n = len(vrs)
         self.values = (_C_TYPE[type_] * len(vrs))()
+        self.dirty = True     # a set: its values differ from what the target holds
 
     def __call__(self) -> None:
-        self.function(self.component, self.vrs, self.n, self.values)
+        status = self.function(self.component, self.vrs, self.n, self.values)
+        if status > _FAILED:
+            raise fmi.FMUError(f"{self.name} of value references {list(self.vrs)} returned "
+                               f"status {status}")
 
 
 class _Links:
@@ -89,12 +100,12 @@ class _Links:
             src = (c.source_component, *self.gets[c.source_component].add(c.source_variable))
             dst = (c.target_component, *self.sets[c.target_component].add(c.target_variable))
             self.moves.append((src, dst))
-        self.get_calls = {(n, t): _Call(side.inst.slave, "Get", t, vrs)
+        self.get_calls = {(n, t): _Call(side.inst.slave, "Get", t, vrs, n)
                           for n, side in self.gets.items() for t, vrs in side.vrs.items() if vrs}
-        self.set_calls = {(n, t): _Call(side.inst.slave, "Set", t, vrs)
+        self.set_calls = {(n, t): _Call(side.inst.slave, "Set", t, vrs, n)
                           for n, side in self.sets.items() for t, vrs in side.vrs.items() if vrs}
         self.copies = [(self.get_calls[src[0], src[1]].values, src[2],
-                        self.set_calls[dst[0], dst[1]].values, dst[2])
+                        self.set_calls[dst[0], dst[1]], dst[2])
                        for src, dst in self.moves]
         self.get_list = list(self.get_calls.values())
         self.set_list = list(self.set_calls.values())
@@ -114,13 +125,19 @@ class _Links:
         return changed
 
     def transfer(self) -> None:
-        """Copy every connection once, Jacobi: all reads before any write."""
+        """Copy every connection once, Jacobi: all reads before any write; a set whose
+        values are all unchanged is not made (every set is made the first time)."""
         for call in self.get_list:
             call()
         for src, i, dst, j in self.copies:
-            dst[j] = src[i]
+            value = src[i]
+            if dst.values[j] != value:
+                dst.values[j] = value
+                dst.dirty = True
         for call in self.set_list:
-            call()
+            if call.dirty:
+                call()
+                call.dirty = False
 
 
 class _Recorder:
@@ -132,7 +149,7 @@ class _Recorder:
         for component, name in reads:
             side = sides.setdefault(component, _Side(insts[component]))
             self.where.append((component, side.add(name)[1]))
-        self.calls = {c: _Call(side.inst.slave, "Get", "Real", side.vrs["Real"])
+        self.calls = {c: _Call(side.inst.slave, "Get", "Real", side.vrs["Real"], c)
                       for c, side in sides.items()}
 
     def read(self) -> list[float]:
@@ -182,22 +199,21 @@ def run(ssp: str | Path, on_window: Optional[Callable[[int, int], None]] = None,
         timing = Timing(do_step={name: 0.0 for name in insts})
         progress = Progress(n_windows, on_window)
         h, k = system.step, 0
-        slaves = [(name, inst.slave.fmi2DoStep, inst.slave.component)
+        slaves = [(name, inst.slave.dll.fmi2DoStep, inst.slave.component)
                   for name, inst in insts.items()]
         for w in range(n_windows):
             for _ in range(n_window):
                 t = k * h
                 for name, do_step, component in slaves:
                     t0 = time.perf_counter()
-                    try:
-                        do_step(component, t, h, fmi2True)
-                    except FMICallException as exc:
+                    status = do_step(component, t, h, fmi2True)
+                    timing.do_step[name] += time.perf_counter() - t0
+                    if status > _FAILED:
                         said = "; ".join(text for _, text in insts[name].messages[-2:])
                         raise fmi.FMUError(
-                            f"{name}: doStep at t = {t!r} s, h = {h!r} s failed ({exc}); "
-                            + (f"the FMU said: {said}" if said else
-                               "the FMU's reason is on stderr above")) from None
-                    timing.do_step[name] += time.perf_counter() - t0
+                            f"{name}: doStep at t = {t!r} s, h = {h!r} s failed (status "
+                            f"{status}); " + (f"the FMU said: {said}" if said else
+                                              "the FMU's reason is on stderr above"))
                 links.transfer()
                 k += 1
             rows[w, 0] = k * h

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Iterable, Optional
 
+from harness.build import DEFAULT_IMPLEMENTATION
 from harness.cosim import master_ecos, master_fmpy, master_libcosim
 from harness.cosim.osp import write_osp
 from harness.cosim.recording import MASTERS, CosimResult
@@ -35,12 +36,14 @@ class Prepared:
 
 def prepare(system_file: str | Path, scenario: Optional[str], out_dir: str | Path,
             overrides: Iterable[str] = (), step: Optional[float] = None,
-            window: Optional[float] = None, fmus: Optional[dict] = None) -> Prepared:
+            window: Optional[float] = None, fmus: Optional[dict] = None,
+            implementation: str = DEFAULT_IMPLEMENTATION) -> Prepared:
     """`fmus`: those of an earlier prepare of the same system file and overrides (another
-    scenario): a scenario sets values the master passes, never what an FMU is built from."""
+    scenario): a scenario sets values the master passes, never what an FMU is built from.
+    `implementation`: the component FMUs' ("compiled" C or "python", harness.build)."""
     system = load_system(system_file, scenario, list(overrides), step=step, window=window)
     out = Path(out_dir) / "system"
-    fmus = fmus or build_system(system, out / "fmus")
+    fmus = fmus or build_system(system, out / "fmus", implementation)
     system = check_system(system, read_model_descriptions(fmus))
     ssp = write_ssp(system, fmus, out / f"{system.name}-{system.scenario}.ssp")
     osp = write_osp(system, fmus, out / f"osp-{system.scenario}").parent
@@ -62,6 +65,8 @@ def run_cosim(system_file: str | Path = DEFAULT_SYSTEM, master: str = "fmpy",
               scenario: Optional[str] = None, out_dir: str | Path = "out",
               overrides: Iterable[str] = (), step: Optional[float] = None,
               window: Optional[float] = None,
-              on_window: Optional[Callable[[int, int], None]] = None) -> CosimResult:
-    prepared = prepare(system_file, scenario, out_dir, overrides, step, window)
+              on_window: Optional[Callable[[int, int], None]] = None,
+              implementation: str = DEFAULT_IMPLEMENTATION) -> CosimResult:
+    prepared = prepare(system_file, scenario, out_dir, overrides, step, window,
+                       implementation=implementation)
     return run_prepared(prepared, master, on_window)
