@@ -38,6 +38,7 @@ master is acknowledged in the log and ignored.
 
 Never import this module outside an FMU: it expects the resources folder beside it.
 """
+import ctypes
 import importlib
 import importlib.util
 import json
@@ -67,6 +68,24 @@ _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 # object kept. The cost is the instance's memory until the process ends (measured in
 # benchmarks/instance_memory.py).
 _ALIVE = []
+_KEPT_THREADS = set()        # idents of the threads whose Python thread state is kept
+
+
+def _keep_thread_state() -> None:
+    """Keep the calling thread's Python thread state alive between calls.
+
+    pythonfmu 0.7 enters Python with PyGILState_Ensure and leaves with PyGILState_Release. On
+    a thread Python did not create (libcosim's and ecos' worker threads) no thread state
+    exists before the call, so every call creates one and every return deletes it again,
+    which costs more than our doStep (measured in benchmarks/cosim_masters.py). One extra
+    PyGILState_Ensure, never released, keeps the state for the thread's life: pythonfmu's
+    calls then find it and only take and drop the GIL."""
+    ident = threading.get_ident()
+    if ident in _KEPT_THREADS:
+        return
+    _KEPT_THREADS.add(ident)
+    if ident != threading.main_thread().ident:
+        ctypes.pythonapi.PyGILState_Ensure()
 
 _EXIT_FILE = "pythonfmu_exit.py"      # resources: pythonfmu 0.7's double release at exit
 
@@ -219,6 +238,7 @@ class CrossGearTrain(Fmi2Slave):
 
     # ---- values by value reference: pythonfmu's own raise on a bad reference (fatal) ----
     def get_real(self, vrs):
+        _keep_thread_state()
         return self._get(vrs, Real, float, 0.0, "getReal")
 
     def get_integer(self, vrs):
@@ -233,6 +253,7 @@ class CrossGearTrain(Fmi2Slave):
         return ["" for _ in vrs]
 
     def set_real(self, vrs, values):
+        _keep_thread_state()
         self._set(vrs, values, Real, "setReal")
 
     def set_integer(self, vrs, values):
@@ -377,6 +398,7 @@ class CrossGearTrain(Fmi2Slave):
         self._terminated = True
 
     def do_step(self, current_time, step_size):
+        _keep_thread_state()
         if self._refusal is not None:
             self.log(f"doStep refused: {self._refusal}", Fmi2Status.discard)
             return False
