@@ -142,6 +142,8 @@ class CrossGearTrain(Fmi2Slave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._by_type = {}         # type -> {value reference: variable} (_typed)
+        self._read_plans = {}      # tuple of value references -> where they are (_read_outputs)
+        self._slot_of = {}         # Real variable name -> (array, slot) in the model (_read_plan)
         _ALIVE.append(self)
         _install_exit_hook(Path(self.resources))
         self.start_time = 0.0
@@ -202,6 +204,9 @@ class CrossGearTrain(Fmi2Slave):
             self._register(var)
 
     def _register(self, var) -> None:
+        if var.type == "Real":
+            array = {"output": 0, "input": 1, "parameter": 2}[var.causality]
+            self._slot_of[var.name] = (array, var.slot)
         getter, setter = self._accessors(var)
         if var.causality == "parameter":
             initial = Fmi2Initial.exact
@@ -239,7 +244,43 @@ class CrossGearTrain(Fmi2Slave):
     # ---- values by value reference: pythonfmu's own raise on a bad reference (fatal) ----
     def get_real(self, vrs):
         _keep_thread_state()
+        fast = self._read_outputs(vrs)
+        if fast is not None:
+            return fast
         return self._get(vrs, Real, float, 0.0, "getReal")
+
+    def _read_outputs(self, vrs):
+        """The values of a list of Real variables read at once from the model's arrays
+        (outputs, inputs, parameters), once initialized; None for a list holding anything
+        else (the general path then checks each reference). A master asks for the same
+        lists every step (libcosim for every variable it exposes, 18 of the gear's in the
+        drivetrain), and reading each value through its own getter cost 0.65 us a value. The
+        same values either way: the getters read the same arrays."""
+        if not self.model.initialized:
+            return None
+        key = tuple(vrs)
+        plan = self._read_plans.get(key)
+        if plan is None:
+            plan = self._read_plan(key)
+            if len(self._read_plans) < 64:      # a master's lists are few; others not kept
+                self._read_plans[key] = plan
+        if plan is False:
+            return None
+        model = self.model
+        arrays = (model.outputs() if plan[0] else None, model.U, model.P)
+        return [float(arrays[a][k]) for a, k in plan[1]]
+
+    def _read_plan(self, key):
+        """(any output?, [(array, slot)]) for a tuple of value references, False if one of
+        them is not a Real variable (array 0 outputs, 1 inputs, 2 parameters)."""
+        reals = self._typed(Real)
+        where = []
+        for vr in key:
+            var = reals.get(vr) if isinstance(vr, int) else None
+            if var is None or var.name not in self._slot_of:
+                return False
+            where.append(self._slot_of[var.name])
+        return any(a == 0 for a, _ in where), where
 
     def get_integer(self, vrs):
         return self._get(vrs, Integer, int, 0, "getInteger")
