@@ -60,6 +60,14 @@ class ExportError(RuntimeError):
     """The FMU could not be built; the message names the file and the problem."""
 
 
+def make_output_dir(out_dir: Path) -> None:
+    """The folder an FMU is written to, created; ExportError naming it if it cannot be."""
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise ExportError(f"{out_dir}: cannot create the output directory: {exc}") from None
+
+
 def export(model_toml: str | Path, out_dir: str | Path,
            extra_requirements: Iterable[str] = ()) -> Path:
     """Build out_dir/CrossGearTrain.fmu with the start values of `model_toml`; return its path.
@@ -78,10 +86,7 @@ def export(model_toml: str | Path, out_dir: str | Path,
                               "optionally with >=version")
     uid = uuid.uuid4().hex[:12]
     module = f"crossgeartrain_{uid}"
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ExportError(f"{out_dir}: cannot create the output directory: {exc}") from None
+    make_output_dir(out_dir)
     with tempfile.TemporaryDirectory(prefix="crossgear-build-") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()

@@ -51,8 +51,8 @@ from harness.experiments import orbit_studies
 from harness.experiments import powerflow as pf
 from harness.experiments import state_point
 from harness.experiments import study as st
-from harness.output import bifurcation_files, nonlinear_files, orbits_plots, plots
-from harness.output import powerflow_files
+from harness.output import bifurcation_files, nonlinear_files, orbit_studies_files
+from harness.output import orbits_plots, plots, powerflow_files
 from harness.output import study_files, verify_files
 from harness.jsondata import jsonable
 from harness.output.sweep_csv import read_csv
@@ -237,12 +237,13 @@ def _stage_bifurcation(fmu_path: Path, out: Path, protocol: Mapping, s: Settings
 
 def _stage_orbit_case(fmu_path: Path, out: Path, job: orbit_studies.CaseJob) -> str:
     """One distinct study model's branches (a job of the orbits stage, on one core)."""
-    orbit_studies.run_case(fmu_path, job, out / "orbits", figure=job.baseline)
+    result = orbit_studies.run_case(fmu_path, job)
+    orbit_studies_files.write_case(result, job, out / "orbits", figure=job.baseline)
     return job.key
 
 
 def _stage_orbits_summary(out: Path) -> str:
-    summary = orbit_studies.studies_summary(out / "orbits")
+    summary = orbit_studies_files.studies_summary(out / "orbits")
     orbits_plots.landmarks_figure(summary, out / "orbits" / "landmarks.png")
     cases = [c for s in summary["studies"].values() for c in s["cases"]]
     base = next((c for c in cases if c["key"] == "baseline"), None)

@@ -9,11 +9,7 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
-import textwrap
 import zipfile
-import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
@@ -25,6 +21,7 @@ from fmu_src.components import table as T
 from fmu_src.components.exporter import ParameterError, export_component, start_values
 from fmu_src.crossgear_core import variables as gear_variables
 from harness.build import build_component
+from tests.fmu_scripts import model_description_xml, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 RPM = 2.0 * math.pi / 60.0
@@ -79,22 +76,11 @@ def attempt(call, *args, **kw):
 
 
 def run_fmus(fmus: dict, body: str) -> dict:
-    """Run `body` (which ends with done(...)) in a fresh interpreter; its RESULT as a dict."""
-    script = (PRELUDE.format(root=str(ROOT), fmus={k: str(v) for k, v in fmus.items()})
-              + "try:\n" + textwrap.indent(textwrap.dedent(body), "    ")
-              + "\nexcept BaseException:\n    traceback.print_exc()\n    sys.stderr.flush()\n"
-              "    os._exit(1)\n")
-    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                          timeout=TIMEOUT, cwd=ROOT)
-    assert proc.returncode == 0, f"exit {proc.returncode}: {proc.stderr[-3000:]}"
-    line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT ")]
-    assert line, proc.stdout[-2000:] + proc.stderr[-2000:]
-    return {**json.loads(line[-1][7:]), "stderr": proc.stderr}
+    """Run `body` (which ends with done(...)) after PRELUDE in a fresh interpreter."""
+    return run_script(PRELUDE, fmus, body, TIMEOUT)
 
 
-def _xml(path: Path) -> ET.Element:
-    with zipfile.ZipFile(path) as z:
-        return ET.fromstring(z.read("modelDescription.xml"))
+_xml = model_description_xml
 
 
 def _model(name: str, parameters=None, start_time: float = 0.0):

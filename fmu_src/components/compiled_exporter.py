@@ -38,7 +38,7 @@ from typing import Any, Mapping, Optional, Sequence
 from fmu_src.components import c_header
 from fmu_src.components import table as T
 from fmu_src.components.exporter import component, model_description, start_values
-from fmu_src.exporter import BUILD_TIMEOUT, ExportError
+from fmu_src.exporter import BUILD_TIMEOUT, ExportError, make_output_dir
 
 HERE = Path(__file__).resolve().parent
 C_DIR = HERE / "c"
@@ -109,10 +109,7 @@ def export_compiled_component(name: str, out_dir: str | Path,
     _check_platform()
     out_dir = Path(out_dir)
     uid, guid = uuid.uuid4().hex[:12], "{" + str(uuid.uuid4()) + "}"
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ExportError(f"{out_dir}: cannot create the output directory: {exc}") from None
+    make_output_dir(out_dir)
     with tempfile.TemporaryDirectory(prefix="component-compile-") as tmp:
         sources = Path(tmp) / "sources"
         sources.mkdir()

@@ -37,7 +37,8 @@ from typing import Any, Mapping, Optional
 
 from fmu_src import components
 from fmu_src.components import table as T
-from fmu_src.exporter import BUILD_TIMEOUT, ExportError, _bound, _number, _replace, _start
+from fmu_src.exporter import (BUILD_TIMEOUT, ExportError, _bound, _number, _replace, _start,
+                              make_output_dir)
 
 HERE = Path(__file__).resolve().parent
 SLAVE_TEMPLATE = HERE / "slave_template.py"
@@ -115,10 +116,7 @@ def export_component(name: str, out_dir: str | Path,
     out_dir = Path(out_dir)
     uid = uuid.uuid4().hex[:12]
     script_module = f"{module.NAME.lower()}_{uid}"
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise ExportError(f"{out_dir}: cannot create the output directory: {exc}") from None
+    make_output_dir(out_dir)
     with tempfile.TemporaryDirectory(prefix="component-build-") as tmp:
         stage = Path(tmp) / "stage"
         stage.mkdir()

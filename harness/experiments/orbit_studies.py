@@ -1,8 +1,10 @@
 """Periodic orbits of every study case: where the bifurcations lie and how they move.
 
     jobs = case_jobs("out/studies", fmu)        # one per distinct model of the studies
-    doc = run_case(fmu, jobs[0], "out/orbits")  # its orbits.json, with every member's jumps
-    summary = studies_summary("out/orbits", "out/studies")   # landmarks per study and case
+    result = run_case(fmu, jobs[0])             # its branches (experiments/orbits.py)
+
+output/orbit_studies_files.py writes each case's orbits.json with its members' sweep jumps
+and the summary across the studies.
 
 A study case is run as its sweeps were (the start values recorded in the study's
 summary.json: the protocol's plus the case's), on the study's frequency grid (the branch's
@@ -28,14 +30,10 @@ from pathlib import Path
 from typing import Any, Mapping, Optional
 
 from harness import fmi
-from harness.analysis import orbit_landmarks as marks
 from harness.experiments import orbits as ob
-from harness.output.orbits_files import orbits_document, sweep_jumps, write_orbits
-from harness.output.sweep_csv import read_csv
 
 BASELINE_PERIOD = 2          # the longest period traced for the baseline model
 CASE_PERIOD = 1              # and for every other case, unless case_jobs is told otherwise
-SUMMARY = "summary.json"
 
 
 @dataclass(frozen=True)
@@ -123,50 +121,9 @@ def case_jobs(studies_dir: str | Path, fmu: str | Path,
     return sorted(out, key=lambda j: not j.baseline)
 
 
-def run_case(fmu: str | Path, job: CaseJob, out_dir: str | Path, figure: bool = True,
-             progress: Optional[ob.Progress] = None) -> dict:
-    """The job's branches into OUT/<key>/orbits.json (its first member's sweep jumps in it,
-    and the figures with that member's sweep points) and every member's jumps in
-    OUT/<key>/members.json; returns the orbits document."""
+def run_case(fmu: str | Path, job: CaseJob,
+             progress: Optional[ob.Progress] = None) -> ob.OrbitsResult:
+    """The job's branches on its grid, to its longest period (experiments/orbits.py)."""
     f_min, f_max, df = job.grid
-    result = ob.orbits(fmu, values=job.values, parameter=ob.frequency_parameter(f_min, f_max, df),
-                       max_period=job.max_period, progress=progress)
-    folder = Path(out_dir) / job.key
-    rows = [read_csv(Path(m.csv)) for m in job.members]
-    write_orbits(result, folder, rows[0], figure=figure)
-    doc = orbits_document(result, rows[0])
-    members = [{"study": m.study, "label": m.label, "case": m.case, "value": m.value, "csv": m.csv,
-                "sweep_jumps": sweep_jumps(r, doc, tol=df)} for m, r in zip(job.members, rows)]
-    (folder / "members.json").write_text(json.dumps(
-        {"key": job.key, "changed": job.changed, "max_period": job.max_period,
-         "members": members}, indent=1) + "\n")
-    return doc
-
-
-def case_record(doc: Mapping, jumps: list) -> dict:
-    """A case's landmarks, its hysteresis ends and its jumps described (one member)."""
-    with_jumps = {**doc, "sweep_jumps": jumps}
-    return {"landmarks": marks.landmarks(doc),
-            "hysteresis": marks.hysteresis_ends(with_jumps),
-            "jumps": [{**j, "text": marks.jump_text(j, doc)} for j in jumps]}
-
-
-def studies_summary(orbits_dir: str | Path) -> dict:
-    """{"studies": {study: {"label", "cases": [{"value", "case", "key", "max_period",
-    "landmarks", "hysteresis", "jumps"}]}}} from OUT/*/orbits.json and members.json,
-    written to OUT/summary.json."""
-    root = Path(orbits_dir)
-    studies: dict[str, dict] = {}
-    for path in sorted(root.glob("*/members.json")):
-        info = json.loads(path.read_text())
-        doc = json.loads((path.parent / "orbits.json").read_text())
-        for m in info["members"]:
-            rec = {"value": m["value"], "case": m["case"], "key": info["key"],
-                   "max_period": info["max_period"], **case_record(doc, m["sweep_jumps"])}
-            study = studies.setdefault(m["study"], {"label": m["label"], "cases": []})
-            study["cases"].append(rec)
-    for study in studies.values():
-        study["cases"].sort(key=lambda c: c["case"])
-    summary = {"studies": studies}
-    (root / SUMMARY).write_text(json.dumps(summary, indent=1, allow_nan=False) + "\n")
-    return summary
+    return ob.orbits(fmu, values=job.values, parameter=ob.frequency_parameter(f_min, f_max, df),
+                     max_period=job.max_period, progress=progress)

@@ -1,0 +1,69 @@
+"""Files of the orbits stage: each study case's orbits.json and members.json under DIR/orbits/,
+and DIR/orbits/summary.json, the landmarks of every case across the studies.
+
+    write_case(result, job, "out/orbits")     # out/orbits/<key>/orbits.json, members.json
+    summary = studies_summary("out/orbits")   # out/orbits/summary.json
+
+orbits.json is output/orbits_files.py's document with the sweep jumps of the job's first
+member (the figures drawn with that member's sweep points); members.json lists every study
+case that runs the job's model, each with its own sweep's jumps matched to the branches.
+summary.json: {"studies": {study: {"label", "cases": [{"value", "case", "key", "max_period",
+"landmarks", "hysteresis", "jumps"}]}}} (analysis/orbit_landmarks.py; a jump with its "text").
+"""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Mapping
+
+from harness.analysis import orbit_landmarks as marks
+from harness.output.orbits_files import orbits_document, sweep_jumps, write_orbits
+from harness.output.sweep_csv import read_csv
+
+SUMMARY = "summary.json"
+MEMBERS = "members.json"
+
+
+def write_case(result, job, out_dir: str | Path, figure: bool = True) -> dict:
+    """OUT/<key>/orbits.json (and its figures) and OUT/<key>/members.json of one job
+    (experiments/orbit_studies.py CaseJob); returns the orbits document."""
+    df = job.grid[2]
+    folder = Path(out_dir) / job.key
+    rows = [read_csv(Path(m.csv)) for m in job.members]
+    write_orbits(result, folder, rows[0], figure=figure)
+    doc = orbits_document(result, rows[0])
+    members = [{"study": m.study, "label": m.label, "case": m.case, "value": m.value,
+                "csv": m.csv, "sweep_jumps": sweep_jumps(r, doc, tol=df)}
+               for m, r in zip(job.members, rows)]
+    (folder / MEMBERS).write_text(json.dumps(
+        {"key": job.key, "changed": job.changed, "max_period": job.max_period,
+         "members": members}, indent=1) + "\n")
+    return doc
+
+
+def case_record(doc: Mapping, jumps: list) -> dict:
+    """A case's landmarks, its hysteresis ends and its jumps described (one member)."""
+    with_jumps = {**doc, "sweep_jumps": jumps}
+    return {"landmarks": marks.landmarks(doc),
+            "hysteresis": marks.hysteresis_ends(with_jumps),
+            "jumps": [{**j, "text": marks.jump_text(j, doc)} for j in jumps]}
+
+
+def studies_summary(orbits_dir: str | Path) -> dict:
+    """The summary (module docstring) from OUT/*/orbits.json and members.json, written to
+    OUT/summary.json."""
+    root = Path(orbits_dir)
+    studies: dict[str, dict] = {}
+    for path in sorted(root.glob(f"*/{MEMBERS}")):
+        info = json.loads(path.read_text())
+        doc = json.loads((path.parent / "orbits.json").read_text())
+        for m in info["members"]:
+            rec = {"value": m["value"], "case": m["case"], "key": info["key"],
+                   "max_period": info["max_period"], **case_record(doc, m["sweep_jumps"])}
+            study = studies.setdefault(m["study"], {"label": m["label"], "cases": []})
+            study["cases"].append(rec)
+    for study in studies.values():
+        study["cases"].sort(key=lambda c: c["case"])
+    summary = {"studies": studies}
+    (root / SUMMARY).write_text(json.dumps(summary, indent=1, allow_nan=False) + "\n")
+    return summary
