@@ -517,10 +517,13 @@ class _Run:
             jobs = orbit_studies.case_jobs(self.out / "studies", self.fmu, self.protocol,
                                            self.s.orbits_period)
         except Exception as exc:
-            stage.status, stage.error = "failed", f"{type(exc).__name__}: {exc}"
-            return []
-        if not jobs:
-            stage.status, stage.error = "failed", "no study results to follow"
+            jobs, stage.error = [], f"{type(exc).__name__}: {exc}"
+        else:
+            stage.error = None if jobs else (f"no study results under {self.out / 'studies'} "
+                                             "to follow (the studies stage)")
+        if stage.error:
+            stage.status = "failed"
+            self.progress(f"[reproduce] orbits: not run: {stage.error}")
             return []
         return [(stage, _stage_orbit_case, (self.fmu, self.out, job)) for job in jobs]
 
