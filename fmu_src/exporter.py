@@ -183,18 +183,23 @@ def model_description(xml: bytes, values: dict, source: str = "modelDescription.
     for capability in CAPABILITIES:
         cosim.set(capability, "true")
 
-    _replace(root, _unit_definitions())
+    _replace(root, unit_definitions(V.UNITS))
     _replace(root, ET.Element("DefaultExperiment", DEFAULT_EXPERIMENT))
 
     index = {v.name: i + 1 for i, v in enumerate(V.VARIABLES)}   # 1-based, FMI ModelStructure
     for sv, var in zip(scalars, V.VARIABLES):
-        _complete_variable(sv, var, values, source)
+        complete_variable(sv, var, values, source)
     _replace(root, _model_structure(index))
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def _complete_variable(sv: ET.Element, var: V.Variable, values: dict, source: str) -> None:
+def complete_variable(sv: ET.Element, var, values: dict, source: str,
+                      bounded: tuple = (V.PARAMETER, V.INPUT)) -> None:
+    """A ScalarVariable of pythonfmu's modelDescription completed from its table entry (a
+    variables.Variable, or a component's table.Variable: the same fields): causality and
+    variability checked, description, unit of a Real, min/max where its causality is in
+    `bounded` (not for a Boolean), the start value of a parameter or input."""
     for attr, want in (("causality", var.causality), ("variability", var.variability)):
         if sv.get(attr) != want:
             raise ExportError(f"{source}: {var.name}: {attr} is {sv.get(attr)!r}, the variable "
@@ -208,7 +213,7 @@ def _complete_variable(sv: ET.Element, var: V.Variable, values: dict, source: st
         attrib["unit"] = var.unit
         if var.display_unit is not None:
             attrib["displayUnit"] = var.display_unit
-    if var.causality in (V.PARAMETER, V.INPUT) and var.type != "Boolean":
+    if var.causality in bounded and var.type != "Boolean":
         if var.min is not None:
             attrib["min"] = _bound(var, var.min)
         if var.max is not None:
@@ -219,14 +224,18 @@ def _complete_variable(sv: ET.Element, var: V.Variable, values: dict, source: st
     typed.attrib.update(attrib)
 
 
-def _unit_definitions() -> ET.Element:
-    units = ET.Element("UnitDefinitions")
-    for name, (exponents, displays) in V.UNITS.items():
-        unit = ET.SubElement(units, "Unit", name=name)
+def unit_definitions(units: dict, used=None) -> ET.Element:
+    """UnitDefinitions of a units table ({name: (base exponents, {display: factor})}), in
+    its order; only the names in `used` if given."""
+    out = ET.Element("UnitDefinitions")
+    for name, (exponents, displays) in units.items():
+        if used is not None and name not in used:
+            continue
+        unit = ET.SubElement(out, "Unit", name=name)
         ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in exponents.items()})
         for display, factor in displays.items():
             ET.SubElement(unit, "DisplayUnit", name=display, factor=_number(factor))
-    return units
+    return out
 
 
 def _model_structure(index: dict) -> ET.Element:

@@ -37,8 +37,9 @@ from typing import Any, Mapping, Optional
 
 from fmu_src import components
 from fmu_src.components import table as T
-from fmu_src.exporter import (BUILD_TIMEOUT, ExportError, _bound, _number, _replace, _start,
-                              make_output_dir)
+from fmu_src.exporter import BUILD_TIMEOUT, ExportError, _replace, complete_variable
+from fmu_src.exporter import make_output_dir
+from fmu_src.exporter import unit_definitions as shared_unit_definitions
 
 HERE = Path(__file__).resolve().parent
 SLAVE_TEMPLATE = HERE / "slave_template.py"
@@ -189,49 +190,20 @@ def model_description(xml: bytes, module, values: dict,
     _replace(root, unit_definitions(table))
     _replace(root, ET.Element("DefaultExperiment", module.DEFAULT_EXPERIMENT))
     for sv, var in zip(scalars, table):
-        _complete_variable(sv, var, values, source)
+        complete_variable(sv, var, values, source, BOUNDED)
     _replace(root, model_structure(table))
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
 
-def _complete_variable(sv: ET.Element, var: T.Variable, values: dict, source: str) -> None:
-    for attr, want in (("causality", var.causality), ("variability", var.variability)):
-        if sv.get(attr) != want:
-            raise ExportError(f"{source}: {var.name}: {attr} is {sv.get(attr)!r}, the variable "
-                              f"table says {want!r}")
-    sv.set("description", var.description)
-    typed = sv.find(var.type)
-    if typed is None:
-        raise ExportError(f"{source}: {var.name}: expected a {var.type} variable")
-    attrib = {}
-    if var.unit is not None:
-        attrib["unit"] = var.unit
-        if var.display_unit is not None:
-            attrib["displayUnit"] = var.display_unit
-    if var.type != "Boolean":             # outputs too, where the table states a bound
-        if var.min is not None:
-            attrib["min"] = _bound(var, var.min)
-        if var.max is not None:
-            attrib["max"] = _bound(var, var.max)
-    if var.causality in (T.PARAMETER, T.INPUT):
-        attrib["start"] = _start(var, values[var.name])
-    typed.attrib.clear()
-    typed.attrib.update(attrib)
+# The components bound their outputs too, where the table states a bound (the gear's table
+# gives none for outputs: it is the inputs and parameters that are checked).
+BOUNDED = (T.PARAMETER, T.INPUT, T.OUTPUT)
 
 
 def unit_definitions(table) -> ET.Element:
     """UnitDefinitions of the units `table` uses, in the order of table.UNITS."""
-    used = {v.unit for v in table if v.unit is not None}
-    units = ET.Element("UnitDefinitions")
-    for name, (exponents, displays) in T.UNITS.items():
-        if name not in used:
-            continue
-        unit = ET.SubElement(units, "Unit", name=name)
-        ET.SubElement(unit, "BaseUnit", {k: str(e) for k, e in exponents.items()})
-        for display, factor in displays.items():
-            ET.SubElement(unit, "DisplayUnit", name=display, factor=_number(factor))
-    return units
+    return shared_unit_definitions(T.UNITS, {v.unit for v in table if v.unit is not None})
 
 
 def model_structure(table) -> ET.Element:

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Mapping
 
 from harness.analysis import orbit_landmarks as marks
-from harness.output.orbits_files import orbits_document, sweep_jumps, write_orbits
+from harness.output.orbits_files import orbits_document, sweep_jumps, write_document
 from harness.output.sweep_csv import read_csv
 
 SUMMARY = "summary.json"
@@ -30,8 +30,8 @@ def write_case(result, job, out_dir: str | Path, figure: bool = True) -> dict:
     df = job.grid[2]
     folder = Path(out_dir) / job.key
     rows = [read_csv(Path(m.csv)) for m in job.members]
-    write_orbits(result, folder, rows[0], figure=figure)
     doc = orbits_document(result, rows[0])
+    write_document(doc, folder, rows[0], figure=figure)
     members = [{"study": m.study, "label": m.label, "case": m.case, "value": m.value,
                 "csv": m.csv, "sweep_jumps": sweep_jumps(r, doc, tol=df)}
                for m, r in zip(job.members, rows)]

@@ -113,9 +113,14 @@ def write_orbits(result, out_dir: str | Path, sweep_rows: Optional[Sequence[Mapp
                  figure: bool = True) -> Path:
     """DIR/orbits.json and, with figure, DIR/orbits.png (the response) and one
     DIR/multipliers_branch<id>.png per branch; the JSON's path."""
+    return write_document(orbits_document(result, sweep_rows), out_dir, sweep_rows, figure)
+
+
+def write_document(doc: Mapping, out_dir: str | Path,
+                   sweep_rows: Optional[Sequence[Mapping]] = None, figure: bool = True) -> Path:
+    """write_orbits for a document already made (orbits_document)."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    doc = orbits_document(result, sweep_rows)
     target = out / "orbits.json"
     target.write_text(json.dumps(jsonable(doc), indent=1, allow_nan=False) + "\n")
     if figure:
