@@ -14,7 +14,7 @@ unpacked once; every run loads them from there, as a master would.
   --components standin   two tiny pythonfmu FMUs written here (default getters and setters),
                          as in the report, which was made before the components existed
   --variant fixed        CrossGearTrain as built (its slave empties pythonfmu's PyState at
-                         Python exit: fmu_src/pythonfmu_exit.py, shipped in every FMU)
+                         Python exit: fmu_src/pythonfmu_fixes.py, shipped in every FMU)
   --variant unfixed      the same FMUs with CROSSGEAR_PYTHONFMU_EXIT_BUG=1: the fault kept
 
 The cause (pythonfmu 0.7.0's wrapper, every copy of libpythonfmu-export.so): at exit() the

@@ -38,7 +38,7 @@ HERE = Path(__file__).resolve().parent
 CORE_DIR = HERE / "crossgear_core"
 SLAVE_TEMPLATE = HERE / "slave_template.py"
 LOADER = HERE / "core_loader.py"
-EXIT_HOOK = HERE / "pythonfmu_exit.py"   # shipped: pythonfmu 0.7's exit fault
+PYTHONFMU_FIXES = HERE / "pythonfmu_fixes.py"  # shipped: pythonfmu 0.7's exit and thread faults
 
 MODEL_NAME = "CrossGearTrain"
 FMU_NAME = f"{MODEL_NAME}.fmu"
@@ -106,7 +106,7 @@ def _stage_project(stage: Path, model_toml: Path, values: dict, uid: str,
     core = stage / "crossgear_core"
     shutil.copytree(CORE_DIR, core, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     shutil.copy2(LOADER, stage / "core_loader.py")
-    shutil.copy2(EXIT_HOOK, stage / EXIT_HOOK.name)
+    shutil.copy2(PYTHONFMU_FIXES, stage / PYTHONFMU_FIXES.name)
     build = {
         "uid": uid,
         "model_file": str(model_toml.resolve()),
@@ -119,7 +119,7 @@ def _stage_project(stage: Path, model_toml: Path, values: dict, uid: str,
     lines = [f"{dist}>={importlib.metadata.version(dist)}" for dist in REQUIRED_DISTRIBUTIONS]
     (stage / "requirements.txt").write_text("\n".join(lines + extras) + "\n", encoding="utf-8")
     return [core, stage / "core_loader.py", stage / "crossgear_build.json",
-            stage / "requirements.txt", stage / EXIT_HOOK.name]
+            stage / "requirements.txt", stage / PYTHONFMU_FIXES.name]
 
 
 def _pythonfmu_build(script: Path, dest: Path, project: list[Path]) -> Path:

@@ -38,7 +38,6 @@ master is acknowledged in the log and ignored.
 
 Never import this module outside an FMU: it expects the resources folder beside it.
 """
-import ctypes
 import importlib
 import importlib.util
 import json
@@ -68,42 +67,34 @@ _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 # object kept. The cost is the instance's memory until the process ends (measured in
 # benchmarks/instance_memory.py).
 _ALIVE = []
-_KEPT_THREADS = set()        # idents of the threads whose Python thread state is kept
+
+_FIXES_FILE = "pythonfmu_fixes.py"    # resources: pythonfmu 0.7's faults, shared
 
 
-def _keep_thread_state() -> None:
-    """Keep the calling thread's Python thread state alive between calls.
-
-    pythonfmu 0.7 enters Python with PyGILState_Ensure and leaves with PyGILState_Release. On
-    a thread Python did not create (libcosim's and ecos' worker threads) no thread state
-    exists before the call, so every call creates one and every return deletes it again,
-    which costs more than our doStep (measured in benchmarks/cosim_masters.py). One extra
-    PyGILState_Ensure, never released, keeps the state for the thread's life: pythonfmu's
-    calls then find it and only take and drop the GIL."""
-    ident = threading.get_ident()
-    if ident in _KEPT_THREADS:
-        return
-    _KEPT_THREADS.add(ident)
-    if ident != threading.main_thread().ident:
-        ctypes.pythonapi.PyGILState_Ensure()
-
-_EXIT_FILE = "pythonfmu_exit.py"      # resources: pythonfmu 0.7's double release at exit
+def _no_op() -> None:
+    pass
 
 
-def _install_exit_hook(resources: Path) -> None:
-    """resources/pythonfmu_exit.py's install() (see that file: pythonfmu 0.7.0 releases its
-    Python state twice at process exit, and glibc aborts the process after its work is done).
+_keep_thread_state = _no_op     # resources/pythonfmu_fixes.py's, once it is loaded
+
+
+def _load_pythonfmu_fixes(resources: Path) -> None:
+    """resources/pythonfmu_fixes.py (see that file: pythonfmu 0.7.0 releases its Python state
+    twice at process exit, and makes and deletes a thread state on every call from a foreign
+    thread): its exit hook installed, its keep_thread_state used by this slave's calls.
     Loaded once per process under a fixed name: every FMU of this project ships the same file."""
+    global _keep_thread_state
     try:
-        module = sys.modules.get("crossgear_pythonfmu_exit")
+        module = sys.modules.get("crossgear_pythonfmu_fixes")
         if module is None:
-            spec = importlib.util.spec_from_file_location("crossgear_pythonfmu_exit",
-                                                          resources / _EXIT_FILE)
+            spec = importlib.util.spec_from_file_location("crossgear_pythonfmu_fixes",
+                                                          resources / _FIXES_FILE)
             module = importlib.util.module_from_spec(spec)
             spec.loader.exec_module(module)
-            sys.modules["crossgear_pythonfmu_exit"] = module
+            sys.modules["crossgear_pythonfmu_fixes"] = module
         module.install()
-    except Exception:                   # the way around is a nicety; never a failure
+        _keep_thread_state = module.keep_thread_state
+    except Exception:                   # the ways around are a nicety; never a failure
         pass
 
 
@@ -145,7 +136,7 @@ class CrossGearTrain(Fmi2Slave):
         self._read_plans = {}      # tuple of value references -> where they are (_read_outputs)
         self._slot_of = {}         # Real variable name -> (array, slot) in the model (_read_plan)
         _ALIVE.append(self)
-        _install_exit_hook(Path(self.resources))
+        _load_pythonfmu_fixes(Path(self.resources))
         self.start_time = 0.0
         self._provisional = None   # outputs computed for getters in initialization mode
         self._load_report = ""

@@ -5,7 +5,7 @@ twice at process exit: the static destructor of its std::shared_ptr frees it in 
 the library destructor's finalizePythonInterpreter() releases the stale pointer again in
 _dl_fini; in a few percent of processes glibc then aborts ("corrupted double-linked list").
 The slave empties that pointer from a Python atexit handler for every pythonfmu library in the
-process (fmu_src/pythonfmu_exit.py, shipped in every FMU). benchmarks/exit_abort.py measures it.
+process (fmu_src/pythonfmu_fixes.py, shipped in every FMU). benchmarks/exit_abort.py measures it.
 
 Each case runs the co-simulation loop of benchmarks/exit_abort.py (CrossGearTrain, a governor
 and two fans, the components being tiny pythonfmu FMUs of the benchmark) in fresh processes.

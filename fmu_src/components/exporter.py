@@ -43,7 +43,7 @@ from fmu_src.exporter import unit_definitions as shared_unit_definitions
 
 HERE = Path(__file__).resolve().parent
 SLAVE_TEMPLATE = HERE / "slave_template.py"
-EXIT_HOOK = HERE.parent / "pythonfmu_exit.py"   # shipped: pythonfmu 0.7's exit fault
+PYTHONFMU_FIXES = HERE.parent / "pythonfmu_fixes.py"  # shipped: pythonfmu 0.7's exit and thread faults
 BUILD_FILE = "component_build.json"
 PACKAGE_DIR = "components"
 SHIPPED = ("__init__.py", "table.py")     # plus the component's own module
@@ -130,9 +130,9 @@ def export_component(name: str, out_dir: str | Path,
         build = {"uid": uid, "component": name, "model_name": module.NAME,
                  "parameters": params, "inputs": inputs}
         (stage / BUILD_FILE).write_text(_json(build), encoding="utf-8")
-        shutil.copy2(EXIT_HOOK, stage / EXIT_HOOK.name)
+        shutil.copy2(PYTHONFMU_FIXES, stage / PYTHONFMU_FIXES.name)
         built = _pythonfmu_build(script, Path(tmp) / "dist",
-                                 [package, stage / BUILD_FILE, stage / EXIT_HOOK.name],
+                                 [package, stage / BUILD_FILE, stage / PYTHONFMU_FIXES.name],
                                  module.NAME)
         target = out_dir / f"{module.NAME}.fmu"
         _rewrite(built, target, module, {**params, **inputs})

@@ -75,23 +75,33 @@ _ALIVE = []
 _LOAD_LOCK = threading.Lock()    # two threads instantiating at once must not both load it
 
 
-_EXIT_FILE = "pythonfmu_exit.py"      # resources: pythonfmu 0.7's double release at exit
+_FIXES_FILE = "pythonfmu_fixes.py"    # resources: pythonfmu 0.7's faults, shared
 
 
-def _install_exit_hook(resources: Path) -> None:
-    """resources/pythonfmu_exit.py's install() (see that file: pythonfmu 0.7.0 releases its
-    Python state twice at process exit, and glibc aborts the process after its work is done).
+def _no_op() -> None:
+    pass
+
+
+_keep_thread_state = _no_op     # resources/pythonfmu_fixes.py's, once it is loaded
+
+
+def _load_pythonfmu_fixes(resources: Path) -> None:
+    """resources/pythonfmu_fixes.py (see that file: pythonfmu 0.7.0 releases its Python state
+    twice at process exit, and makes and deletes a thread state on every call from a foreign
+    thread): its exit hook installed, its keep_thread_state used by this slave's calls.
     Loaded once per process under a fixed name: every FMU of this project ships the same file."""
+    global _keep_thread_state
     try:
-        module = sys.modules.get("crossgear_pythonfmu_exit")
+        module = sys.modules.get("crossgear_pythonfmu_fixes")
         if module is None:
-            spec = importlib.util.spec_from_file_location("crossgear_pythonfmu_exit",
-                                                          resources / _EXIT_FILE)
+            spec = importlib.util.spec_from_file_location("crossgear_pythonfmu_fixes",
+                                                          resources / _FIXES_FILE)
             module = importlib.util.module_from_spec(spec)
             spec.loader.exec_module(module)
-            sys.modules["crossgear_pythonfmu_exit"] = module
+            sys.modules["crossgear_pythonfmu_fixes"] = module
         module.install()
-    except Exception:                   # the way around is a nicety; never a failure
+        _keep_thread_state = module.keep_thread_state
+    except Exception:                   # the ways around are a nicety; never a failure
         pass
 
 
@@ -123,7 +133,7 @@ class ComponentSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self._by_type = {}         # type -> {value reference: variable} (_typed)
         _ALIVE.append(self)
-        _install_exit_hook(Path(self.resources))
+        _load_pythonfmu_fixes(Path(self.resources))
         self.name = "component"
         self.start_time = 0.0
         self.stop_time = None        # setupExperiment's stopTime when it is defined
@@ -201,6 +211,7 @@ class ComponentSlave(Fmi2Slave):
 
     # ---- values by value reference: pythonfmu's own raise on a bad reference is fatal ----
     def get_real(self, vrs):
+        _keep_thread_state()
         return self._get(vrs, Real, float, 0.0, "getReal")
 
     def get_integer(self, vrs):
@@ -215,6 +226,7 @@ class ComponentSlave(Fmi2Slave):
         return ["" for _ in vrs]
 
     def set_real(self, vrs, values):
+        _keep_thread_state()
         self._set(vrs, values, Real, "setReal")
 
     def set_integer(self, vrs, values):
@@ -379,6 +391,7 @@ class ComponentSlave(Fmi2Slave):
         self._terminated = True
 
     def do_step(self, current_time, step_size):
+        _keep_thread_state()
         if self._refusal is not None:
             self._emit(f"doStep not taken: {self._refusal}", Fmi2Status.discard)
             return False

@@ -1,13 +1,24 @@
-"""A way around pythonfmu 0.7.0's double release of its Python state at process exit.
+"""Ways around two faults of pythonfmu 0.7.0's wrapper, shared by every FMU this project builds.
 
-Shipped in every FMU this project builds (CrossGearTrain and the components) as
-resources/pythonfmu_exit.py; each slave calls install() when it is instantiated. One handler per
-process (the module is loaded once under a fixed name), and it covers every pythonfmu FMU loaded
-in the process, ours or not. Pure standard library; never raises.
+Shipped in every pythonfmu FMU this project builds (CrossGearTrain and the components) as
+resources/pythonfmu_fixes.py, loaded once per process under a fixed name; each slave calls
+install() when it is instantiated and keep_thread_state() at the top of its every-step calls.
+
+- install(): the double release of its Python state at process exit (below). One handler per
+  process, covering every pythonfmu FMU loaded in the process, ours or not.
+- keep_thread_state(): the wrapper enters Python with PyGILState_Ensure and leaves with
+  PyGILState_Release; on a thread Python did not create (libcosim's and ecos' worker threads)
+  no thread state exists before the call, so every call creates one and every return deletes
+  it again, which cost more than CrossGearTrain's doStep (the gear alone under libcosim: 110 us
+  a step, 30 us with the state kept; benchmarks/cosim_masters.py for the drivetrain).
+
+Pure standard library; never raises.
 """
 import atexit
+import ctypes
 import os
 import sys
+import threading
 from pathlib import Path
 
 # pythonfmu 0.7.0's wrapper library (every pythonfmu FMU's binaries/linux64/<id>.so is a copy)
@@ -36,7 +47,6 @@ def install() -> None:
 
 def release_pythonfmu_states() -> None:
     try:
-        import ctypes
         spans = {}      # FMU library loaded in this process -> its address range
         with open("/proc/self/maps", encoding="utf-8", errors="replace") as maps:
             for line in maps:
@@ -59,3 +69,18 @@ def release_pythonfmu_states() -> None:
                 release()
     except Exception:                       # never a traceback at exit
         pass
+
+
+_KEPT_THREADS = set()        # idents of the threads whose Python thread state is kept
+
+
+def keep_thread_state() -> None:
+    """Keep the calling thread's Python thread state alive between calls into the FMU: one
+    extra PyGILState_Ensure on a thread other than the main one, never released. pythonfmu's
+    calls then find the state and only take and drop the GIL."""
+    ident = threading.get_ident()
+    if ident in _KEPT_THREADS:
+        return
+    _KEPT_THREADS.add(ident)
+    if ident != threading.main_thread().ident:
+        ctypes.pythonapi.PyGILState_Ensure()
