@@ -115,6 +115,25 @@ def test_energy_balance_of_the_run_up(runs):
     assert -1e-4 * w_in < residual < 5e-3 * w_in, (w_in, w_out, kinetic, residual)
 
 
+@pytest.mark.parametrize("master", ("libcosim", "ecos"))
+def test_the_worker_pool_gives_the_calling_threads_numbers(runs, master, tmp_path):
+    """By default libcosim and ecos call every FMU on the calling thread (faster for FMUs this
+    small: harness.cosim.master_threads); with their worker pools the order of the calls
+    within a step changes, not what any FMU computes (each steps from the values the last
+    transfer set), so every number is the same, bit for bit. Each run says where its calls
+    went, so a run that did not get the calling thread cannot pass for one that did."""
+    proc = cosim(tmp_path, master, "quick", "--master-threads", "pool", "--no-figures")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    pool = read_csv(tmp_path / "cosim.csv")["quick"]
+    calling = runs[master]["rows"]
+    for column in calling:
+        assert np.array_equal(pool[column], calling[column]), column
+    assert runs[master]["summary"]["runs"][0]["fmu_calls_on"] == "the calling thread"
+    pool_run = json.loads((tmp_path / "cosim.json").read_text())["runs"][0]
+    assert pool_run["fmu_calls_on"] in ("libcosim's worker pool", "TBB's worker pool")
+    assert runs["fmpy"]["summary"]["runs"][0]["fmu_calls_on"] == "the calling thread"
+
+
 def test_a_bad_system_value_is_refused_with_its_name(tmp_path):
     proc = cosim(tmp_path, "fmpy", "quick", "--set", "governor.Kp=-3")
     assert proc.returncode == 2
@@ -123,3 +142,7 @@ def test_a_bad_system_value_is_refused_with_its_name(tmp_path):
     assert proc.returncode == 2 and "scenario 'nonsense'" in proc.stderr
     proc = cosim(tmp_path, "fmpy", "quick", "--step", "3e-4")
     assert proc.returncode == 2 and "whole number" in proc.stderr
+    proc = cosim(tmp_path, "fmpy", "quick", "--master-threads", "pool")
+    assert proc.returncode == 2 and "fmpy loop has no worker threads" in proc.stderr
+    proc = cosim(tmp_path, "libcosim", "quick", "--master-threads", "2")
+    assert proc.returncode == 2 and "--master-threads" in proc.stderr

@@ -16,6 +16,7 @@ import numpy as np
 
 from harness.build import DEFAULT_IMPLEMENTATION, IMPLEMENTATIONS
 from harness.cli.common import Command, UsageError
+from harness.cosim import master_threads
 from harness.cosim.recording import MASTERS
 from harness.cosim.ssp import SspError
 from harness.cosim.system import SystemDescriptionError
@@ -39,6 +40,11 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="the governor, fan and clock FMUs: compiled C (built with gcc) or "
                         "python (pythonfmu); the same model descriptions and numbers to "
                         f"rounding; default {DEFAULT_IMPLEMENTATION}")
+    p.add_argument("--master-threads", choices=master_threads.CHOICES,
+                   default=master_threads.DEFAULT,
+                   help="where libcosim and ecos call the FMUs: on the calling thread, or on "
+                        "their worker pools (their own default; slower for FMUs this small, "
+                        "see the README); default calling")
     p.add_argument("--scenario", action="append", metavar="NAME",
                    help=f"a scenario of the system file ({', '.join(SCENARIOS)} in the "
                         "drivetrain); repeatable; default: runup and coastdown")
@@ -64,6 +70,9 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not value > 0:
             raise UsageError(f"--{name} {value!r}: must be a positive number of seconds")
+    if args.master == "fmpy" and args.master_threads != master_threads.CALLING:
+        raise UsageError(f"--master-threads {args.master_threads}: the fmpy loop has no "
+                         "worker threads; a pool applies to --master libcosim and ecos")
     out = Path(args.out)
     results, failed = [], None
     for scenario in args.scenario or DEFAULT_SCENARIOS:
@@ -78,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
         bar = counter_bar(not args.no_progress, f"{scenario} ({args.master})", windows)
         try:
             result = run_prepared(prepared, args.master,
-                                  lambda done, total: bar.update(1))
+                                  lambda done, total: bar.update(1), args.master_threads)
         except FMUError as exc:
             # a run that fails (an FMU refuses a diverging value, a step it cannot take) is
             # a failed result, not a usage error: what finished is still written
@@ -90,14 +99,16 @@ def run(args: argparse.Namespace) -> int:
         print(f"{scenario} ({args.master}, {args.components} components): "
               f"{system.duration:g} s simulated in "
               f"{result.timing.total:.1f} s wall, {result.wall_per_simulated_second:.3f} s "
-              f"per simulated second (step {system.step:g} s, {windows} windows)")
+              f"per simulated second (step {system.step:g} s, {windows} windows; FMUs called "
+              f"on {result.timing.threads})")
     if not results:
         print(f"crossgear cosim: {failed}", file=sys.stderr)
         return 1
     csv_path = cosim_files.write_csv(results, out / "cosim.csv")
     cosim_files.write_json(results, out / "cosim.json",
                            {"system_file": args.system, "master": args.master,
-                            "components": args.components, "ssp": str(prepared.ssp),
+                            "components": args.components,
+                            "master_threads": args.master_threads, "ssp": str(prepared.ssp),
                             "osp": str(prepared.osp)})
     if not args.no_figures:
         cosim_plots.time_figure(results, out / "cosim_time.png")

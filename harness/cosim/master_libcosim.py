@@ -3,7 +3,9 @@ system structure.
 
 libcosim keeps time in integer nanoseconds and steps every slave by the base step (fixed-step
 algorithm), copying connections after each step and during initialization, like our fmpy loop.
-A last-value observer reads the gear at the end of each window. libcosim's own log is set to
+A time-series observer of the recorded variables reads the gear at the end of each window.
+Every FMU call is made on the calling thread unless libcosim's worker pool is asked for
+(harness.cosim.master_threads says why and how). libcosim's own log is set to
 warnings: at its default (debug) level it costs 60 % more wall time (measured by hand, 3.4
 against 2.1 s per simulated second).
 """
@@ -15,6 +17,7 @@ from typing import Callable, Mapping, Optional
 import numpy as np
 
 from harness import fmi
+from harness.cosim import master_threads
 from harness.cosim.recording import CosimResult, Progress, Timing, columns, reads, window_steps
 from harness.cosim.system import System
 
@@ -22,24 +25,26 @@ OSP_FILE = "OspSystemStructure.xml"
 
 
 def run(system: System, osp_folder: str | Path, fmus: Mapping[str, str | Path],
-        on_window: Optional[Callable[[int, int], None]] = None) -> CosimResult:
+        on_window: Optional[Callable[[int, int], None]] = None,
+        threads: str = master_threads.DEFAULT) -> CosimResult:
     """Run OSP_FOLDER/OspSystemStructure.xml (written from `system` by write_osp); `fmus`
     ({component: FMU}) give the value references (libcosim addresses variables by
-    reference)."""
-    from libcosimpy.CosimExecution import CosimExecution
-    from libcosimpy.CosimEnums import CosimVariableType
-    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
-    from libcosimpy.CosimObserver import CosimObserver
+    reference). `threads`: "calling" (libcosim's pool gets no worker: every FMU call is made
+    on this thread) or "pool" (libcosim's default); harness.cosim.master_threads."""
+    execution_module, enums, cosim_log, observers = master_threads.import_libcosimpy()
+    CosimVariableType = enums.CosimVariableType
 
-    log_output_level(CosimLogLevel.WARNING)
+    cosim_log.log_output_level(cosim_log.CosimLogLevel.WARNING)
     n_window = window_steps(system)
     n_windows = system.steps // n_window
-    execution = CosimExecution.from_osp_config_file(osp_path=str(Path(osp_folder)))
+    with master_threads.calling_thread_libcosim(threads) as outcome:
+        execution = execution_module.CosimExecution.from_osp_config_file(
+            osp_path=str(Path(osp_folder)))
     # A time-series observer of the recorded variables only: a last-value observer exposes
     # every variable of every slave, which libcosim then reads after every step (the gear's
     # 170 values through pythonfmu). Measured back to back on the hold scenario: 6.7-7.2 s
     # per simulated second against 9.6-9.8 with a last-value observer.
-    observer = CosimObserver.create_time_series(buffer_size=2 * n_window)
+    observer = observers.CosimObserver.create_time_series(buffer_size=2 * n_window)
     execution.add_observer(observer=observer)
     described = {}                    # component -> its variables by name, parsed once
     where = []                        # per column: (slave index, value reference)
@@ -63,7 +68,8 @@ def run(system: System, osp_folder: str | Path, fmus: Mapping[str, str | Path],
         end = (w + 1) * n_window          # libcosim's step number at the window's end
         rows[w, 1:] = [_sample(observer, i, vr, end) for i, vr in where]
         progress.window()
-    timing = Timing(total=progress.elapsed(), note="libcosim does not report time per slave")
+    timing = Timing(total=progress.elapsed(), note="libcosim does not report time per slave",
+                    threads=outcome.describe("libcosim's worker pool"))
     return CosimResult("libcosim", system.name, system.scenario, system.step, system.window,
                        n_windows * n_window * system.step, rows, timing)
 

@@ -76,6 +76,7 @@ class Timing:
     total: float = 0.0
     do_step: dict = field(default_factory=dict)    # component -> seconds inside doStep
     note: str = ""
+    threads: str = "the calling thread"            # where the master called the FMUs
 
     @property
     def master(self) -> float:

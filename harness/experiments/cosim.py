@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Callable, Iterable, Optional
 
 from harness.build import DEFAULT_IMPLEMENTATION
-from harness.cosim import master_ecos, master_fmpy, master_libcosim
+from harness.cosim import master_ecos, master_fmpy, master_libcosim, master_threads
 from harness.cosim.osp import write_osp
 from harness.cosim.recording import MASTERS, CosimResult
 from harness.cosim.ssp import write_ssp
@@ -51,14 +51,22 @@ def prepare(system_file: str | Path, scenario: Optional[str], out_dir: str | Pat
 
 
 def run_prepared(prepared: Prepared, master: str,
-                 on_window: Optional[Callable[[int, int], None]] = None) -> CosimResult:
+                 on_window: Optional[Callable[[int, int], None]] = None,
+                 threads: str = master_threads.DEFAULT) -> CosimResult:
+    """`threads`: where libcosim and ecos call the FMUs, "calling" (this thread) or "pool"
+    (their worker threads); our fmpy loop has only the calling thread."""
     if master not in MASTERS:
         raise ValueError(f"master {master!r}: choose one of {', '.join(MASTERS)}")
+    master_threads.check_choice(threads)
     if master == "fmpy":
+        if threads != master_threads.CALLING:
+            raise ValueError(f"master threads {threads!r}: the fmpy loop has no worker "
+                             f"threads; a pool applies to libcosim and ecos")
         return master_fmpy.run(prepared.ssp, on_window)
     if master == "libcosim":
-        return master_libcosim.run(prepared.system, prepared.osp, prepared.fmus, on_window)
-    return master_ecos.run(prepared.system, prepared.ssp, on_window)
+        return master_libcosim.run(prepared.system, prepared.osp, prepared.fmus, on_window,
+                                   threads)
+    return master_ecos.run(prepared.system, prepared.ssp, on_window, threads)
 
 
 def run_cosim(system_file: str | Path = DEFAULT_SYSTEM, master: str = "fmpy",
@@ -66,7 +74,8 @@ def run_cosim(system_file: str | Path = DEFAULT_SYSTEM, master: str = "fmpy",
               overrides: Iterable[str] = (), step: Optional[float] = None,
               window: Optional[float] = None,
               on_window: Optional[Callable[[int, int], None]] = None,
-              implementation: str = DEFAULT_IMPLEMENTATION) -> CosimResult:
+              implementation: str = DEFAULT_IMPLEMENTATION,
+              threads: str = master_threads.DEFAULT) -> CosimResult:
     prepared = prepare(system_file, scenario, out_dir, overrides, step, window,
                        implementation=implementation)
-    return run_prepared(prepared, master, on_window)
+    return run_prepared(prepared, master, on_window, threads)

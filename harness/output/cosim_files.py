@@ -58,7 +58,7 @@ def summary(result: CosimResult) -> dict:
             "wall_seconds": t.total,
             "wall_per_simulated_second": result.wall_per_simulated_second,
             "do_step_seconds": t.do_step, "master_seconds": t.master if t.do_step else None,
-            "timing_note": t.note,
+            "timing_note": t.note, "fmu_calls_on": t.threads,
             "separation": separation_band(result),
             "F_max_peak": [float(result.column(f"F_max{i}").max()) for i in range(1, 5)]}
 
