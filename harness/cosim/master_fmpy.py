@@ -17,6 +17,7 @@ a pythonfmu call costs some 5 us): the target's inputs are the same either way.
 """
 from __future__ import annotations
 
+import functools
 import tempfile
 import time
 import zipfile
@@ -75,18 +76,19 @@ class _Call:
 
     def __init__(self, slave, kind: str, type_: str, vrs: list[int], component: str):
         self.name = f"{component}: fmi2{kind}{type_}"
-        self.function = getattr(slave.dll, f"fmi2{kind}{type_}")
-        self.component = slave.component
         self.vrs = (fmi2ValueReference * len(vrs))(*vrs)
-        self.n = len(vrs)
         self.values = (_C_TYPE[type_] * len(vrs))()
+        # the C call with its arguments bound: calling it runs no Python frame
+        self.call = functools.partial(getattr(slave.dll, f"fmi2{kind}{type_}"),
+                                      slave.component, self.vrs, len(vrs), self.values)
         self.dirty = True     # a set: its values differ from what the target holds
 
     def __call__(self) -> None:
-        status = self.function(self.component, self.vrs, self.n, self.values)
-        if status > _FAILED:
-            raise fmi.FMUError(f"{self.name} of value references {list(self.vrs)} returned "
-                               f"status {status}")
+        if self.call() > _FAILED:
+            self.failed()
+
+    def failed(self) -> None:
+        raise fmi.FMUError(f"{self.name} of value references {list(self.vrs)} failed")
 
 
 class _Links:
@@ -128,7 +130,8 @@ class _Links:
         """Copy every connection once, Jacobi: all reads before any write; a set whose
         values are all unchanged is not made (every set is made the first time)."""
         for call in self.get_list:
-            call()
+            if call.call() > _FAILED:
+                call.failed()
         for src, i, dst, j in self.copies:
             value = src[i]
             if dst.values[j] != value:
@@ -136,7 +139,8 @@ class _Links:
                 dst.dirty = True
         for call in self.set_list:
             if call.dirty:
-                call()
+                if call.call() > _FAILED:
+                    call.failed()
                 call.dirty = False
 
 

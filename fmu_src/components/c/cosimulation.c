@@ -283,15 +283,19 @@ static Repr value_text(const Variable *var, double value) {
     return r;
 }
 
-/* As table.Variable.check: false with the message naming the variable, value and range. */
+/* As table.Variable.check: false with the message naming the variable, value and range.
+ * The range is written only for a refusal: a master sets values every step. */
 static bool check_value(const Variable *var, double value, char why[MESSAGE_SIZE]) {
     char range[96];
-    range_text(var, range, sizeof range);
     if (var->type == TYPE_BOOLEAN) {
         if (value == 0.0 || value == 1.0) return true;
         explain(why, "%s: expected a Boolean, got %s", var->name, value_text(var, value).text);
         return false;
     }
+    if (isfinite(value) && (var->type != TYPE_INTEGER || value == floor(value)) &&
+        var->min <= value && value <= var->max)
+        return true;
+    range_text(var, range, sizeof range);
     if (!isfinite(value)) {
         explain(why, "%s = %s: expected a finite number in %s", var->name, repr(value).text,
                 range);
@@ -301,12 +305,9 @@ static bool check_value(const Variable *var, double value, char why[MESSAGE_SIZE
         explain(why, "%s = %s: expected an integer in %s", var->name, repr(value).text, range);
         return false;
     }
-    if (!(var->min <= value && value <= var->max)) {
-        explain(why, "%s = %s%s%s is out of range: allowed %s", var->name,
-                value_text(var, value).text, *var->unit ? " " : "", var->unit, range);
-        return false;
-    }
-    return true;
+    explain(why, "%s = %s%s%s is out of range: allowed %s", var->name,
+            value_text(var, value).text, *var->unit ? " " : "", var->unit, range);
+    return false;
 }
 
 static void zero_outputs(Model *m) {
