@@ -3,7 +3,7 @@
 By default both masters step the FMUs in a pool of worker threads. libcosim's fixed-step
 algorithm starts std::thread::hardware_concurrency() - 1 workers that poll their task queue
 with sched_yield, and hands every doStep to them. ecos gives the doSteps to TBB's
-parallel_for. The drivetrain's doSteps take 1-12 us each. For FMUs that small, each hand-off
+parallel_for. The drivetrain's doSteps take 1-19 us each. For FMUs that small, each hand-off
 (a futex wake, a context switch, the GIL moving to another thread) costs more than running the
 steps side by side gains. On two cores the polling worker also takes the core the FMU calls
 need. benchmarks/cosim_masters.py measures both ways side by side.
@@ -23,7 +23,7 @@ given. Neither Python API takes a thread count, so each is set where the master 
 
 Each block yields an Outcome that says whether the calling thread was had, and if not why
 not. The run records it (cosim.json "fmu_calls_on"), so a run that fell back to the pool says
-so and does not pass as one that did not.
+so instead of passing for one that did not.
 """
 from __future__ import annotations
 
