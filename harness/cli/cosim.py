@@ -70,9 +70,10 @@ def run(args: argparse.Namespace) -> int:
         value = getattr(args, name)
         if value is not None and not value > 0:
             raise UsageError(f"--{name} {value!r}: must be a positive number of seconds")
-    if args.master == "fmpy" and args.master_threads != master_threads.CALLING:
-        raise UsageError(f"--master-threads {args.master_threads}: the fmpy loop has no "
-                         "worker threads; a pool applies to --master libcosim and ecos")
+    try:                    # before any FMU is built
+        master_threads.check_choice(args.master_threads, args.master)
+    except ValueError as exc:
+        raise UsageError(f"--master-threads: {exc}") from None
     out = Path(args.out)
     results, failed = [], None
     for scenario in args.scenario or DEFAULT_SCENARIOS:

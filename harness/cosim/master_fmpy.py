@@ -84,11 +84,13 @@ class _Call:
         self.dirty = True     # a set: its values differ from what the target holds
 
     def __call__(self) -> None:
-        if self.call() > _FAILED:
-            self.failed()
+        status = self.call()
+        if status > _FAILED:
+            self.failed(status)
 
-    def failed(self) -> None:
-        raise fmi.FMUError(f"{self.name} of value references {list(self.vrs)} failed")
+    def failed(self, status: int) -> None:
+        raise fmi.FMUError(f"{self.name} of value references {list(self.vrs)} returned "
+                           f"status {status}")
 
 
 class _Links:
@@ -129,9 +131,10 @@ class _Links:
     def transfer(self) -> None:
         """Copy every connection once, Jacobi: all reads before any write; a set whose
         values are all unchanged is not made (every set is made the first time)."""
-        for call in self.get_list:
-            if call.call() > _FAILED:
-                call.failed()
+        for call in self.get_list:      # call.call(), not call(): no Python frame a call
+            status = call.call()
+            if status > _FAILED:
+                call.failed(status)
         for src, i, dst, j in self.copies:
             value = src[i]
             if dst.values[j] != value:
@@ -139,8 +142,9 @@ class _Links:
                 dst.dirty = True
         for call in self.set_list:
             if call.dirty:
-                if call.call() > _FAILED:
-                    call.failed()
+                status = call.call()
+                if status > _FAILED:
+                    call.failed(status)
                 call.dirty = False
 
 

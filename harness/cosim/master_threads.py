@@ -60,9 +60,13 @@ _shim: Optional[ctypes.CDLL] = None
 _shim_problem: Optional[str] = None   # why there is no shim, once known
 
 
-def check_choice(threads: str) -> str:
+def check_choice(threads: str, master: Optional[str] = None) -> str:
+    """`threads` if it is a choice (and one `master` has); ValueError naming the choices."""
     if threads not in CHOICES:
         raise ValueError(f"master threads {threads!r}: choose {' or '.join(CHOICES)}")
+    if master == "fmpy" and threads != CALLING:
+        raise ValueError(f"master threads {threads!r}: the fmpy loop has no worker threads; "
+                         "a pool applies to libcosim and ecos")
     return threads
 
 

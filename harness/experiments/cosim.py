@@ -57,11 +57,8 @@ def run_prepared(prepared: Prepared, master: str,
     (their worker threads); our fmpy loop has only the calling thread."""
     if master not in MASTERS:
         raise ValueError(f"master {master!r}: choose one of {', '.join(MASTERS)}")
-    master_threads.check_choice(threads)
+    master_threads.check_choice(threads, master)
     if master == "fmpy":
-        if threads != master_threads.CALLING:
-            raise ValueError(f"master threads {threads!r}: the fmpy loop has no worker "
-                             f"threads; a pool applies to libcosim and ecos")
         return master_fmpy.run(prepared.ssp, on_window)
     if master == "libcosim":
         return master_libcosim.run(prepared.system, prepared.osp, prepared.fmus, on_window,
