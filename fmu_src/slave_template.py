@@ -380,7 +380,7 @@ class CrossGearTrain(Fmi2Slave):
         if self._refusal is not None:
             return self.model.O             # zeros: there is no consistent state to show
         if self._provisional is None:
-            saved = self.model.get_state()
+            saved = self.model.snapshot()
             try:
                 self.model.initialize(self.start_time)
                 self._provisional = self.model.outputs().copy()
@@ -394,7 +394,7 @@ class CrossGearTrain(Fmi2Slave):
                          Fmi2Status.warning)
                 return [0.0] * len(self.model.O)
             finally:
-                self.model.set_state(saved)
+                self.model.restore(saved)
         return self._provisional
 
     # ---- life cycle ----
@@ -465,8 +465,17 @@ class CrossGearTrain(Fmi2Slave):
 
     # ---- FMU state: versioned plain data (json round-trips floats exactly), never pickle ----
     def _get_fmu_state(self):
+        # the model's part in memory (GearTrain.snapshot): restored as it is by
+        # _set_fmu_state, made into plain data only when the master serializes it
         return {"format": STATE_FORMAT, "version": STATE_VERSION, "uid": self.uid,
-                "start_time": self.start_time, "model": self.model.get_state()}
+                "start_time": self.start_time, "model": self.model.snapshot()}
+
+    @staticmethod
+    def _fmu_state_to_bytes(state) -> bytes:
+        model = state.get("model")
+        if hasattr(model, "as_state"):
+            state = {**state, "model": model.as_state()}
+        return json.dumps(state).encode("utf-8")
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes):
@@ -494,7 +503,9 @@ class CrossGearTrain(Fmi2Slave):
             self._misuse(f"setFMUstate: start time {start!r} is not a finite number")
             return
         try:
-            self.model.set_state(state.get("model"))
+            # a state of this process's getFMUstate is taken back as it is, a deserialized
+            # one only after every check (GearTrain.restore / set_state)
+            self.model.restore(state.get("model"))
         except Exception as exc:                # ModelError names what is wrong
             self._misuse(f"setFMUstate: cannot restore the FMU state: {exc}; the instance "
                          "keeps its state")

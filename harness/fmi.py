@@ -60,6 +60,7 @@ class Instance:
     messages: list = field(default_factory=list)   # (status, text) logged by the FMU
     initialized: bool = False
     broken: bool = False   # a call returned fmi2Error/fmi2Fatal: only freeInstance is allowed
+    read_plans: dict = field(default_factory=dict, repr=False)   # get_values: names -> plan
 
 
 @dataclass
@@ -312,16 +313,30 @@ def _by_type(inst: Instance, names: Iterable[str]):
     return groups
 
 
+def _read_plan(inst: Instance, names: Sequence[str]) -> list:
+    """[(type, names, value references)] of a list of names, made once per list and
+    instance: a shooting method reads the same lists thousands of times."""
+    key = tuple(names)
+    plan = inst.read_plans.get(key)
+    if plan is None:
+        plan = [(type_, [v.name for v in vars_], [v.valueReference for v in vars_])
+                for type_, vars_ in _by_type(inst, names).items() if vars_]
+        if len(inst.read_plans) < 256:
+            inst.read_plans[key] = plan
+    return plan
+
+
 def get_values(inst: Instance, names: Sequence[str]) -> dict:
     """{name: value} for `names` (Real as float, Integer as int, Boolean as bool)."""
     out = {}
     getters = {"Real": inst.slave.getReal, "Integer": inst.slave.getInteger,
                "Boolean": inst.slave.getBoolean}
     try:
-        for type_, vars_ in _by_type(inst, names).items():
-            if vars_:
-                for var, value in zip(vars_, getters[type_]([v.valueReference for v in vars_])):
-                    out[var.name] = bool(value) if type_ == "Boolean" else value
+        for type_, group, refs in _read_plan(inst, names):
+            values = getters[type_](refs)
+            if type_ == "Boolean":
+                values = [bool(v) for v in values]
+            out.update(zip(group, values))
     except FMICallException as exc:
         raise _failure(inst, f"get {', '.join(names)}", exc) from None
     return {name: out[name] for name in names}

@@ -35,35 +35,27 @@ import platform
 import subprocess
 import sys
 import time
-import traceback
-from concurrent.futures import as_completed
-from dataclasses import asdict, dataclass
+from contextlib import ExitStack, contextmanager
+from dataclasses import asdict, dataclass, replace
 from datetime import datetime, timezone
 from importlib import metadata
 from pathlib import Path
-from typing import Callable, Mapping, Optional
+from typing import Callable, Iterator, Optional
 
-from harness import claims as cl
-from harness import engine, report
-from harness.build import build_fmu
-from harness.experiments import bifurcation as bf
+from harness import fmi, report
+from harness import reproduction_stages as jobs
 from harness.experiments import orbit_studies
-from harness.experiments import powerflow as pf
-from harness.experiments import state_point
 from harness.experiments import study as st
-from harness.output import bifurcation_files, nonlinear_files, orbit_studies_files
-from harness.output import orbits_plots, plots, powerflow_files
-from harness.output import study_files, verify_files
 from harness.jsondata import jsonable
-from harness.output.sweep_csv import read_csv
-from harness.parallel import check_workers, process_pool
+from harness.output import orbit_studies_files
+from harness.parallel import check_workers
 from harness.progress import counter_bar
-from harness.protocol import DEFAULT_MODEL, DEFAULT_STUDIES, ROOT, load_protocol
-from harness.verification import run as verification
+from tqdm import tqdm
+from harness.protocol import DEFAULT_MODEL, DEFAULT_STUDIES, DIRECTIONS, ROOT, load_protocol
+from harness.reproduction_stages import StageFailed  # noqa: F401  (the public name)
+from harness.schedule import Graph, Job, Outcome, _call, outcome_of
 
 RUN_NAME = "reproduce.json"
-OPERATING_POINTS = pf.FREQS                   # Hz, docs/model.md §7 / paper §3
-STATE_POINTS = state_point.POINTS
 
 
 @dataclass(frozen=True)
@@ -119,7 +111,8 @@ QUICK = Settings(quick=True, study_df=50.0, study_settle=100, study_record=50,
 class Stage:
     name: str
     status: str = "skipped"            # ok | failed | skipped
-    seconds: float = 0.0
+    seconds: float = 0.0               # core-seconds: its jobs' times added up
+    span: float = 0.0                  # wall seconds from its first job's start to its last end
     summary: str = ""
     error: Optional[str] = None
     detail: Optional[str] = None       # traceback of a failure
@@ -128,19 +121,13 @@ class Stage:
         return asdict(self)
 
 
-class StageFailed(RuntimeError):
-    """A stage finished but reports a failure (its outputs are written); message = why."""
-
-    def __init__(self, message: str, summary: str = ""):
-        super().__init__(message)
-        self.summary = summary
-
-
 Progress = Callable[[str], None]
 
 
 def _stderr(text: str) -> None:
-    print(text, file=sys.stderr, flush=True)
+    """A line on stderr above the progress bar (tqdm.write keeps the bar below it)."""
+    tqdm.write(text, file=sys.stderr)
+    sys.stderr.flush()
 
 
 # ---- protocol ---------------------------------------------------------------------------------
@@ -151,139 +138,6 @@ def protocol_for(studies_file: Path = DEFAULT_STUDIES, model: Path = DEFAULT_MOD
     grid coarsened by `settings` for a quick run."""
     return load_protocol(studies_file, model, df=settings.study_df,
                          settle=settings.study_settle, record=settings.study_record)
-
-
-# ---- stages -----------------------------------------------------------------------------------
-
-def _stage_fmu(out: Path, model: Path) -> tuple[Path, str]:
-    path = build_fmu(model, out)
-    return path, f"{path.name} ({path.stat().st_size / 1e6:.2f} MB) from {model.name}"
-
-
-def _stage_studies(fmu_path: Path, out: Path, grid, plans, workers: int, bars: bool) -> str:
-    n_points = len(grid.frequencies()) * 2 * sum(len(p.cases) for p in plans)
-    bar = counter_bar(bars, "studies", n_points)
-
-    def progress(done, total, text):
-        bar.set_postfix_str(text, refresh=False)
-        bar.update(done - bar.n)
-    try:
-        results = st.run_studies(plans, fmu_path, grid, workers=workers, progress=progress)
-    finally:
-        bar.close()
-    errors = []
-    for res in results:
-        study_files.write_study(res, out / "studies", figures=False)   # figures: a stage of their own
-        errors += res.errors
-    curves = sum(len(c.rows) for r in results for c in r.cases)
-    summary = (f"{len(results)} studies, {curves} curves of {len(grid.frequencies())} points "
-               f"({grid.f_min:g}-{grid.f_max:g} Hz step {grid.df:g}, settle {grid.settle}, "
-               f"record {grid.record})")
-    if errors:
-        raise StageFailed("; ".join(errors), summary)
-    return summary
-
-
-def _stage_powerflow(fmu_path: Path, out: Path, protocol: Mapping, s: Settings,
-                     bars: bool) -> str:
-    folder = out / "powerflow"
-    total = sum(len(pf.approach(OPERATING_POINTS, b, s.continuation_df)) for b in pf.BRANCHES)
-    bar = counter_bar(bars, "power flow", total)
-
-    def progress(branch, f, is_target):
-        bar.set_postfix_str(f"{branch} {f:g} Hz", refresh=False)
-        bar.update(1)
-    settings = {"freqs": list(OPERATING_POINTS), "periods": s.powerflow_periods,
-                "settle": s.continuation_settle, "df": s.continuation_df, "set": dict(protocol),
-                "samples_per_period": pf.SAMPLES_PER_PERIOD}
-    try:
-        points = pf.powerflow(fmu_path, OPERATING_POINTS, s.powerflow_periods,
-                              s.continuation_settle, s.continuation_df, start_values=protocol,
-                              progress=progress)
-    except engine.PartialResult as exc:
-        if exc.done:
-            powerflow_files.figures(exc.done, folder)
-            powerflow_files.write_json(exc.done, folder / "powerflow.json", settings)
-        raise
-    finally:
-        bar.close()
-    powerflow_files.figures(points, folder)
-    powerflow_files.write_json(points, folder / "powerflow.json", settings)
-    return f"{len(points)} points, window {s.powerflow_periods} mesh periods"
-
-
-def _stage_nonlinear(fmu_path: Path, out: Path, protocol: Mapping, s: Settings,
-                     bars: bool) -> str:
-    points = state_point.state_points(fmu_path, points=list(STATE_POINTS),
-                                      periods=s.nonlinear_periods, start_values=dict(protocol),
-                                      settle=s.continuation_settle, df=s.continuation_df,
-                                      progress=True if bars else None)
-    nonlinear_files.write_nonlinear(points, out / "nonlinear")
-    return ", ".join(f"{p['f_mesh']:g} Hz {p['branch']}: {p['kind']}"
-                     + (f" (period {p['period']})" if p.get("period") else "")
-                     for p in points)
-
-
-def _stage_bifurcation(fmu_path: Path, out: Path, protocol: Mapping, s: Settings, workers: int,
-                       bars: bool) -> str:
-    result = bf.bifurcation(fmu_path, df=s.bifurcation_df, samples=s.bifurcation_samples,
-                            workers=workers, start_values=dict(protocol),
-                            settle=s.bifurcation_settle, progress=bool(bars))
-    bifurcation_files.write_bifurcation(result, out / "bifurcation")
-    n = {d: len((result.get(d) or {}).get("f_mesh", [])) for d in ("forward", "backward")}
-    return (f"forward {n['forward']} and backward {n['backward']} points, "
-            f"{s.bifurcation_samples} Poincaré samples each, step {s.bifurcation_df:g} Hz")
-
-
-def _stage_orbit_case(fmu_path: Path, out: Path, job: orbit_studies.CaseJob) -> str:
-    """One distinct study model's branches (a job of the orbits stage, on one core)."""
-    result = orbit_studies.run_case(fmu_path, job)
-    orbit_studies_files.write_case(result, job, out / "orbits", figure=job.baseline)
-    return job.key
-
-
-def _stage_orbits_summary(out: Path) -> str:
-    summary = orbit_studies_files.studies_summary(out / "orbits")
-    orbits_plots.landmarks_figure(summary, out / "orbits" / "landmarks.png")
-    cases = [c for s in summary["studies"].values() for c in s["cases"]]
-    base = next((c for c in cases if c["key"] == "baseline"), None)
-    text = f"{len(cases)} study cases ({len({c['key'] for c in cases})} distinct models)"
-    if base and base["hysteresis"] and base["hysteresis"]["band_hz"]:
-        lo, hi = base["hysteresis"]["band_hz"]
-        text += f"; baseline hysteresis between bifurcations at {lo:.2f} and {hi:.2f} Hz"
-    return text
-
-
-def _study_figures(folder: Path) -> str:
-    """The figures of one study written by the studies stage (its CSVs and summary.json)."""
-    summary = json.loads((folder / "summary.json").read_text())
-    curves = [(c["value"], read_csv(folder / c["csv"])) for c in summary["cases"]]
-    written = plots.study_figures(summary["study"], summary["label"], curves, folder)
-    return f"{summary['study']}: {len(written)} figures"
-
-
-def _stage_verify(fmu_path: Path, out: Path, level: str, protocol: Mapping) -> str:
-    def say(name, seconds, checks):
-        if checks is None:                    # a message from inside a long case
-            _stderr(f"    verify: {name}")
-            return
-        bad = sum(not c.passed for c in checks)
-        _stderr(f"    verify {name}: {len(checks) - bad}/{len(checks)} pass ({seconds:.1f} s)")
-    result = verification.run_verify(fmu_path, level, progress=say, model_values=protocol)
-    verify_files.write_reports(result, out / "verify")
-    text = verify_files.summary(result)
-    if not result.passed:
-        failed = [f"{c.case}: {c.quantity}" for c in result.checks if not c.passed]
-        raise StageFailed(f"{len(failed)} checks fail: " + "; ".join(failed[:8])
-                          + (" ..." if len(failed) > 8 else ""), text)
-    return text
-
-
-def _stage_claims(out: Path) -> str:
-    claims = cl.evaluate(cl.load_results(out))
-    cl.write_claims(claims, out / "claims.json")
-    counts = {v: sum(c.verdict == v for c in claims) for v in cl.VERDICTS}
-    return ", ".join(f"{n} {v}" for v, n in counts.items())
 
 
 # ---- bookkeeping ---------------------------------------------------------------------------------
@@ -309,72 +163,14 @@ def versions() -> dict:
     return out
 
 
-def _execute(func: Callable[..., str], args: tuple) -> dict:
-    """Run one stage function; its outcome as a plain dict (picklable across processes)."""
-    started = time.perf_counter()
-    out = {"status": "ok", "summary": "", "error": None, "detail": None}
-    try:
-        out["summary"] = func(*args) or ""
-    except Exception as exc:      # a failing stage must not lose the others
-        out["status"] = "failed"
-        out["error"] = f"{type(exc).__name__}: {' '.join(str(exc).split())}"
-        out["summary"] = getattr(exc, "summary", "") or ""
-        if not isinstance(exc, StageFailed):
-            out["detail"] = traceback.format_exc()
-    out["seconds"] = time.perf_counter() - started
-    return out
-
-
-def _record(stage: Stage, outcome: Mapping, progress: Progress) -> None:
-    """Merge an outcome into a stage (several outcomes of one stage: seconds add up, a
-    failure wins) and report it."""
-    first = stage.status == "skipped"
-    stage.seconds = outcome["seconds"] if first else stage.seconds + outcome["seconds"]
-    if outcome["status"] == "failed":
-        stage.status = "failed"
-        stage.error = "; ".join(e for e in (None if first else stage.error, outcome["error"])
-                                if e)
-        stage.detail = outcome["detail"] or stage.detail
-    elif first:
-        stage.status = "ok"
-    if outcome["summary"]:
-        stage.summary = (outcome["summary"] if first or not stage.summary
-                         else f"{stage.summary}; {outcome['summary']}")
-    line = f"[reproduce] {stage.name}: {outcome['status']} ({outcome['seconds']:.1f} s)"
-    if outcome["summary"]:
-        line += f" {outcome['summary']}"
-    if outcome["error"]:
-        line += f"\n[reproduce] {stage.name}: error: {outcome['error']}"
-    progress(line)
-
-
-def _run_here(stage: Stage, func, args, progress: Progress) -> None:
-    progress(f"[reproduce] {stage.name} ...")
-    _record(stage, _execute(func, args), progress)
-
-
-def _run_concurrently(jobs: list, workers: int, progress: Progress) -> None:
-    """jobs = [(stage, func, args)], each using one core, on `workers` spawned processes
-    (longest first, as listed); serially in this process if workers == 1."""
-    if workers == 1 or len(jobs) <= 1:
-        for stage, func, args in jobs:
-            _run_here(stage, func, args, progress)
-        return
-    names = sorted({stage.name for stage, _, _ in jobs}, key=[j[0].name for j in jobs].index)
-    progress(f"[reproduce] {', '.join(names)} ... ({workers} processes)")
-    with process_pool(min(workers, len(jobs))) as pool:
-        futures = {pool.submit(_execute, func, args): stage for stage, func, args in jobs}
-        for fut in as_completed(futures):
-            try:
-                outcome = fut.result()
-            except Exception as exc:   # the worker process died
-                outcome = {"status": "failed", "summary": "", "detail": None, "seconds": 0.0,
-                           "error": f"worker process: {type(exc).__name__}: {exc}"}
-            _record(futures[fut], outcome, progress)
-
-
 STAGES = ("fmu", "studies", "study_figures", "powerflow", "nonlinear", "bifurcation", "orbits",
           "verify")
+
+# Estimated seconds of each job on one core of the full run (measured; a quick run's are
+# smaller alike): only their order matters, the longest ready job starts first.
+COST = {"sweep": 3.5, "orbits_traced": 6.0, "orbits_baseline": 8.0, "verify": 17.0,
+        "nonlinear": 7.0, "powerflow": 6.0, "bifurcation": 5.0, "study_figures": 2.5,
+        "orbit_figures": 3.0}
 
 
 def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
@@ -388,14 +184,19 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
 
     `quick` uses QUICK settings; `verify_level` overrides the verification level ("quick" or
     "full"); `stages` restricts the run to some of STAGES (the others are "skipped" and the
-    report shows what DIR already holds); `bars` shows tqdm progress bars on stderr;
+    report shows what DIR already holds); `bars` shows a tqdm progress bar on stderr;
     `progress(text)` receives one line per stage event (default: stderr).
 
-    Scheduling on `workers` cores: the studies (their own worker pool), then the one-core
-    stages side by side (the orbits of each study case, baseline first, study figures, power
-    flow, nonlinear states, and a quick verification), the orbits' summary, then the
-    bifurcation diagram (two directions in parallel) and a full
-    verification (its own worker pool)."""
+    Scheduling on `workers` cores (harness/schedule.py): every piece of work of every stage
+    is a job on one pool of `workers` processes for the whole run, the longest ready one
+    first: each distinct (case, direction) sweep of the studies (a case that builds the same
+    model as another is swept once), each distinct study model's periodic orbits (planned
+    from the studies file, so they run beside the sweeps; the backlash and load cases are
+    derived from the baseline's when its branches are in), the power flow, the nonlinear
+    states, each direction of the bifurcation diagram and a quick verification; the files
+    that need several of them (a study's CSVs, a case's orbits.json with its sweep jumps)
+    are written as their jobs finish, the figures drawn as jobs of their own. Then the
+    orbits' summary, a full verification (its own worker pool), the claims and the report."""
     check_workers(workers)
     s = QUICK if quick else FULL
     level = verify_level or s.verify_level
@@ -414,7 +215,9 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
     run.record["settings"]["fmu"] = str(fmu_path) if fmu_path else None
     run.find_fmu(fmu_path)
     run.read_protocol()
-    run.stages_in_order()
+    with run.extracted():
+        run.run_jobs()
+    run.after_jobs()
     return run.finish()
 
 
@@ -435,8 +238,17 @@ class _Run:
             "versions": versions()}
         self.stages = {n: Stage(n) for n in (*STAGES, "claims")}
         self.fmu: Optional[Path] = None
+        self.folder: Optional[Path] = None       # the FMU extracted once for every job
         self.grid = self.plans = self.protocol = None
+        self.graph = Graph()
+        self.bar = None
+        self._summaries: set = set()             # keys of jobs whose value is their summary
+        self._first_start: dict = {}             # stage -> perf_counter of its first job
+        self.sweeps: dict = {}                   # (study, case, direction) -> job key
+        self.orbit_jobs: dict = {}               # case key -> CaseJob
+        self.orbit_results: dict = {}            # case key -> OrbitsResult
 
+    # ---- setting up ----
     def find_fmu(self, fmu_path) -> None:
         """The FMU given, else built into DIR (stage fmu), else one DIR already holds."""
         stage = self.stages["fmu"]
@@ -447,10 +259,15 @@ class _Run:
             else:
                 stage.status, stage.error = "failed", f"{path}: no such FMU file"
         elif "fmu" in self.wanted:
-            def build():
-                self.fmu, text = _stage_fmu(self.out, self.model)
-                return text
-            _run_here(stage, build, (), self.progress)
+            self.progress("[reproduce] fmu ...")
+            started = time.perf_counter()
+            try:
+                self.fmu, stage.summary = jobs.fmu(self.out, self.model)
+                stage.status = "ok"
+            except Exception as exc:
+                stage.status, stage.error = "failed", f"{type(exc).__name__}: {exc}"
+            stage.seconds = stage.span = time.perf_counter() - started
+            self._said(stage)
         elif (self.out / "CrossGearTrain.fmu").is_file():
             self.fmu = self.out / "CrossGearTrain.fmu"
 
@@ -464,12 +281,35 @@ class _Run:
         except Exception as exc:
             self.record["protocol_error"] = f"{type(exc).__name__}: {exc}"
 
-    def ready(self, name: str, needs_protocol: bool = True) -> bool:
+    @contextmanager
+    def extracted(self) -> Iterator[None]:
+        """The FMU extracted once for the sweeps and orbits, for the block (a file that is
+        not an FMU fails those stages, named by ready())."""
+        if self.fmu is None:
+            yield
+            return
+        with ExitStack() as stack:
+            try:
+                folder = stack.enter_context(fmi.extracted(self.fmu))
+                fmi.model_description(folder)
+                self.folder = folder
+            except Exception as exc:
+                self.fmu_error = f"{self.fmu}: not a readable FMU: {type(exc).__name__}: {exc}"
+            try:
+                yield
+            finally:
+                self.folder = None
+
+    def ready(self, name: str, needs_protocol: bool = True, needs_folder: bool = False
+              ) -> bool:
         if name not in self.wanted:
             return False
         stage = self.stages[name]
         if self.fmu is None and name != "study_figures":
             stage.status, stage.error = "failed", "no FMU (the fmu stage failed)"
+        elif needs_folder and self.folder is None:
+            stage.status = "failed"
+            stage.error = getattr(self, "fmu_error", "the FMU could not be extracted")
         elif needs_protocol and self.protocol is None:
             stage.status = "failed"
             stage.error = f"the study protocol could not be read: {self.record['protocol_error']}"
@@ -478,60 +318,230 @@ class _Run:
             return False
         return True
 
-    def stages_in_order(self) -> None:
-        run, fmu, out, s, protocol = self.stages, self.fmu, self.out, self.s, self.protocol
-        if self.ready("studies"):
-            _run_here(run["studies"], _stage_studies,
-                      (fmu, out, self.grid, self.plans, self.workers, self.bars), self.progress)
-        one_core = self.orbit_jobs()
-        if self.level == "quick" and self.ready("verify", needs_protocol=False):
-            one_core.append((run["verify"], _stage_verify, (fmu, out, self.level, protocol)))
-        if self.ready("nonlinear"):
-            one_core.append((run["nonlinear"], _stage_nonlinear, (fmu, out, protocol, s, False)))
-        if self.ready("powerflow"):
-            one_core.append((run["powerflow"], _stage_powerflow, (fmu, out, protocol, s, False)))
-        if self.ready("study_figures", needs_protocol=False):
-            folders = sorted((out / "studies").glob("*/summary.json"))
-            one_core += [(run["study_figures"], _study_figures, (f.parent,)) for f in folders]
-            if not folders:
-                run["study_figures"].status = "failed"
-                run["study_figures"].error = "no study results to draw"
-        _run_concurrently(one_core, self.workers, self.progress)
-        if "orbits" in self.wanted and any((out / "orbits").glob("*/members.json")):
-            _run_here(run["orbits"], _stage_orbits_summary, (out,), self.progress)
-        if self.ready("bifurcation"):
-            _run_here(run["bifurcation"], _stage_bifurcation,
-                      (fmu, out, protocol, s, self.workers, self.bars), self.progress)
-        if self.level == "full" and self.ready("verify", needs_protocol=False):
-            _run_here(run["verify"], _stage_verify, (fmu, out, self.level, protocol),
-                      self.progress)
-        _run_here(run["claims"], _stage_claims, (out,), self.progress)
+    def add(self, stage: str, key: str, func, args: tuple = (), cost: float = 0.1,
+            needs: tuple = (), here: bool = False, summary: bool = False,
+            after: tuple = ()) -> None:
+        """A job of `stage`; one added from this process's methods (a closure) runs here."""
+        self.graph.add(Job(key, func, args, cost, needs, here or after != (), stage, after))
+        if summary:
+            self._summaries.add(key)
+        if self.bar is not None:
+            self.bar.total = round(self.bar.total + cost, 1)
 
-    def orbit_jobs(self) -> list:
-        """The orbits stage's jobs, one per distinct model of the studies in DIR (the
-        baseline first: it is the longest), for the one-core pool."""
-        if not self.ready("orbits"):
-            return []
+    # ---- the jobs ----
+    def run_jobs(self) -> None:
+        self.plan_studies()
+        self.plan_orbits()
+        s, fmu, out, protocol = self.s, self.fmu, self.out, self.protocol
+        scale = 0.3 if s.quick else 1.0
+        if self.level == "quick" and self.ready("verify", needs_protocol=False):
+            self.add("verify", "verify", jobs.verify, (fmu, out, self.level, protocol),
+                     COST["verify"], summary=True)
+        if self.ready("nonlinear"):
+            self.add("nonlinear", "nonlinear", jobs.nonlinear, (fmu, out, protocol, s),
+                     COST["nonlinear"] * scale, summary=True)
+        if self.ready("powerflow"):
+            self.add("powerflow", "powerflow", jobs.powerflow, (fmu, out, protocol, s),
+                     COST["powerflow"] * scale, summary=True)
+        if self.ready("bifurcation"):
+            parts = tuple(f"bifurcation {d}" for d in DIRECTIONS)
+            for key, d in zip(parts, DIRECTIONS):
+                self.add("bifurcation", key, jobs.bifurcation_direction,
+                         (fmu, protocol, s, d), COST["bifurcation"] * scale)
+            self.add("bifurcation", "bifurcation", lambda: jobs.write_bifurcation(
+                [self.graph.outcomes[k].value for k in parts], out, s), needs=parts,
+                here=True, summary=True)
+        if not self.graph.jobs:
+            return
+        self.bar = counter_bar(self.bars, "reproduce", 0)
+        self.bar.total = round(sum(j.cost for j in self.graph.jobs.values()), 1)
+        self.progress(f"[reproduce] {len(self.graph.jobs)} jobs on {self.workers} "
+                      f"process{'es' if self.workers > 1 else ''}: "
+                      + ", ".join(sorted({j.stage for j in self.graph.jobs.values()})))
+        try:
+            self.graph.run(self.workers, done=self.on_done)
+        finally:
+            self.bar.close()
+
+    def plan_studies(self) -> None:
+        """A sweep job per distinct (case values, direction), then the studies' files."""
+        if not self.ready("studies", needs_folder=True):
+            return
+        grid, freqs = self.grid, self.grid.frequencies()
+        first: dict = {}
+        for plan in self.plans:
+            for index, case in enumerate(plan.cases):
+                for d in DIRECTIONS:
+                    identity = (tuple(sorted((k, repr(v)) for k, v in case.items())), d)
+                    key = first.get(identity)
+                    if key is None:
+                        key = first[identity] = f"sweep {plan.name} case{index + 1} {d}"
+                        self.add("studies", key, jobs.sweep,
+                                 (str(self.folder), d, freqs, grid.settle, grid.record,
+                                  dict(case)), COST["sweep"] * len(freqs) * (
+                                      grid.settle + grid.record) / (281 * 300))
+                    self.sweeps[(plan.name, index, d)] = key
+        self.add("studies", "studies", self.write_studies,
+                 after=tuple(dict.fromkeys(self.sweeps.values())), summary=True)
+
+    def write_studies(self) -> str:
+        results = []
+        for plan in self.plans:
+            cases = [st.CaseResult(i, plan.value(i), dict(c)) for i, c in enumerate(plan.cases)]
+            for case in cases:
+                for d in DIRECTIONS:
+                    outcome = self.graph.outcomes[self.sweeps[(plan.name, case.index, d)]]
+                    rows, seconds, error = (outcome.value if outcome.ok else
+                                            ([], outcome.seconds, f"{d} sweep failed: "
+                                                                  f"{outcome.error}"))
+                    case.rows[d], case.seconds[d] = rows, seconds
+                    if error is not None:
+                        case.errors[d] = error
+            results.append(st.StudyResult(plan, self.grid, cases, 0.0, self.workers))
+        self.study_results = {r.plan.name: r for r in results}
+        try:
+            return jobs.write_studies(results, self.out, self.grid)
+        finally:
+            if "study_figures" in self.wanted:
+                for r in results:
+                    folder = self.out / "studies" / r.plan.name
+                    self.add("study_figures", f"figures {r.plan.name}", jobs.study_figures,
+                             (r.plan.name, r.plan.label, [(c.value, c.all_rows())
+                                                          for c in r.cases], str(folder)),
+                             COST["study_figures"], summary=True)
+
+    def plan_orbits(self) -> None:
+        """A trace job per distinct study model (the baseline's first: the others' derived
+        branches wait for it), each case's files once it and its members' sweeps are in."""
+        if not self.ready("orbits", needs_folder=True):
+            return
         stage = self.stages["orbits"]
         try:
-            jobs = orbit_studies.case_jobs(self.out / "studies", self.fmu, self.protocol,
-                                           self.s.orbits_period)
+            planned = orbit_studies.case_jobs(self.plans, self.grid, self.folder, self.protocol,
+                                              self.s.orbits_period)
         except Exception as exc:
-            jobs, stage.error = [], f"{type(exc).__name__}: {exc}"
-        else:
-            stage.error = None if jobs else (f"no study results under {self.out / 'studies'} "
-                                             "to follow (the studies stage)")
-        if stage.error:
-            stage.status = "failed"
+            stage.status, stage.error = "failed", f"{type(exc).__name__}: {exc}"
             self.progress(f"[reproduce] orbits: not run: {stage.error}")
-            return []
-        return [(stage, _stage_orbit_case, (self.fmu, self.out, job)) for job in jobs]
+            return
+        if "studies" not in self.wanted:
+            missing = [m.csv for j in planned for m in j.members
+                       if not (self.out / "studies" / m.csv).is_file()]
+            if missing:
+                stage.status = "failed"
+                stage.error = (f"no study results under {self.out / 'studies'} to follow "
+                               f"({missing[0]} missing: the studies stage)")
+                self.progress(f"[reproduce] orbits: not run: {stage.error}")
+                return
+        scale = (len(self.grid.frequencies()) / 281) if self.s.quick else 1.0
+        for job in planned:
+            self.orbit_jobs[job.key] = job
+            key = f"orbits {job.key}"
+            if job.scaling is not None and not planned[0].baseline:
+                job = self.orbit_jobs[job.key] = replace(job, scaling=None)
+            if job.scaling is not None:
+                self.add("orbits", key, self.derive_orbits, (job,), needs=("orbits baseline",),
+                         here=True)
+            else:
+                cost = COST["orbits_baseline" if job.baseline else "orbits_traced"] * scale
+                self.add("orbits", key, jobs.orbit_case, (str(self.folder), job), cost)
+
+    def derive_orbits(self, job) -> object:
+        """A backlash or load case from the baseline's branches, or (the condition fails)
+        a trace job for it."""
+        base = self.graph.outcomes["orbits baseline"].value
+        result, why = orbit_studies.derived(base, job)
+        if result is None:
+            self.progress(f"[reproduce] orbits: {job.key} is traced: {why}")
+            self.add("orbits", f"orbits {job.key} traced", jobs.orbit_case,
+                     (str(self.folder), replace(job, scaling=None)), COST["orbits_traced"])
+        return result
+
+    def on_done(self, job: Job, outcome: Outcome) -> None:
+        """A job finished: its stage's record, the bar, and the work it makes possible."""
+        self._merge(self.stages[job.stage], job.key, outcome,
+                    job.key in self._summaries)
+        if self.bar is not None:
+            self.bar.set_postfix_str(job.key, refresh=False)
+            self.bar.update(job.cost)
+        if job.stage == "orbits" and outcome.ok and outcome.value is not None \
+                and not job.key.startswith(("write ", "figures ")):
+            self.orbits_in(job, outcome.value)
+
+    def _merge(self, stage: Stage, key: str, outcome: Outcome, says: bool) -> None:
+        """One job's outcome into its stage's record: seconds add up (core-seconds; span
+        from its first start to its last finish), a failure wins, the summary of a job that
+        finishes a stage (says) is kept, and a line reports it (and any failure)."""
+        first = stage.status == "skipped"
+        stage.seconds = outcome.seconds if first else stage.seconds + outcome.seconds
+        start = self._first_start.setdefault(stage.name, outcome.started)
+        stage.span = outcome.finished - start
+        if first:
+            stage.status = "ok"
+        if not outcome.ok:
+            stage.status = "failed"
+            stage.error = "; ".join(e for e in (stage.error, f"{key}: {outcome.error}") if e)
+            stage.detail = outcome.detail or stage.detail
+        summary = (outcome.value if outcome.ok else outcome.summary) if says else ""
+        if summary:
+            stage.summary = summary if not stage.summary else f"{stage.summary}; {summary}"
+        if says or not outcome.ok:
+            line = (f"[reproduce] {stage.name}: {'ok' if outcome.ok else 'failed'} "
+                    f"({outcome.seconds:.1f} s)" + (f" {summary}" if summary else ""))
+            if outcome.error:
+                line += f"\n[reproduce] {stage.name}: error: {outcome.error}"
+            self.progress(line)
+
+    def orbits_in(self, job: Job, result) -> None:
+        """A case's branches are in: its files once its members' sweeps are, its figures
+        (the baseline's) after that."""
+        case = self.orbit_jobs[job.key.removeprefix("orbits ").removesuffix(" traced")]
+        self.orbit_results[case.key] = result
+        needs = tuple(dict.fromkeys(self.sweeps[(m.study, m.case - 1, d)]
+                                    for m in case.members for d in DIRECTIONS)
+                      ) if "studies" in self.wanted else ()
+        self.add("orbits", f"write {case.key}", self.write_orbits, (case, result),
+                 after=needs + (("studies",) if needs else ()), summary=True)
+
+    def member_rows(self, case) -> list:
+        if "studies" not in self.wanted:
+            return orbit_studies_files.member_rows(case, self.out / "studies")
+        return [self.study_results[m.study].cases[m.case - 1].all_rows()
+                for m in case.members]
+
+    def write_orbits(self, case, result) -> str:
+        rows = self.member_rows(case)
+        text = jobs.write_orbit_case(result, case, self.out, rows)
+        if case.baseline:
+            self.add("orbits", f"figures {case.key}", jobs.orbit_figures,
+                     (str(self.out), case.key, rows[0]), COST["orbit_figures"])
+        return text
+
+    # ---- after the jobs ----
+    def after_jobs(self) -> None:
+        run, out = self.stages, self.out
+        if "orbits" in self.wanted and any((out / "orbits").glob("*/members.json")):
+            self._run_here(run["orbits"], jobs.orbits_summary, (out,))
+        if self.level == "full" and self.ready("verify", needs_protocol=False):
+            self._run_here(run["verify"], jobs.verify, (self.fmu, out, self.level,
+                                                        self.protocol))
+        self._run_here(run["claims"], jobs.claims, (out,))
+
+    def _run_here(self, stage: Stage, func, args) -> None:
+        self.progress(f"[reproduce] {stage.name} ...")
+        started = time.perf_counter()
+        self._merge(stage, stage.name, outcome_of(_call(func, args), started), True)
+
+    def _said(self, stage: Stage) -> None:
+        line = f"[reproduce] {stage.name}: {stage.status} ({stage.seconds:.1f} s)"
+        line += f" {stage.summary}" if stage.summary else ""
+        line += f"\n[reproduce] {stage.name}: error: {stage.error}" if stage.error else ""
+        self.progress(line)
 
     def finish(self) -> dict:
         """DIR/reproduce.json and DIR/report.html; the run record."""
         record, stages = self.record, self.stages.values()
-        record["stages"] = [st.as_dict() for st in stages]
-        record["ok"] = all(st.status != "failed" for st in stages)
+        record["stages"] = [st_.as_dict() for st_ in stages]
+        record["ok"] = all(st_.status != "failed" for st_ in stages)
         record["seconds"] = time.perf_counter() - self.started
         (self.out / RUN_NAME).write_text(json.dumps(jsonable(record, str), indent=1) + "\n")
         t0 = time.perf_counter()
@@ -540,5 +550,5 @@ class _Run:
         self.progress(f"[reproduce] report: {path} ({time.perf_counter() - t0:.1f} s); total "
                       f"{time.perf_counter() - self.started:.1f} s; "
                       + ("every stage ran" if record["ok"] else "FAILED: " + ", ".join(
-                          st.name for st in stages if st.status == "failed")))
+                          st_.name for st_ in stages if st_.status == "failed")))
         return record

@@ -25,8 +25,8 @@ HARNESS = ROOT / "harness"
 
 # Bottom to top. A module belongs to the first layer whose prefix matches its name.
 LAYERS = [
-    ("base", ("harness.fmi", "harness.protocol", "harness.parallel", "harness.progress",
-              "harness.jsondata", "harness.build")),
+    ("base", ("harness.fmi", "harness.protocol", "harness.parallel", "harness.schedule",
+              "harness.progress", "harness.jsondata", "harness.build")),
     ("engine", ("harness.engine", "harness.cluster")),
     ("cosim", ("harness.cosim",)),          # co-simulation systems and their masters
     ("analysis", ("harness.analysis",)),
@@ -36,7 +36,7 @@ LAYERS = [
     ("output", ("harness.output",)),
     ("claims", ("harness.claims",)),
     ("report", ("harness.report",)),
-    ("reproduction", ("harness.reproduction",)),
+    ("reproduction", ("harness.reproduction", "harness.reproduction_stages")),
     ("cli", ("harness.cli",)),
     ("api", ("harness",)),          # harness/__init__.py: the public API, loaded lazily
 ]

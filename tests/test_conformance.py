@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from fmu_src.crossgear_core.layout import N_S     # the state's length (pure Python)
 from harness.build import build_fmu
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -140,7 +141,7 @@ def test_unreadable_state_bytes_are_refused_and_the_instance_goes_on(fmu_path):
     ("S[13] = 7.0", "contact modes"),
     ("P[0] = -5.0", None),                       # a parameter outside its range
     ("C[:] = [1e9] * len(C)", "RESTORED"),       # constants are derived, never trusted
-    ("S = S[:10]", "expected a list of 74 numbers"),
+    ("S = S[:10]", f"expected a list of {N_S} numbers"),
 ])
 def test_a_corrupt_state_is_refused_or_repaired_never_crashes(fmu_path, damage, message):
     out = run_case(fmu_path, f'''

@@ -8,7 +8,9 @@ import json
 import pytest
 
 from harness.analysis import orbit_landmarks as ol
+from harness.experiments import homogeneity as hg
 from harness.experiments import orbit_studies
+from harness.protocol import Grid, StudyPlan
 
 
 def _point(f, stable):
@@ -94,29 +96,33 @@ def test_jumps_without_a_branch_to_explain_them_say_so(doc):
     assert ol.hysteresis_ends(doc) is None                   # no sweep jumps: no band
 
 
-def _study(folder, name, values, cases, grid=(200.0, 3000.0, 10.0)):
-    folder = folder / name
-    folder.mkdir(parents=True)
-    summary = {"study": name, "label": name, "values": values,
-               "grid": {"f_min": grid[0], "f_max": grid[1], "df": grid[2]},
-               "cases": [{"case": k + 1, "value": v, "csv": f"case{k + 1}.csv",
-                          "start_values": c} for k, (v, c) in enumerate(zip(values, cases))]}
-    (folder / "summary.json").write_text(json.dumps(summary))
-
-
-def test_cases_of_one_model_are_followed_once(tmp_path, fmu_path):
+def test_cases_of_one_model_are_followed_once(fmu_path):
     protocol = {"mesh_phase_source": 0, "phi0[3]": 1e-9}
-    _study(tmp_path, "kappa", [0.1, 0.2], [{**protocol, "kappa[1]": 0.1},
-                                           {**protocol, "kappa[1]": 0.2}])
-    _study(tmp_path, "helix", [15.0, 20.0], [{**protocol, "beta": 0.2617993877991494},
-                                             {**protocol, "beta": 0.3490658503988659}])
-    jobs = orbit_studies.case_jobs(tmp_path, fmu_path, protocol)
-    assert [j.key for j in jobs] == ["baseline", "helix_case2", "kappa_case1"]
+    plans = [StudyPlan("kappa", "kappa", (0.1, 0.2), ({**protocol, "kappa[1]": 0.1},
+                                                       {**protocol, "kappa[1]": 0.2})),
+             StudyPlan("helix", "helix", (15.0, 20.0),
+                       ({**protocol, "beta": 0.2617993877991494},
+                        {**protocol, "beta": 0.3490658503988659})),
+             StudyPlan("torque", "torque", (200.0,),
+                       ({**protocol, "tau_in": 200.0, "tau_load1": 100.0,
+                         "tau_load2": 100.0},)),
+             StudyPlan("backlash", "b", (0.08, 0.1),
+                       ({**protocol, **{f"b[{i}]": 8e-5 for i in range(1, 5)}},
+                        {**protocol, "b[1]": 1e-4}))]
+    jobs = orbit_studies.case_jobs(plans, Grid(), fmu_path, protocol)
+    assert [j.key for j in jobs] == ["baseline", "kappa_case1", "helix_case2", "torque_case1",
+                                     "backlash_case1", "backlash_case2"]
     base = jobs[0]
     assert base.baseline and base.max_period == orbit_studies.BASELINE_PERIOD
-    assert [(m.study, m.case) for m in base.members] == [("helix", 1), ("kappa", 2)]
-    assert jobs[2].changed == {"kappa[1]": 0.1}
-    assert jobs[2].max_period == orbit_studies.CASE_PERIOD
+    assert [(m.study, m.case) for m in base.members] == [("kappa", 2), ("helix", 1)]
+    assert jobs[1].changed == {"kappa[1]": 0.1}
+    assert jobs[1].max_period == orbit_studies.CASE_PERIOD and jobs[1].scaling is None
+    # the load and the uniform backlash cases are the baseline's by homogeneity; a backlash
+    # on one mesh only is not (the twists would move)
+    assert jobs[3].scaling == hg.Scaling(0.0, 2.0, 5e-5)
+    assert jobs[4].scaling.shift == pytest.approx(3e-5) and jobs[4].scaling.factor == 1.0
+    assert jobs[5].scaling is None
+    assert jobs[3].max_period == orbit_studies.BASELINE_PERIOD     # the baseline's branches
 
 
 def test_a_stretch_that_goes_on_past_the_jump_is_not_the_one_left(doc):

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -25,6 +26,7 @@ from harness import cli, fmi
 from harness import reference as ref
 from harness.analysis import floquet
 from harness.analysis import poincare as pc
+from harness.experiments import homogeneity as hg
 from harness.experiments import orbits as ob
 from harness.output.orbits_files import orbits_document, sweep_jumps
 from harness.protocol import B_C, protocol_set
@@ -158,17 +160,23 @@ def test_linear_train_multipliers_are_the_exponentials_of_its_eigenvalues(fmu_pa
     assert _worst(orbit.multipliers, _linear_multipliers(LINEAR, f, n)) < 1e-8
 
 
-def test_the_linear_check_needs_tight_tolerances_and_a_step_inside_the_contact_set(fmu_path):
-    """1e-8 is reached at rtol 1e-13, atol 1e-18 with the planned forward step, 0.1 of the
-    distance to the nearest contact boundary (0.0073 b_c: 7.3e-4). The error is the map's
-    noise over the step: at the orbit tolerances (1e-10, 1e-15 m) ~6e-7, at the FMU's
-    defaults ~6e-4. A step of 1e-2 taken both ways opens mesh 1 (its static penetration is
+def test_the_linear_check_by_the_variational_equations_and_by_differences(fmu_path):
+    """The FMU's variational equations give exp(lambda T) to 1e-8 already at the orbit
+    tolerances (measured 2e-9). Differences through the FMU, kept as the check, need tight
+    tolerances for that (rtol 1e-13, atol 1e-18) and a step inside the contact set, 0.1 of
+    the distance to the nearest contact boundary (0.0073 b_c: 7.3e-4): their error is the
+    map's noise over the step, at the orbit tolerances (1e-10, 1e-15 m) ~6e-7, at the FMU's
+    defaults ~6e-4; a step of 1e-2 taken both ways opens mesh 1 (its static penetration is
     0.0073 b_c): the map is not affine across that, the error ~6e-2."""
     f = 550.0
     want = _linear_multipliers(LINEAR, f, 1)
+    with ob.shooting_map(fmu_path, LINEAR, ob.frequency_parameter(f, f)) as smap:
+        orbit = ob.periodic_orbit(smap, f, smap.settled(f, 0), 1)
+    assert orbit.accurate and _worst(orbit.multipliers, want) < 1e-8
     errors = {}
     for label, settings in (("tight", TIGHT), ("orbit", ob.OrbitSettings()),
                             ("default", ob.OrbitSettings(rtol=1e-8, atol=1e-12))):
+        settings = replace(settings, monodromy="differences")
         with ob.shooting_map(fmu_path, LINEAR, ob.frequency_parameter(f, f), settings) as smap:
             orbit = ob.periodic_orbit(smap, f, smap.settled(f, 0), 1)
             errors[label] = _worst(orbit.multipliers, want)
@@ -188,6 +196,36 @@ def test_the_linear_check_needs_tight_tolerances_and_a_step_inside_the_contact_s
     assert 1e-8 < errors["orbit"] < 1e-5
     assert errors["default"] > 1e-5
     assert errors["across"] > 1e-3
+
+
+def test_the_variational_monodromy_is_the_derivative_of_the_map(coarse, fmu_path):
+    """On a separating orbit (meshes 1 and 3 open, crossings each period) and on one in
+    contact, the FMU's monodromy and f_mesh derivative (in x per unit of the parameter's
+    scale, 100 Hz) equal central differences of the map: at rtol 1e-13, atol 1e-18 the map's
+    noise is ~1e-13 of x, over steps of 1e-6 of x and of the scale that is 1e-7, and the
+    truncation error h^2 of the differences ~1e-12 this far (1e-3 of x) from a grazing; so
+    1e-6, ten times the noise. The saltation matrix of a crossing is the identity."""
+    result, _ = coarse
+    points = result.branches[0].points
+    separating = min((p for p in points if p.crossing and p.boundary > 1e-3),
+                     key=lambda p: abs(p.f_mesh - 1600.0))
+    contact = min((p for p in points if not p.crossing), key=lambda p: abs(p.f_mesh - 1500.0))
+    par = ob.frequency_parameter(*COARSE)
+    for point in (separating, contact):
+        with ob.shooting_map(fmu_path, PROTOCOL, par, TIGHT) as smap:
+            ev = smap.run(point.x, point.lam, 1, monodromy=True)
+            h = 1e-6
+            fd = np.empty((10, 10))
+            for j in range(10):
+                up, down = point.x.copy(), point.x.copy()
+                up[j] += h
+                down[j] -= h
+                fd[:, j] = (smap.run(up, point.lam, 1).y - smap.run(down, point.lam, 1).y) / (2 * h)
+            dlam = h * par.scale
+            fd_p = (smap.run(point.x, point.lam + dlam, 1).y
+                    - smap.run(point.x, point.lam - dlam, 1).y) / (2 * h)
+        assert np.abs(ev.m - fd).max() < 1e-6, point.f_mesh
+        assert np.abs(ev.p - fd_p).max() < 1e-6, point.f_mesh
 
 
 # ---- the coarse branch ------------------------------------------------------------------------
@@ -330,6 +368,52 @@ def test_the_load_continuation_keeps_kd_and_the_multipliers(fmu_path):
         assert np.abs(p.multipliers - points[0].multipliers).max() < 1e-5
     assert points[-1].x_rms[0] > points[0].x_rms[0]
     assert not result.bifurcations
+
+
+@pytest.mark.parametrize("case", [
+    {"tau_in": 400.0, "tau_load1": 200.0, "tau_load2": 200.0},     # load x4
+    {f"b[{i}]": 1.2e-4 for i in range(1, 5)},                       # backlash +0.07 mm
+])
+def test_a_load_or_backlash_case_derived_from_the_baseline_is_its_trace(coarse, fmu_path,
+                                                                        case):
+    """experiments/homogeneity.py against a trace of the case itself over 1400-1800 Hz: the
+    same bifurcations to 1e-4 Hz (the two computations differ only by the integrator's
+    absolute tolerance, which does not scale; located to 0.01 Hz), the same multipliers to
+    1e-6 and x_rms to 1e-8 relative (measured 3e-7 and 8e-10), the orbit states to 1e-7 of
+    x; and no back flank is reached, so the derivation holds."""
+    result, _ = coarse
+    full = lambda v: {**ob.map_values(PROTOCOL), "tau_in": 100.0, "tau_load1": 50.0,  # noqa
+                      "tau_load2": 50.0, **{f"b[{i}]": 5e-5 for i in range(1, 5)}, **v}
+    scaling = hg.scaling(full({}), full(case))
+    assert scaling is not None
+    derived = hg.derive(result, scaling, {**PROTOCOL, **case})
+    assert hg.holds(result, derived) == (True, "")
+    traced = ob.orbits(fmu_path, values={**PROTOCOL, **case},
+                       parameter=ob.frequency_parameter(*COARSE), max_period=1)
+    assert [(b.kind, b.mesh) for b in derived.bifurcations] == \
+        [(b.kind, b.mesh) for b in traced.bifurcations]
+    for a, b in zip(derived.bifurcations, traced.bifurcations):
+        assert abs(a.f_mesh - b.f_mesh) < 1e-4
+    pairs = [(p, q) for p in derived.branches[0].points for q in traced.branches[0].points
+             if abs(p.lam - q.lam) < 1e-9 and np.abs(p.x - q.x).max() < 1e-5]
+    assert len(pairs) >= 30
+    for p, q in pairs:
+        assert np.abs(p.x - q.x).max() < 1e-7
+        assert max(np.min(np.abs(q.multipliers - m)) for m in p.multipliers) < 1e-6
+        assert np.abs(p.x_rms / q.x_rms - 1).max() < 1e-8
+        assert p.Kd == pytest.approx(q.Kd, rel=1e-7)
+
+
+def test_a_derivation_that_reaches_a_back_flank_is_refused(coarse):
+    """Scaled three times past the point where the deepest separating orbit (0.5 um open at
+    ~1750 Hz) would reach the back flank (y = delta - b < -2b), the map no longer holds there,
+    and holds() says where."""
+    result, _ = coarse
+    deepest = min(float((p.d_min - p.backlash).min()) for p in result.branches[0].points)
+    assert deepest < 0
+    derived = hg.derive(result, hg.Scaling(0.0, 3 * 2 * 5e-5 / -deepest, 5e-5), PROTOCOL)
+    ok, why = hg.holds(result, derived)
+    assert not ok and "back flank" in why and "derived" in why
 
 
 # ---- the command line ----------------------------------------------------------------------

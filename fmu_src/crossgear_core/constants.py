@@ -71,4 +71,5 @@ def derive_constants(P: np.ndarray) -> np.ndarray:
     C[L.C_RTOL] = P[L.P_RTOL]
     C[L.C_ATOL] = P[L.P_ATOL]
     C[L.C_ATOL_V] = P[L.P_ATOL] * w_n
+    C[L.C_VARIATIONAL] = 1.0 if P[L.P_VARIATIONAL] != 0.0 else 0.0
     return C

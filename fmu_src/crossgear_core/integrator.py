@@ -15,14 +15,15 @@ from ._jit import JIT
 
 from .events import (NO_EVENT, ROOT_TIME_TOL, hysteresis, may_leave, mesh_event,
                      sample_deltas)
-from .layout import (B2, C_B, C_ENERGY_BOOKKEEPING, C_PITCH, C_W_N, N_DOF, N_MESH, N_REL, N_Y,
-                     S_H, S_MODE, S_N_EVENTS, S_N_REJECT, S_N_RHS, S_N_STEPS, S_PHASE, S_PITCHES,
-                     S_ST_FMAX, S_ST_IMP, S_T, S_Y)
+from .layout import (B2, C_B, C_ENERGY_BOOKKEEPING, C_PITCH, C_VARIATIONAL, C_W_N, N_DOF,
+                     N_MESH, N_REL, N_SENS, N_Y, S_H, S_MODE, S_N_EVENTS, S_N_REJECT, S_N_RHS,
+                     S_N_STEPS, S_PHASE, S_PHI, S_PITCHES, S_ST_FMAX, S_ST_IMP, S_T, S_Y)
 from .physics import TWO_PI, power_flow_mode, rhs, scratch
 from .rk import (ERROR_EXPONENT, N_DENSE, N_STAGES, dense_coefficients, error_norm,
                  prescribed_rate, rk_step)
 from .statistics import N_COEF, accumulate, energy_bookkeeping as statistics_energy, \
     force_rates, refined_peak
+from .variational import sensitivity_step
 
 OK = 0
 STEP_TOO_SMALL = 1
@@ -99,6 +100,20 @@ def advance(S, C, U, t_end):
     for i in range(N_MESH):
         eps[i] = hysteresis(C, i)
     energy_bookkeeping = C[C_ENERGY_BOOKKEEPING] != 0.0
+    # the variational equations (variational.py): the sensitivities advance with each
+    # accepted step; off, their arrays are a single row that nothing touches
+    variational = C[C_VARIATIONAL] != 0.0
+    n_sens = N_SENS if variational else 1
+    PH = np.zeros(n_sens * N_Y)
+    PH_new = np.zeros(n_sens * N_Y)
+    KP = np.empty((N_STAGES + 1, n_sens * N_Y))
+    z_sens = np.empty(n_sens * N_Y)
+    k_eff, k_phase = np.empty(N_MESH), np.empty(N_MESH)
+    w_sens = scratch()
+    err_sens = 0.0
+    if variational:
+        for n in range(N_SENS * N_Y):
+            PH[n] = S[S_PHI + n]
 
     h = S[S_H]
     if h <= 0.0:
@@ -136,8 +151,13 @@ def advance(S, C, U, t_end):
         rk_step(y, s, C, U, phase, w_phase, h_try, K, y_new, y_stage, w)
         force_rates(y_new, K, N_STAGES, s, C, U, w, F1, dF1, R0, buf)
         n_rhs += N_STAGES
+        if variational:
+            err_sens = sensitivity_step(y, y_new, K, s, C, U, phase, w_phase, h_try, PH,
+                                        PH_new, KP, y_stage, z_sens, w_sens, k_eff, k_phase)
         if not landing:
             err = error_norm(y, y_new, K, h_try, C, e, R0, R1, RE)
+            if variational:                         # the step controls them too, up to
+                err = max(err, err_sens)            # variational.CONTROL_LIMIT
             if not np.isfinite(err):
                 status = NOT_FINITE
                 break
@@ -177,6 +197,9 @@ def advance(S, C, U, t_end):
                         C, y, Q, h_taken, s, phase, w_phase, i, peak_theta[i], buf, w))
             if energy_bookkeeping:
                 statistics_energy(S, C, U, y, Q, h_taken, s, phase, w_phase, vcoef, buf, w)
+            if variational:
+                for n in range(N_SENS * N_Y):
+                    PH[n] = PH_new[n]
             for n in range(N_Y):
                 y[n] = y_new[n]
                 K[0, n] = K[N_STAGES, n]            # first same as last
@@ -207,6 +230,9 @@ def advance(S, C, U, t_end):
         S[S_MODE + i] = s[i]
     S[S_PHASE] = phase
     S[S_H] = h
+    if variational:
+        for n in range(N_SENS * N_Y):
+            S[S_PHI + n] = PH[n]
     S[S_N_RHS] += n_rhs
     return status
 

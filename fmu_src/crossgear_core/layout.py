@@ -82,7 +82,8 @@ C_COS_PHI0 = 66             # 4  (angle addition and the Chebyshev recurrence)
 C_SIN_PHI0 = 70             # 4
 C_INV_RA, C_INV_RB, C_INV_RC = 74, 75, 76   # 1/r: hot loops multiply, never divide
 C_ENERGY_BOOKKEEPING = 77   # 1: also integrate the damping loss and the stiffness work
-N_C = 78
+C_VARIATIONAL = 78          # 1: also integrate the variational equations (variational.py)
+N_C = 79
 
 # ---- state S ----
 S_T = 0
@@ -110,9 +111,17 @@ S_N_STEPS = 70
 S_N_REJECT = 71
 S_N_EVENTS = 72
 S_N_RHS = 73
-N_S = 74
-STATE_VERSION = 3           # bump when this layout or the parameter table changes: serialized
-                            # states carry it (2: start_state; 3: the start_* vibration state)
+S_PHI = 74                  # N_SENS x 12: the state's sensitivities, one row per column of the
+                            # transition matrix (variational.py): 10 to the vibration state at
+                            # the start, the last one to f_mesh at a fixed elapsed mesh phase
+N_X = 10                    # the vibration state: delta_1..4, delta_6 and their rates
+N_SENS = N_X + 1
+S_ST_DMIN = S_PHI + N_SENS * N_Y   # 4: smallest delta_1..4 in the statistics window
+S_ST_DMAX = S_ST_DMIN + 4   # 4: largest
+N_S = S_ST_DMAX + 4
+STATE_VERSION = 4           # bump when this layout or the parameter table changes: serialized
+                            # states carry it (2: start_state; 3: the start_* vibration state;
+                            # 4: the variational equations and the window's extremes)
 
 # ---- outputs O (slots of variables.py; arrays are consecutive) ----
 O_W_IN, O_W_OUT1, O_W_OUT2 = slot("w_in"), slot("w_out1"), slot("w_out2")
@@ -138,3 +147,8 @@ O_P_MEAN_IN, O_P_MEAN_OUT1, O_P_MEAN_OUT2 = (slot("P_mean_in"), slot("P_mean_out
                                             slot("P_mean_out2"))
 O_MESH_FREQ = slot("mesh_freq")
 O_MESH_PHASE = slot("mesh_phase[1]")
+O_TRANSITION = slot("transition[1,1]")          # N_X x N_X, row by row
+O_TRANSITION_F = slot("transition_f_mesh[1]")   # N_X
+P_VARIATIONAL = slot("variational")
+O_U_MIN = slot("u_min[1]")
+O_U_MAX = slot("u_max[1]")

@@ -20,6 +20,7 @@ from .equilibrium import given_state, quasi_static_state, static_state
 from .integrator import advance, status_message
 from .outputs import fill_outputs
 from .statistics import reset_statistics
+from .variational import start_sensitivities
 
 STATE_FORMAT = "crossgeartrain-state"
 # The start equilibrium is numpy linear algebra (OpenBLAS). Two threads initializing
@@ -30,6 +31,31 @@ _LINALG = threading.Lock()
 
 class ModelError(ValueError):
     """A refused parameter, input or call, with a message naming what and why."""
+
+
+# the parameters derive_constants() reads: all but the start state's (docs/model.md §4),
+# which a shooting method changes at every restart while the constants stay the same
+_CONSTANT_SLOTS = np.array([v.slot for v in V.of(V.PARAMETER)
+                            if v.slot not in (L.P_START_STATE, L.P_W_START, L.P_START_PHASE,
+                                              L.P_START_TWIST, L.P_START_TWIST_RATE,
+                                              *L.P_START_MESH, *L.P_START_MESH_RATE)])
+
+
+class Snapshot:
+    """An in-memory state of one GearTrain (snapshot()): copies of its four arrays, restored
+    as they are (restore()), without the checks a state from outside needs (set_state()).
+    as_state() is the get_state() form, for serialization."""
+
+    __slots__ = ("P", "U", "C", "S", "initialized")
+
+    def __init__(self, P, U, C, S, initialized: bool):
+        self.P, self.U, self.C, self.S = P, U, C, S
+        self.initialized = initialized
+
+    def as_state(self) -> dict:
+        return {"format": STATE_FORMAT, "version": L.STATE_VERSION,
+                "initialized": self.initialized, "P": self.P.tolist(), "U": self.U.tolist(),
+                "C": self.C.tolist(), "S": self.S.tolist()}
 
 
 class GearTrain:
@@ -50,6 +76,7 @@ class GearTrain:
         self.initialized = False
         self._outputs_valid = False
         self._start_inputs = None     # inputs at initialize(), until the first step
+        self._constants = (None, None)  # (parameter bytes, C): derive_constants() memo
         for name, value in (parameters or {}).items():
             self.set_parameter(name, value)
         for name, value in (inputs or {}).items():
@@ -84,11 +111,7 @@ class GearTrain:
     def initialize(self, start_time: float = 0.0) -> None:
         """Derive constants and start from the start state (start_state: docs/model.md §4)
         under the present inputs."""
-        try:
-            self.C = derive_constants(self.P)
-        except ValueError as exc:
-            raise ModelError(str(exc)) from None
-        self.C[L.C_ENERGY_BOOKKEEPING] = 1.0 if self.energy_bookkeeping else 0.0
+        self.C = self._derived_constants(self.P)
         self.S = np.zeros(L.N_S)
         self.S[L.S_T] = start_time
         try:
@@ -110,10 +133,26 @@ class GearTrain:
         self.S[L.S_Y:L.S_Y + L.N_Y] = y
         self.S[L.S_MODE:L.S_MODE + L.N_MESH] = modes
         self.S[L.S_PHASE] = phase
+        if self.C[L.C_VARIATIONAL]:
+            start_sensitivities(self.S, self.C)
         reset_statistics(self.S, self.C)
         self.initialized = True
         self._outputs_valid = False
         self._start_inputs = self.U.copy()
+
+    def _derived_constants(self, P: np.ndarray) -> np.ndarray:
+        """derive_constants(P) with this model's energy bookkeeping (ModelError on values
+        that break a rule), computed again only when a parameter it reads has changed: a
+        shooting method restarts with new start_* values thousands of times."""
+        key = P[_CONSTANT_SLOTS].tobytes()
+        if key != self._constants[0]:
+            try:
+                C = derive_constants(P)
+            except ValueError as exc:
+                raise ModelError(str(exc)) from None
+            C[L.C_ENERGY_BOOKKEEPING] = 1.0 if self.energy_bookkeeping else 0.0
+            self._constants = (key, C)
+        return self._constants[1].copy()
 
     def inputs_changed_since_start(self) -> list[str]:
         """Inputs the start state depends on that differ now from their values at
@@ -166,9 +205,27 @@ class GearTrain:
 
     # ---- state: one array, versioned data ----
     def get_state(self) -> dict:
-        return {"format": STATE_FORMAT, "version": L.STATE_VERSION,
-                "initialized": self.initialized, "P": self.P.tolist(), "U": self.U.tolist(),
-                "C": self.C.tolist(), "S": self.S.tolist()}
+        return self.snapshot().as_state()
+
+    def snapshot(self) -> Snapshot:
+        """The state now, in memory (restore() takes it back)."""
+        return Snapshot(self.P.copy(), self.U.copy(), self.C.copy(), self.S.copy(),
+                        self.initialized)
+
+    def restore(self, snapshot: Snapshot) -> None:
+        """Take back a snapshot() of a model of this process: its arrays came from a model
+        that had checked them, so they are copied as they are (the energy bookkeeping stays
+        this model's). Anything else goes through set_state()'s checks."""
+        if not isinstance(snapshot, Snapshot):
+            self.set_state(snapshot)
+            return
+        C = snapshot.C.copy()
+        C[L.C_ENERGY_BOOKKEEPING] = 1.0 if self.energy_bookkeeping else 0.0
+        self.P, self.U, self.C, self.S = (snapshot.P.copy(), snapshot.U.copy(), C,
+                                          snapshot.S.copy())
+        self.initialized = snapshot.initialized
+        self._outputs_valid = False
+        self._start_inputs = None     # a restored state is not a start
 
     def set_state(self, state: dict) -> None:
         """Restore a state of get_state(), every part of it checked first: its format and
@@ -191,10 +248,9 @@ class GearTrain:
                 _check(var, bool(value) if var.type == "Boolean" and value in (0.0, 1.0)
                        else value)
         try:
-            C = derive_constants(P)
-        except ValueError as exc:
+            C = self._derived_constants(P)
+        except ModelError as exc:
             raise ModelError(f"state: {exc}") from None
-        C[L.C_ENERGY_BOOKKEEPING] = 1.0 if self.energy_bookkeeping else 0.0
         initialized = state.get("initialized")
         if not isinstance(initialized, bool):
             raise ModelError(f"state field initialized is {initialized!r}, not true or false")

@@ -19,8 +19,10 @@ from .layout import (A1, B2, C1, C_COSB, C_PITCH, C_RA, C_RB, C_RC, N_DOF, N_MES
                      O_W_IN, O_W_OUT1, O_W_OUT2, S_PHASE, S_PITCHES, S_ST_BACK,
                      S_ST_D1, S_ST_D2, S_ST_FMAX, S_ST_IMP, S_ST_MODE, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_Y, U_TAU_IN,
-                     U_F_MESH, U_TAU_L1, U_TAU_L2, C_SOURCE, C_ZB, C_PHI0, C_INV_RB)
+                     U_F_MESH, U_TAU_L1, U_TAU_L2, C_SOURCE, C_ZB, C_PHI0, C_INV_RB,
+                     O_TRANSITION, O_TRANSITION_F, O_U_MIN, O_U_MAX, S_ST_DMIN, S_ST_DMAX)
 from .physics import PINION_HALF, TWO_PI, W_D, W_DD, W_F, W_K, forces_at_state, power_flow_mode
+from .variational import fill_transition
 
 
 @njit(**JIT)
@@ -50,6 +52,7 @@ def fill_outputs(S, C, U, O):
     O[O_P_OUT2] = U[U_TAU_L2] * O[O_W_OUT2]
     _fill_mesh_phase(S, C, U, O)
     _fill_statistics(S, C, U, O, s, W)
+    fill_transition(S, C, O, O_TRANSITION, O_TRANSITION_F)
 
 
 @njit(**JIT)
@@ -93,6 +96,9 @@ def _fill_statistics(S, C, U, O, s, W):
         O[O_SEP + i] = S[S_ST_SEP + i] / T if T > 0.0 else (1.0 if s[i] == 0 else 0.0)
         O[O_BACK + i] = S[S_ST_BACK + i] / T if T > 0.0 else (1.0 if s[i] == -1 else 0.0)
         O[O_IMPACTS + i] = S[S_ST_IMP + i]
+    for i in range(N_MESH):
+        O[O_U_MIN + i] = S[S_ST_DMIN + i]
+        O[O_U_MAX + i] = S[S_ST_DMAX + i]
     for m in range(N_MODE):
         O[O_MODE_FRAC + m] = S[S_ST_MODE + m] / T if T > 0.0 else 0.0
     if T > 0.0:

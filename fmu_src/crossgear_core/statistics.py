@@ -22,7 +22,8 @@ from numba import njit
 from ._jit import JIT
 
 from .layout import (A1, B2, C1, C_B, C_CM, C_CU, C_INV_RA, C_INV_RB, C_INV_RC, N_DOF, N_MESH,
-                     N_REL, N_Y, S_ST_BACK, S_ST_D1, S_ST_D2, S_ST_DAMP, S_ST_FMAX, S_ST_MODE,
+                     N_REL, N_Y, S_ST_BACK, S_ST_D1, S_ST_D2, S_ST_DAMP, S_ST_DMAX, S_ST_DMIN,
+                     S_ST_FMAX, S_ST_MODE,
                      S_ST_PARAM, S_ST_REF, S_ST_SEP, S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1,
                      S_ST_W_OUT2, U_TAU_IN, U_TAU_L1, U_TAU_L2)
 from .physics import (W_D, W_F, W_K, W_KS, backlash, forces_at_state, mesh_forces,
@@ -48,6 +49,8 @@ def reset_statistics(S, C):
         S[S_ST_REF + i] = W[W_D, i]
     for i in range(N_MESH):
         S[S_ST_FMAX + i] = W[W_F, i]
+        S[S_ST_DMIN + i] = W[W_D, i]
+        S[S_ST_DMAX + i] = W[W_D, i]
 
 
 @njit(inline="always", **JIT)
@@ -160,6 +163,11 @@ def accumulate(S, C, U, y0, Q, h, s, mode, F0, dF0, F1, dF1, coef, vcoef, buf, R
     it with refined_peak() before the step's start state is overwritten.
     """
     _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R, buf)
+    for i in range(N_MESH):                 # coef: delta_i - ref on the step, in theta
+        ref = S[S_ST_REF + i]
+        lo, hi = _step_extremes(coef[0, i], coef[1, i], coef[2, i], coef[3, i], coef[4, i])
+        S[S_ST_DMIN + i] = min(S[S_ST_DMIN + i], ref + lo)
+        S[S_ST_DMAX + i] = max(S[S_ST_DMAX + i], ref + hi)
     for i in range(N_MESH):
         theta = _hermite_peak(F0[i], h * dF0[i], F1[i], h * dF1[i])
         peak = _hermite_value(F0[i], h * dF0[i], F1[i], h * dF1[i], theta)
@@ -171,6 +179,30 @@ def accumulate(S, C, U, y0, Q, h, s, mode, F0, dF0, F1, dF1, coef, vcoef, buf, R
         S[S_ST_SEP + i] += h * (s[i] == 0)
         S[S_ST_BACK + i] += h * (s[i] == -1)
     S[S_ST_MODE + mode] += h
+
+
+@njit(inline="always", **JIT)
+def _step_extremes(c0, c1, c2, c3, c4):
+    """(smallest, largest) of p(theta) = c0 + c1 theta + ... + c4 theta^4 on [0, 1]: the ends,
+    and an interior extremum where p' changes sign between them (a step spans a small part
+    of a vibration cycle, so there is at most one), located from the chord of p' by two
+    Newton steps on p' = 0."""
+    p1 = c0 + c1 + c2 + c3 + c4
+    g0 = c1
+    g1 = c1 + 2.0 * c2 + 3.0 * c3 + 4.0 * c4
+    lo = min(c0, p1)
+    hi = max(c0, p1)
+    if g0 * g1 < 0.0:
+        t = g0 / (g0 - g1)
+        for _ in range(2):
+            g = c1 + t * (2.0 * c2 + t * (3.0 * c3 + t * 4.0 * c4))
+            gg = 2.0 * c2 + t * (6.0 * c3 + t * 12.0 * c4)
+            if gg != 0.0:
+                t = min(max(t - g / gg, 0.0), 1.0)
+        p = c0 + t * (c1 + t * (c2 + t * (c3 + t * c4)))
+        lo = min(lo, p)
+        hi = max(hi, p)
+    return lo, hi
 
 
 @njit(inline="always", **JIT)

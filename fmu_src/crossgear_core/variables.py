@@ -83,7 +83,16 @@ UNITS = {
     "N/m": ({"kg": 1, "s": -2}, {}),
     "kg.m2": ({"kg": 1, "m": 2}, {}),
     "W": ({"kg": 1, "m": 2, "s": -3}, {}),
+    "1/s": ({"s": -1}, {}),
+    "m.s": ({"m": 1, "s": 1}, {}),
 }
+
+# the vibration state of docs/model.md §4.1 in its order (rows and columns of transition[i,j])
+VIBRATION_STATE = (tuple((f"u[{i}]", "m") for i in (1, 2, 3, 4, 6))
+                   + tuple((f"v[{i}]", "m/s") for i in (1, 2, 3, 4, 6)))
+_RATIO_UNITS = {("m", "m"): None, ("m", "m/s"): "s", ("m/s", "m"): "1/s",
+                ("m/s", "m/s"): None}
+_PER_HZ_UNITS = {"m": "m.s", "m/s": "m"}
 
 MESHES = (1, 2, 3, 4)
 COUPLINGS = (1, 2, 3)
@@ -255,6 +264,27 @@ def _build():
         out(f"mesh_phase[{i}]", f"mesh phase of mesh {i}, wrapped to [0, 2 pi): the phase of "
             "the stiffness k_mean*(1 + sum kappa_j cos(j*phase + psi_j))", "rad",
             display_unit="deg")
+
+    # --- the variational equations (docs/model.md §5.6), appended: value references of the
+    # variables above are unchanged ---
+    param("variational", "integrate the variational equations with the state: the outputs "
+          "transition[i,j] (the derivative of the vibration state now with respect to the "
+          "one at initialization) and transition_f_mesh[i] (with respect to f_mesh, at the "
+          "same elapsed mesh phase); off, they read 0", False, None, None, type_="Boolean")
+    for r, (row, row_unit) in enumerate(VIBRATION_STATE, start=1):
+        for c, (column, column_unit) in enumerate(VIBRATION_STATE, start=1):
+            out(f"transition[{r},{c}]", f"d {row}(t) / d {column}(0): state transition "
+                "matrix of the vibration state (variational = true)",
+                _RATIO_UNITS[(row_unit, column_unit)])
+    for r, (row, row_unit) in enumerate(VIBRATION_STATE, start=1):
+        out(f"transition_f_mesh[{r}]", f"d {row}(t) / d f_mesh at the same elapsed mesh phase "
+            "(mesh_phase_source = 0, variational = true)", _PER_HZ_UNITS[row_unit])
+    # --- the window's extremes of the mesh deflections (docs/model.md §5.5) ---
+    for i in MESHES:
+        out(f"u_min[{i}]", f"smallest u[{i}] over the statistics window (u_min - b: the "
+            "closest the drive flank came to opening)", "m")
+    for i in MESHES:
+        out(f"u_max[{i}]", f"largest u[{i}] over the statistics window", "m")
     return tuple(table), dict(count)
 
 

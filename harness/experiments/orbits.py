@@ -101,12 +101,21 @@ START_NAMES = (tuple(f"start_mesh[{i}]" for i in range(1, 5)) + ("start_twist",)
                + tuple(f"start_mesh_rate[{i}]" for i in range(1, 5)) + ("start_twist_rate",))
 B_NAMES = tuple(f"b[{i}]" for i in range(1, 5))
 ORBIT_STATS = (tuple(f"rms_u[{i}]" for i in range(1, 8))
-               + tuple(f"{s}[{i}]" for s in ("Kd", "sep_frac", "back_frac", "impacts")
+               + tuple(f"mean_u[{i}]" for i in range(1, 8))
+               + tuple(f"{s}[{i}]" for s in ("Kd", "sep_frac", "back_frac", "impacts",
+                                             "u_min", "u_max")
                        for i in range(1, 5)))
+D_MIN_NAMES = tuple(f"u_min[{i}]" for i in range(1, 5))
+D_MAX_NAMES = tuple(f"u_max[{i}]" for i in range(1, 5))
 MAX_PERIOD = 8
 # what the orbits drive themselves: never a --set value or a continuation parameter
-DRIVEN = ("f_mesh", "stats_reset", "mesh_phase_source", "start_state", "start_phase"
-          ) + START_NAMES
+DRIVEN = ("f_mesh", "stats_reset", "mesh_phase_source", "start_state", "start_phase",
+          "variational") + START_NAMES
+# the FMU's variational outputs (docs/model.md §5.6): rows and columns in X_NAMES' order
+TRANSITION_NAMES = tuple(f"transition[{r},{c}]" for r in range(1, N_X + 1)
+                         for c in range(1, N_X + 1))
+TRANSITION_F_NAMES = tuple(f"transition_f_mesh[{r}]" for r in range(1, N_X + 1))
+MONODROMIES = ("variational", "differences")
 # the orbits' integrator tolerances (module docstring: the differences need them)
 ORBIT_RTOL = 1e-10
 ORBIT_ATOL = 1e-15            # m
@@ -155,22 +164,29 @@ class OrbitSettings:
     accept_iterations: int = 6     # a continuation step needing more is taken shorter
     contraction: float = 0.25      # a Broyden iteration shrinks the residual by this, or
                                    # (twice in a row) the monodromy is taken again
-    samples: int = 20              # steps per mesh period of the sampled run (gaps, period)
     settle: int = 200              # mesh periods settled before the first Newton solve
     max_dx: float = 0.05           # largest change of x from one branch point to the next
     max_turn: float = 0.85         # cosine: tangents of neighbouring points at most ~32 deg
     switch_step: float = 0.02      # distance along the eigenvector at a period doubling
     locate_share: float = 1e-3     # bifurcations located to this share of the parameter's
                                    # largest step (0.01 Hz at the sweep's 10 Hz)
+    report_steps: int = 5          # the longest step, in grid steps, off the reported
+                                   # stretches (_Tracer._reported)
+    report_radius: float = 1.1     # largest multiplier per mesh period of an unstable orbit a
+                                   # sweep point may still settle on: 1.1^300 = 3e12 over a
+                                   # point's 300 periods, which no rounding seed survives
     max_points: int = 3000         # per branch
     max_branches: int = 40         # in all, with the switched ones
     restart: str = "state"         # "state" (fmi2SetFMUstate) or "reset" (fmi2Reset)
+    monodromy: str = "variational"  # the FMU's variational equations, or "differences"
+                                   # through it (ShootingMap.jacobian: the check)
 
     def __post_init__(self):
         if self.restart not in RESTARTS:
             raise ValueError(f"restart {self.restart!r}: expected one of {', '.join(RESTARTS)}")
-        if self.samples < 4:
-            raise ValueError(f"samples = {self.samples}: at least 4 steps per period")
+        if self.monodromy not in MONODROMIES:
+            raise ValueError(f"monodromy {self.monodromy!r}: expected one of "
+                             f"{', '.join(MONODROMIES)}")
 
 
 @dataclass(frozen=True)
@@ -335,6 +351,9 @@ class OrbitsResult:
     evaluations: int = 0
     counts: dict = field(default_factory=dict)       # evaluations by purpose
     values: dict = field(default_factory=dict)       # the FMU values the map runs with
+    scale: Optional[np.ndarray] = None               # (10,) x = state / scale
+    derived: Optional[dict] = None                   # mapped from another case's branches
+                                                     # (experiments/homogeneity.py), not traced
 
     def branch_periods(self) -> dict[int, int]:
         return {b.id: b.period for b in self.branches}
@@ -346,6 +365,9 @@ class OrbitsResult:
 class Evaluation:
     y: np.ndarray                       # scaled state after the map's n periods
     stats: Mapping[str, float]
+    m: Optional[np.ndarray] = None      # (10, 10) DP_n(x), asked for with monodromy=True
+    p: Optional[np.ndarray] = None      # (10,) dP_n / d(lam / scale)
+    returns: Optional[np.ndarray] = None  # (n, 10) scaled states after 1, 2, .. n periods
 
 
 class ShootingMap:
@@ -365,11 +387,18 @@ class ShootingMap:
         self.newton_tol = max(settings.newton_tol, 100.0 * atol / B_C)
         self.evaluations = 0
         self.counts = {"newton": 0, "difference": 0, "sample": 0, "settle": 0}
+        self.variational = settings.monodromy == "variational"
+        if self.variational and "variational" not in inst.variables:
+            raise OrbitError("this FMU has no variational equations (docs/model.md §5.6: an "
+                             "FMU built before them): build it again with crossgear export, "
+                             "or take the monodromy by differences (OrbitSettings(monodromy="
+                             "'differences'))")
+        self._backlash = None
         self._pre = fmi.get_state(inst) if settings.restart == "state" else None
 
     # -- one start --
     def _start(self, x: Optional[np.ndarray], lam: float, start_state: int = 2,
-               purpose: str = "newton") -> float:
+               purpose: str = "newton", variational: bool = False) -> float:
         inst = self.inst
         if self._pre is not None:
             fmi.set_state(inst, self._pre)
@@ -381,6 +410,8 @@ class ShootingMap:
         values = {"f_mesh": f, **self.parameter.values(lam, self.model)}
         if start_state != 2:
             values["start_state"] = start_state
+        if variational:                  # the restored start has it off
+            values["variational"] = True
         if x is not None:
             values.update(zip(START_NAMES, (np.asarray(x, dtype=float) * self.scale).tolist()))
         fmi.set_values(inst, values)
@@ -394,25 +425,56 @@ class ShootingMap:
         return np.array([values[n] for n in X_NAMES]) / self.scale
 
     def run(self, x, lam: float, period: int, stats: bool = False,
-            purpose: str = "newton") -> Evaluation:
-        """P_n(x) at lam, and with stats=True the orbit's window statistics."""
-        f = self._start(x, lam, purpose=purpose)
-        window = engine.Window(int(period), stats=ORBIT_STATS if stats else (),
-                               sampling=engine.Poincare(0), reset_stats=False)
-        got, _, _, _ = engine.record(self.inst, f, window)
-        return Evaluation(self._read_x(), got)
+            purpose: str = "newton", monodromy: bool = False) -> Evaluation:
+        """P_n(x) at lam, with stats=True the orbit's window statistics, with monodromy=True
+        also M = DP_n(x) and p = dP_n / d(lam / scale): from the FMU's variational equations
+        in the same run (settings.monodromy "variational"), else by differences."""
+        variational = monodromy and self.variational
+        f = self._start(x, lam, purpose=purpose, variational=variational)
+        got, returns = self._window(f, period, ORBIT_STATS if stats else ())
+        y = returns[-1]
+        if not monodromy:
+            return Evaluation(y, got, returns=returns)
+        if variational:
+            m, p = self._transition(x, lam, period, y)
+        else:
+            m, p = self.jacobian(x, lam, period, y)
+        return Evaluation(y, got, m, p, returns)
 
-    def sample(self, x, lam: float, period: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(times, scaled states (K+1 x 10) from t = 0, half backlash b[1..4] [m]) of the
-        orbit in settings.samples steps per period."""
-        f = self._start(x, lam, purpose="sample")
-        backlash = np.array(list(fmi.get_values(self.inst, list(B_NAMES)).values()))
-        window = engine.Window(int(period), stats=(),
-                               sampling=engine.History(self.settings.samples, X_NAMES),
+    def _window(self, f: float, period: int, stats) -> tuple[dict, np.ndarray]:
+        """The map's run from the start: (statistics from initialization, scaled states on
+        the section after each mesh period). One doStep for period 1; a period-n map steps
+        one period at a time, every evaluation alike, so that its returns (the true period,
+        finish()) come from the same run."""
+        if period == 1:
+            window = engine.Window(1, stats=stats, sampling=engine.Poincare(0),
+                                   reset_stats=False)
+            got, _, _, _ = engine.record(self.inst, f, window)
+            return got, self._read_x()[None, :]
+        window = engine.Window(int(period), stats=stats,
+                               sampling=engine.Poincare(int(period), X_NAMES),
                                reset_stats=False)
-        _, samples, times, _ = engine.record(self.inst, f, window)
-        states = np.vstack([np.asarray(x, dtype=float)[None, :], samples / self.scale])
-        return np.concatenate([[0.0], times]), states, backlash
+        got, samples, _, _ = engine.record(self.inst, f, window)
+        return got, samples / self.scale
+
+    def _transition(self, x, lam: float, period: int, y: np.ndarray
+                    ) -> tuple[np.ndarray, np.ndarray]:
+        """(M, p) of the run just made with variational on, scaled like x: the FMU gives
+        d state / d state(0) and d state / d f_mesh in SI (docs/model.md §5.6). p of another
+        parameter than f_mesh is a forward difference of 1e-6 of its scale (one run)."""
+        got = fmi.get_values(self.inst, list(TRANSITION_NAMES + TRANSITION_F_NAMES))
+        values = np.array(list(got.values()))
+        m = values[:N_X * N_X].reshape(N_X, N_X) * self.scale[None, :] / self.scale[:, None]
+        if self.parameter.name == "f_mesh":
+            p = values[N_X * N_X:] / self.scale * self.parameter.scale
+        else:
+            h = 1e-6
+            dlam = h * self.parameter.scale
+            try:
+                p = (self._moved(x, lam + dlam, period) - y) / h
+            except fmi.FMUError:      # at the top of a variable's range: the other side
+                p = (y - self._moved(x, lam - dlam, period)) / h
+        return m, p
 
     def settled(self, lam: float, periods: int) -> np.ndarray:
         """The scaled state after `periods` mesh periods from the paper's start (start_state
@@ -432,10 +494,16 @@ class ShootingMap:
     def geometry(self, x, lam: float, period: int) -> tuple[float, bool]:
         """(distance of the orbit's extremes from the nearest contact boundary in x units,
         whether it crosses a boundary): what the difference step is chosen from."""
-        times, states, backlash = self.sample(x, lam, period)
-        d_min, d_max = _extremes(times, states, self.scale)
-        distance, crossing = floquet.boundary_distance(d_min, d_max, backlash)
+        ev = self.run(x, lam, period, stats=True, purpose="sample")
+        distance, crossing = floquet.boundary_distance(*extremes(ev), self.backlash)
         return distance / B_C, crossing
+
+    @property
+    def backlash(self) -> np.ndarray:
+        """b[1..4] [m] of the map's model."""
+        if self._backlash is None:
+            self._backlash = np.array(list(fmi.get_values(self.inst, list(B_NAMES)).values()))
+        return self._backlash
 
     def fd_plan(self, geometry: tuple[float, bool], residual: Optional[float] = None,
                 accurate: bool = True) -> tuple[float, bool]:
@@ -489,11 +557,11 @@ class ShootingMap:
         return m, p
 
 
-def _extremes(times: np.ndarray, states: np.ndarray, scale: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray]:
-    """(smallest, largest) delta_1..4 [m] of a sampled orbit (Hermite on deltas and rates)."""
-    phys = states * scale
-    return floquet.hermite_extrema(times, phys[:, :4], phys[:, 5:9])
+def extremes(ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
+    """(smallest, largest) delta_1..4 [m] over the run: the FMU's window extremes, located on
+    its dense output (u_min, u_max; docs/model.md §5.5)."""
+    return (np.array([ev.stats[n] for n in D_MIN_NAMES]),
+            np.array([ev.stats[n] for n in D_MAX_NAMES]))
 
 
 # ---- Newton on the bordered system --------------------------------------------------------
@@ -510,7 +578,8 @@ class _Corrected:
 def correct(smap: ShootingMap, z0: np.ndarray, period: int, row: np.ndarray,
             ref: np.ndarray, jac: Optional[tuple[np.ndarray, np.ndarray]] = None,
             full: bool = False, geometry: Optional[tuple[float, bool]] = None,
-            fixed: Optional[float] = None) -> Optional[_Corrected]:
+            fixed: Optional[float] = None,
+            iterations: Optional[int] = None) -> Optional[_Corrected]:
     """Newton on [P_n(x) - x; row . (z - ref)] = 0 from z0 = (x, lam/scale); with `fixed`
     the parameter is that value exactly (natural continuation: row is e_lambda).
 
@@ -520,7 +589,15 @@ def correct(smap: ShootingMap, z0: np.ndarray, period: int, row: np.ndarray,
     at the current z. full=True takes differences at every iteration instead (Newton's method
     proper, quadratic; central across contact boundaries). geometry: the (distance, crossing)
     the difference step is planned from (ShootingMap.fd_plan; None: sampled at the first
-    refresh). None if it does not converge in settings.newton_max iterations."""
+    refresh). None if it does not converge in settings.newton_max iterations.
+
+    With the FMU's variational equations (smap.variational) every iteration is Newton's
+    method proper: its run gives P_n(x) and the exact (M, p) at once, and jac, full and
+    geometry have no use; `iterations` (default settings.newton_max) bounds the iterations,
+    and two that grow the residual in a row end it (Newton's method has left its basin)."""
+    if smap.variational:
+        return _newton(smap, z0, period, row, ref, fixed,
+                       smap.settings.newton_max if iterations is None else iterations)
     s = smap.settings
     scale = smap.parameter.scale
     z = np.array(z0, dtype=float)
@@ -571,6 +648,41 @@ def correct(smap: ShootingMap, z0: np.ndarray, period: int, row: np.ndarray,
     return None
 
 
+def _newton(smap: ShootingMap, z0: np.ndarray, period: int, row: np.ndarray,
+            ref: np.ndarray, fixed: Optional[float], limit: int) -> Optional[_Corrected]:
+    """correct() with the monodromy of every iterate from the same run (variational)."""
+    s = smap.settings
+    scale = smap.parameter.scale
+    z = np.array(z0, dtype=float)
+    residuals: list[float] = []
+    for it in range(limit + 1):
+        x, lam = z[:N_X], (z[N_X] * scale if fixed is None else float(fixed))
+        try:
+            ev = smap.run(x, lam, period, stats=True, monodromy=True)
+        except fmi.FMUError:
+            return None
+        F = ev.y - x
+        g = float(row @ (z - ref)) if fixed is None else 0.0
+        r = max(float(np.abs(F).max()), abs(g))
+        residuals.append(r)
+        if not math.isfinite(r):
+            return None
+        if r <= smap.newton_tol:
+            return _Corrected(x.copy(), lam, ev, it, tuple(residuals))
+        if it == limit or (it >= 2 and r > residuals[-2] > residuals[-3]):
+            return None                  # out of iterations, or left Newton's basin
+        try:
+            dz = np.linalg.solve(np.vstack([_bordered(ev.m, ev.p), row]),
+                                 -np.concatenate([F, [g]]))
+        except np.linalg.LinAlgError:
+            return None
+        big = float(np.abs(dz[:N_X]).max())
+        if big > 4 * s.max_dx:           # a damped step: never far outside the predictor
+            dz *= 4 * s.max_dx / big
+        z = z + dz
+    return None
+
+
 def _bordered(m: np.ndarray, p: np.ndarray) -> np.ndarray:
     """[M - I, p] (10 x 11): the Jacobian of P_n(x) - x in (x, lam/scale)."""
     return np.hstack([m - np.eye(N_X), p[:, None]])
@@ -602,19 +714,22 @@ def finish(smap: ShootingMap, c: _Corrected, period: int,
     forward differences across contact boundaries), multipliers, tangent and statistics
     (monodromy=False: without the monodromy, multipliers and tangent, for a grazing test on
     its own)."""
-    times, states, backlash = smap.sample(c.x, c.lam, period)
-    d_min, d_max = _extremes(times, states, smap.scale)
+    d_min, d_max = extremes(c.evaluation)
+    backlash = smap.backlash
     distance, crossing = floquet.boundary_distance(d_min, d_max, backlash)
     if monodromy:
-        m, p = smap.jacobian(c.x, c.lam, period, c.evaluation.y, (distance / B_C, crossing),
-                             accurate=accurate)
+        if c.evaluation.m is not None:         # exact, from the converged run
+            m, p = c.evaluation.m, c.evaluation.p
+            accurate = True
+        else:
+            m, p = smap.jacobian(c.x, c.lam, period, c.evaluation.y,
+                                 (distance / B_C, crossing), accurate=accurate)
         mu = floquet.multipliers(m)
         t = tangent(m, p, previous, direction)
     else:
         m = p = t = None
         mu = np.zeros(0, dtype=complex)
-    k = smap.settings.samples
-    returns = states[k::k]              # on the section after 1, 2, ... n periods
+    returns = c.evaluation.returns      # on the section after 1, 2, ... n periods
     distinct = math.inf
     true_period = period
     for q in range(1, period):
@@ -741,20 +856,37 @@ class _Tracer:
             self._vectors[index] = vec / np.linalg.norm(vec)
         return self._vectors[index]
 
+    def _reported(self, branch: Branch, a: OrbitPoint) -> bool:
+        """Whether the branch's next point is reported on the grid: always on the period-1
+        branch (its every bifurcation is listed), and on a branch of a longer period where a
+        sweep could settle on its orbits: stable ones, and unstable ones whose largest
+        multiplier per mesh period is below settings.report_radius (a sweep lingers a grid
+        step or two on an orbit that has just lost stability; analysis/floquet.py
+        jump_explanations). Deep in an unstable stretch of such a branch, where no sweep
+        point can settle, the steps are adaptive, up to report_steps grid steps, and land on
+        no grid value."""
+        if branch.period == 1 or a.stable:
+            return True
+        radius = float(np.abs(a.multipliers).max()) ** (1.0 / branch.period)
+        return radius < self.s.report_radius
+
     def _step(self, branch: Branch, a: OrbitPoint, ds: float):
-        """(next point, bifurcations between a and it, next arclength step): on a stretch
-        where the branch is a graph over the parameter, the next grid value if the step
-        allows it; otherwise an arclength step of ds, halved until accepted."""
+        """(next point, bifurcations between a and it, next arclength step): on a reported
+        stretch (_reported) where the branch is a graph over the parameter, the next grid
+        value if the step allows it; otherwise an arclength step of ds, halved until
+        accepted."""
         par, s = self.par, self.s
         scale = par.scale
         za = _z(a, scale)
         t = a.tangent
         tx = float(np.abs(t[:N_X]).max())
         tl = float(t[N_X])
-        ds_cap = min(par.max_step / scale / max(abs(tl), 1e-12), s.max_dx / max(tx, 1e-12))
+        reported = self._reported(branch, a)
+        stride = par.max_step * (1 if reported else s.report_steps)
+        ds_cap = min(stride / scale / max(abs(tl), 1e-12), s.max_dx / max(tx, 1e-12))
         ds_min = 1e-6 * par.max_step / scale
         ds = min(ds, ds_cap)
-        if abs(tl) >= 0.5:
+        if reported and abs(tl) >= 0.5:
             target = self._grid_after(a.lam, math.copysign(1.0, tl))
             along = (target - a.lam) / scale / tl
             if 0 < along <= min(1.5 * ds, 1.01 * ds_cap):
@@ -783,7 +915,8 @@ class _Tracer:
         step jumped between two close parts of the branch, as next to a fold at grazing)."""
         s = self.s
         c = correct(self.smap, zp, branch.period, row, ref, (a.monodromy, a.p_lam),
-                    geometry=(a.boundary, a.crossing), fixed=fixed)
+                    geometry=(a.boundary, a.crossing), fixed=fixed,
+                    iterations=s.accept_iterations)
         if c is None or c.iterations > s.accept_iterations:
             return None
         zc = np.concatenate([c.x, [c.lam / self.par.scale]])
@@ -1074,6 +1207,7 @@ def orbits(fmu: str | Path, *, values: Optional[Mapping[str, Any]] = None,
     result = OrbitsResult(parameter, settings, values=start_values)
     with fmi.instance(fmu, start_values, initialize=False, instance_name="orbits") as inst:
         smap = ShootingMap(inst, start_values, parameter, settings)
+        result.scale = smap.scale
         tracer = _Tracer(smap, result, int(max_period), progress)
         lam0 = parameter.start
         x0 = smap.settled(lam0, settings.settle)

@@ -65,7 +65,7 @@ Progress = Callable[[int, int, str], None]   # (points done, points total, descr
 
 # ---- jobs -----------------------------------------------------------------------------------
 
-def _sweep_job(folder, direction: str, freqs: Sequence[float], settle: int, record: int,
+def sweep_job(folder, direction: str, freqs: Sequence[float], settle: int, record: int,
                start_values: Mapping, report=None):
     """One (case, direction) sweep: (rows, seconds, error message or None); never raises for
     a failing FMU (the rows before the failure are kept)."""
@@ -83,7 +83,7 @@ def _worker_job(folder: str, direction: str, freqs, settle, record, start_values
                 job_id: int):
     """_sweep_job in a worker process; progress goes to the parent through `queue`."""
     report = None if queue is None else (lambda i, n, row: queue.put((job_id, row["f_mesh"])))
-    return _sweep_job(folder, direction, freqs, settle, record, start_values, report)
+    return sweep_job(folder, direction, freqs, settle, record, start_values, report)
 
 
 # ---- runs -----------------------------------------------------------------------------------
@@ -186,7 +186,7 @@ def _timed(jobs: _Jobs, runner, *args) -> list[StudyResult]:
 
 def _run_serial(jobs: _Jobs, folder: Path, grid: Grid, workers: int) -> None:
     for job in jobs.jobs:
-        jobs.store(job, _sweep_job(folder, job[2], jobs.freqs, grid.settle, grid.record,
+        jobs.store(job, sweep_job(folder, job[2], jobs.freqs, grid.settle, grid.record,
                                    jobs.start_values(job),
                                    lambda i, n, row, job=job: jobs.tick(job, row["f_mesh"])))
 
@@ -210,7 +210,7 @@ def _run_on_cluster(jobs: _Jobs, fmu_file: Path, grid: Grid, scheduler: str) -> 
 
 
 def _cluster_job(data: bytes, direction: str, freqs, settle, record, start_values):
-    return _sweep_job(worker_fmu(data), direction, freqs, settle, record, start_values)
+    return sweep_job(worker_fmu(data), direction, freqs, settle, record, start_values)
 
 
 def _run_parallel(jobs: _Jobs, folder: Path, grid: Grid, workers: int) -> None:

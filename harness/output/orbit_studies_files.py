@@ -1,7 +1,7 @@
 """Files of the orbits stage: each study case's orbits.json and members.json under DIR/orbits/,
 and DIR/orbits/summary.json, the landmarks of every case across the studies.
 
-    write_case(result, job, "out/orbits")     # out/orbits/<key>/orbits.json, members.json
+    write_case(result, job, "out/orbits", rows)   # out/orbits/<key>/orbits.json, members.json
     summary = studies_summary("out/orbits")   # out/orbits/summary.json
 
 orbits.json is output/orbits_files.py's document with the sweep jumps of the job's first
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence
 
 from harness.analysis import orbit_landmarks as marks
 from harness.output.orbits_files import orbits_document, sweep_jumps, write_document
@@ -24,12 +24,13 @@ SUMMARY = "summary.json"
 MEMBERS = "members.json"
 
 
-def write_case(result, job, out_dir: str | Path, figure: bool = True) -> dict:
+def write_case(result, job, out_dir: str | Path, rows: Sequence[Sequence[Mapping]],
+               figure: bool = True) -> dict:
     """OUT/<key>/orbits.json (and its figures) and OUT/<key>/members.json of one job
-    (experiments/orbit_studies.py CaseJob); returns the orbits document."""
+    (experiments/orbit_studies.py CaseJob); rows: each member's sweep rows (both
+    directions), in the job's member order. Returns the orbits document."""
     df = job.grid[2]
     folder = Path(out_dir) / job.key
-    rows = [read_csv(Path(m.csv)) for m in job.members]
     doc = orbits_document(result, rows[0])
     write_document(doc, folder, rows[0], figure=figure)
     members = [{"study": m.study, "label": m.label, "case": m.case, "value": m.value,
@@ -37,8 +38,14 @@ def write_case(result, job, out_dir: str | Path, figure: bool = True) -> dict:
                for m, r in zip(job.members, rows)]
     (folder / MEMBERS).write_text(json.dumps(
         {"key": job.key, "changed": job.changed, "max_period": job.max_period,
-         "members": members}, indent=1) + "\n")
+         "derived": result.derived, "members": members}, indent=1) + "\n")
     return doc
+
+
+def member_rows(job, studies_dir: str | Path) -> list:
+    """Each member's sweep rows read back from DIR/studies (a run whose studies are not
+    run again: reproduce --stage orbits)."""
+    return [read_csv(Path(studies_dir) / m.csv) for m in job.members]
 
 
 def case_record(doc: Mapping, jumps: list) -> dict:

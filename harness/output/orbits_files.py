@@ -94,6 +94,8 @@ def orbits_document(result, sweep_rows: Optional[Sequence[Mapping]] = None) -> d
         "timing": {"seconds": result.seconds, "evaluations": result.evaluations,
                    "by_purpose": dict(result.counts)},
     }
+    if result.derived:
+        doc["derived"] = dict(result.derived)
     if sweep_rows and name == "f_mesh":
         doc["sweep_jumps"] = sweep_jumps(sweep_rows, doc, tol=par.max_step)
     return doc
