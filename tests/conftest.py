@@ -25,6 +25,56 @@ def fmu_path(tmp_path_factory) -> Path:
     return export(BASELINE, tmp_path_factory.mktemp("fmu"))
 
 
+# ---- the expensive runs, once a session, for every test that reads them ----------------------
+
+@pytest.fixture(scope="session")
+def quick_reproduction(fmu_path, tmp_path_factory):
+    """(exit code, DIR) of `crossgear reproduce --quick --workers 2 --fmu FMU -o DIR`: the
+    report's tests, its rendering and the outputs' fingerprint all read this one run."""
+    from harness import cli
+    out = tmp_path_factory.mktemp("reproduce-quick")
+    code = cli.main(["reproduce", "--quick", "--workers", "2", "--fmu", str(fmu_path),
+                     "--no-progress", "-o", str(out)])
+    return code, out
+
+
+@pytest.fixture(scope="session")
+def quick_verification(fmu_path, tmp_path_factory):
+    """(exit code, DIR) of `crossgear verify --quick --fmu FMU -o DIR`."""
+    import argparse
+
+    from harness.cli import verify as verify_cli
+    out = tmp_path_factory.mktemp("verify")
+    parser = argparse.ArgumentParser()
+    verify_cli.configure(parser)
+    return verify_cli.run(parser.parse_args(["--quick", "--fmu", str(fmu_path),
+                                             "-o", str(out)])), out
+
+
+def short_full_sweep():
+    """The full verification's whole default sweep (20 min) as a 3-point sweep in contact
+    (settle 20, record 10; the chaotic point 1650 Hz over 20 periods in blocks of 10); every
+    other case of the level runs as it is."""
+    from harness.verification import run as verification
+    return verification.FullSweep((1640.0, 1650.0, 1660.0), 20, 10, 1650.0, 20, 10, workers=1)
+
+
+@pytest.fixture(scope="session")
+def short_full_verification(fmu_path, tmp_path_factory):
+    """(run record, lines, DIR) of `reproduce --verify full --stage verify` (the study
+    protocol) with the shortened full sweep: the level's run that the reproduction test
+    reads and the interrupted run's resume is compared with."""
+    from harness import reproduction as rp
+    from harness.verification import run as verification
+    out = tmp_path_factory.mktemp("verify-full")
+    lines: list = []
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(verification, "FULL_SWEEP", short_full_sweep())
+        record = rp.reproduce(out, quick=True, workers=1, fmu_path=fmu_path, bars=False,
+                              verify_level="full", stages={"verify"}, progress=lines.append)
+    return record, lines, out
+
+
 # pythonfmu 0.7.0 leaves the host's heap damaged once FMU instances have run the compiled core
 # (see fmu_src/slave_template.py, _ALIVE). Keeping every slave alive removed the crash at
 # fmi2FreeInstance, but about one test process in ten still aborts at exit, inside

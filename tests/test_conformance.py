@@ -18,6 +18,7 @@ import pytest
 
 from fmu_src.crossgear_core.layout import N_S     # the state's length (pure Python)
 from harness.build import build_fmu
+from tests.example_worker import ExampleWorker
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT = 120            # s: a case takes 1-3 s; far longer is a hang
@@ -270,17 +271,32 @@ NASTY = st.one_of(st.sampled_from([float("nan"), float("inf"), -float("inf"), 0.
                   st.floats(allow_nan=False, allow_infinity=False, width=64))
 
 
+@pytest.fixture(scope="module")
+def examples(fmu_path):
+    """One interpreter for every hypothesis example of this module (tests/example_worker.py):
+    a crash or a hang still fails the example that caused it."""
+    worker = ExampleWorker(PRELUDE.format(root=str(ROOT), fmu=str(fmu_path)))
+    yield worker
+    worker.close()
+
+
+def run_example(worker: ExampleWorker, body: str) -> dict:
+    out = worker.run(body, TIMEOUT)
+    assert "exception" not in out, out["exception"]
+    return out
+
+
 @pytest.mark.slow
 @settings(max_examples=30, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.lists(st.tuples(st.sampled_from(range(len(SETTABLE))), NASTY, st.booleans()),
                 min_size=1, max_size=12))
-def test_any_values_before_and_after_initialization_never_crash(fmu_path, settings_):
+def test_any_values_before_and_after_initialization_never_crash(examples, settings_):
     # each setting is (variable, value, before initialization?); Integers and Booleans get
     # the value's nearest int / its truth; the instance must end by itself, and whatever it
     # refused must be named in an error message
     cases = [(SETTABLE[i].name, SETTABLE[i].type, value, early)
              for i, value, early in settings_]
-    out = run_case(fmu_path, f'''
+    out = run_example(examples, f'''
         cases = json.loads({json.dumps(cases)!r})
         def put(s, name, kind, value):
             ref = [vr[name]]
@@ -333,9 +349,9 @@ CALLS = st.sampled_from(["setup", "enter", "exit", "step", "step_bad", "get_stat
 @pytest.mark.slow
 @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
 @given(st.lists(st.tuples(CALLS, st.floats(-1.0, 1.0)), min_size=1, max_size=25))
-def test_any_call_sequence_never_crashes_or_hangs(fmu_path, calls):
+def test_any_call_sequence_never_crashes_or_hangs(examples, calls):
     # FMI calls in any order, with step sizes good and bad: the process must end by itself
-    out = run_case(fmu_path, f'''
+    out = run_example(examples, f'''
         calls = json.loads({json.dumps(calls)!r})
         s = make()
         t, states, seen = 0.0, [], []

@@ -93,7 +93,8 @@ def cpu() -> str:
 
 def run_outputs(out: Path, python_path: Path | None = None) -> None:
     """The checked outputs into `out`: in this process with this tree's code, or, given
-    `python_path` (a tree of another commit), in a subprocess running that tree's code."""
+    `python_path` (a tree of another commit), in a subprocess running that tree's code (how
+    a CPU without fingerprints gets the reference's)."""
     out.mkdir(parents=True, exist_ok=True)
     fmu = out / "fmu" / "CrossGearTrain.fmu"
     commands = [["export", "models/baseline.toml", "-o", str(fmu.parent)],
@@ -131,11 +132,23 @@ def reference_fingerprints(tmp: Path) -> dict[str, str]:
     return fingerprints(tmp / "reference")
 
 
+@pytest.mark.xdist_group("quick_reproduction")
 @pytest.mark.slow
-def test_outputs_equal_the_reference_design(tmp_path):
+def test_outputs_equal_the_reference_design(tmp_path, fmu_path, quick_verification,
+                                            quick_reproduction):
+    """This tree's outputs: the default sweep run here, `verify --quick` and `reproduce
+    --quick` the session's runs (conftest: every test that reads them shares them), all on
+    the session's export of models/baseline.toml."""
     want = reference_fingerprints(tmp_path)
-    run_outputs(tmp_path / "now")
-    got = fingerprints(tmp_path / "now")
+    now = tmp_path / "now"
+    now.mkdir()
+    assert cli.main(["sweep", "--fmu", str(fmu_path), "--workers", "2", "--no-progress",
+                     "-o", str(now / "sweep.csv")]) == 0
+    for name, (code, folder) in (("verify", quick_verification),
+                                 ("reproduce", quick_reproduction)):
+        assert code == 0, name
+        (now / name).symlink_to(folder, target_is_directory=True)
+    got = fingerprints(now)
     assert sorted(got) == sorted(want)
     changed = [name for name in want if got[name] != want[name]]
     assert not changed, f"outputs changed: {changed}"

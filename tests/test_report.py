@@ -212,26 +212,23 @@ def test_reproduce_records_failing_stages_and_still_reports(tmp_path):
     assert stages["studies"]["error"].split(":")[0] in text
 
 
+@pytest.mark.xdist_group("short_full_verification")
 @pytest.mark.slow
-def test_reproduce_verify_full_runs_the_full_level(fmu_path, tmp_path, monkeypatch):
+def test_reproduce_verify_full_runs_the_full_level(short_full_verification):
     # `reproduce --verify full` once recorded its verify stage as failed with a TypeError (the
     # stage was called without the protocol). The full level's whole default sweep (20 min) is
-    # replaced by a 3-point sweep in contact; every other case of the level runs as it is.
-    monkeypatch.setattr(verification, "FULL_SWEEP",
-                        verification.FullSweep((1640.0, 1650.0, 1660.0), 20, 10, 1650.0, 20, 10,
-                                               workers=1))
-    lines = []
-    record = rp.reproduce(tmp_path, quick=True, workers=1, fmu_path=fmu_path, bars=False,
-                          verify_level="full", stages={"verify"}, progress=lines.append)
+    # replaced by a 3-point sweep in contact (conftest.short_full_sweep); every other case of
+    # the level runs as it is.
+    record, lines, out = short_full_verification
     stages = {s["name"]: s for s in record["stages"]}
     assert stages["verify"]["status"] == "ok", stages["verify"]["error"]
     assert "verify full:" in stages["verify"]["summary"]
-    data = json.loads((tmp_path / "verify" / "verify.json").read_text())
+    data = json.loads((out / "verify" / "verify.json").read_text())
     assert data["level"] == "full" and data["passed"] is True
     assert {"sweep forward", "sweep backward", "chaotic 1650 Hz (backward)",
             "exit frequency (backward)", "periodic 300 Hz"} <= {c["case"] for c in data["checks"]}
     assert data["cases"]["_model_values"]["phi0[3]"] == pytest.approx(1e-9)   # the protocol
-    assert record["ok"] is True and (tmp_path / "report.html").is_file()
+    assert record["ok"] is True and (out / "report.html").is_file()
 
 
 def test_reproduce_cli_usage_errors(tmp_path, capsys):
@@ -244,15 +241,12 @@ def test_reproduce_cli_usage_errors(tmp_path, capsys):
 # ---- end to end ----------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def quick_run(fmu_path, tmp_path_factory):
-    out = tmp_path_factory.mktemp("reproduce-quick")
-    started = time.perf_counter()
-    code = cli.main(["reproduce", "--quick", "--workers", "2", "--fmu", str(fmu_path),
-                     "--no-progress", "-o", str(out)])
-    print(f"crossgear reproduce --quick: {time.perf_counter() - started:.1f} s")
-    return code, out
+def quick_run(quick_reproduction):
+    """The session's `crossgear reproduce --quick` (conftest.quick_reproduction)."""
+    return quick_reproduction
 
 
+@pytest.mark.xdist_group("quick_reproduction")
 @pytest.mark.slow
 def test_reproduce_quick_end_to_end(quick_run):
     code, out = quick_run
@@ -271,21 +265,38 @@ def test_reproduce_quick_end_to_end(quick_run):
     feats = cl.case_features(s)[1]
     assert feats["separated_points"] > 0
     assert feats["lowest_separated"] < feats["onset_forward"]
-    # the orbits stage: every study case followed, the baseline's hysteresis bounded by the
-    # bifurcations the full grid finds too (the forward sweep leaves the contact branch at the
-    # period-1 fold 1748.88 Hz, the backward one falls back at the period-2 fold 1377.11 Hz;
-    # located to 0.01 Hz on either grid, so 0.05 Hz covers the two grids' location error)
+    # the orbits stage: every study case followed, the baseline's hysteresis ends the
+    # bifurcations the full grid finds too (the stable contact branch ends at the period-1
+    # fold 1748.88 Hz, the backward sweep falls back at the period-2 fold 1377.11 Hz; located
+    # to 0.01 Hz on either grid, so 0.05 Hz covers the two grids' location error). Whether the
+    # quick grid's forward drop 1700 -> 1750 Hz counts as a jump depends on the chaotic points
+    # after it, whose last bits depend on the CPU (on rocketlake it does not: the curve's
+    # fluctuations there are as large as the drop); where it does, the band is the two folds.
     orbits = json.loads((out / "orbits" / "summary.json").read_text())["studies"]
     assert sorted(orbits) == sorted(cl.STUDIES)
     assert all(len(orbits[n]["cases"]) == len(s_["summary"]["cases"])
                for n, s_ in cl.load_results(out)["studies"].items())
     base = next(c for c in orbits["torque"]["cases"] if c["key"] == "baseline")
-    lo, hi = base["hysteresis"]["band_hz"]
-    assert abs(hi - 1748.88) < 0.05 and abs(lo - 1377.11) < 0.05
+    m, h = base["landmarks"], base["hysteresis"]
+    assert m["stability_lost_by"] == "fold" and abs(m["stability_lost_hz"] - 1748.88) < 0.05
+    assert abs(h["backward_returns_hz"] - 1377.11) < 0.05
+    if h["band_hz"]:
+        lo, hi = h["band_hz"]
+        assert abs(hi - 1748.88) < 0.05 and abs(lo - 1377.11) < 0.05
+    # the backlash and load cases are the baseline's, mapped (experiments/homogeneity.py)
+    derived = [c for n in ("backlash", "torque") for c in orbits[n]["cases"]
+               if c["key"] != "baseline"]
+    assert len(derived) == 6
+    for c in derived:
+        members = json.loads((out / "orbits" / c["key"] / "members.json").read_text())
+        assert members["derived"]["load_factor"] > 0
+        assert c["landmarks"]["stability_lost_hz"] == pytest.approx(m["stability_lost_hz"],
+                                                                    abs=1e-9)
     assert (out / "orbits" / "landmarks.png").is_file()
     assert "Periodic orbits and stability" in (out / "report.html").read_text()
 
 
+@pytest.mark.xdist_group("quick_reproduction")
 @pytest.mark.slow
 def test_report_renders_in_headless_chromium(quick_run, tmp_path):
     import matplotlib.image

@@ -19,12 +19,12 @@ def _main(argv):
 
 
 @pytest.fixture(scope="module")
-def quick(fmu_path, tmp_path_factory):
-    out = tmp_path_factory.mktemp("verify")
-    code = _main(["--quick", "--fmu", str(fmu_path), "-o", str(out)])
-    return code, out
+def quick(quick_verification):
+    """The session's `crossgear verify --quick` (conftest.quick_verification)."""
+    return quick_verification
 
 
+@pytest.mark.xdist_group("quick_reproduction")
 def test_quick_passes_and_writes_reports(quick, capsys):
     code, out = quick
     assert code == 0
@@ -77,6 +77,7 @@ def test_loss_of_periodicity():
     assert cases.loss_of_periodicity(f, [0, 0, 1, 1, 0]) == 140.0   # a branch must first be held
 
 
+@pytest.mark.xdist_group("quick_reproduction")
 def test_quick_applies_the_protocol_to_both_solvers(quick):
     # the study protocol's imperfection reaches FMU and reference alike (docs/model.md §6 protocol)
     code, out = quick

@@ -3,12 +3,13 @@ trajectory (so a shadow run compares the same motion), and the verdict logic tha
 own-run difference into COEXIST only when the shadow check holds."""
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
 import pytest
 
-from harness.protocol import U_NAMES
+from harness.protocol import U_NAMES, protocol_set
 from harness import engine, fmi
 from harness import reference as ref
 from harness.verification import fmu_runs, full as vf, tolerances
@@ -243,16 +244,19 @@ def test_chaotic_case_is_the_same_with_its_reference_runs_in_two_processes(short
     assert [c.measured for c in one[0]] == [c.measured for c in two[0]]
 
 
+@pytest.mark.xdist_group("short_full_verification")
 @pytest.mark.slow
 def test_an_interrupted_full_verification_resumes_to_the_same_checks(fmu_path, tmp_path,
-                                                                     monkeypatch):
+                                                                     monkeypatch,
+                                                                     short_full_verification):
     # Ctrl-C in the chaotic case: the two sweeps are kept; the same run again reads them back
-    # (no sweep runs) and its checks equal those of an uninterrupted run
+    # (no sweep runs) and its checks equal those of an uninterrupted run (the session's
+    # shortened full verification, conftest.short_full_verification, of the study protocol)
     from harness.verification import run as verification
-    monkeypatch.setattr(verification, "FULL_SWEEP",
-                        verification.FullSweep((1640.0, 1650.0, 1660.0), 20, 10, 1650.0, 20,
-                                               10, workers=1))
-    whole = verification.run_verify(fmu_path, "full", model_values=PROTOCOL)
+    from tests.conftest import short_full_sweep
+    _, _, out = short_full_verification
+    whole = json.loads((out / "verify" / "verify.json").read_text())["checks"]
+    monkeypatch.setattr(verification, "FULL_SWEEP", short_full_sweep())
     original = vf.case_chaotic
 
     def interrupted(*args, **kwargs):
@@ -260,14 +264,15 @@ def test_an_interrupted_full_verification_resumes_to_the_same_checks(fmu_path, t
     resume = tmp_path / ".resume"
     monkeypatch.setattr(vf, "case_chaotic", interrupted)
     with pytest.raises(KeyboardInterrupt):
-        verification.run_verify(fmu_path, "full", model_values=PROTOCOL, resume_dir=resume)
+        verification.run_verify(fmu_path, "full", model_values=protocol_set(),
+                                resume_dir=resume)
     assert sorted(p.name for p in resume.glob("*.pickle")) == ["sweep_backward.pickle",
                                                               "sweep_forward.pickle"]
     monkeypatch.setattr(vf, "case_chaotic", original)
     swept = []
     monkeypatch.setattr(vf, "sweep_direction", lambda *a, **k: swept.append(a) or None)
-    again = verification.run_verify(fmu_path, "full", model_values=PROTOCOL,
+    again = verification.run_verify(fmu_path, "full", model_values=protocol_set(),
                                     resume_dir=resume)
     assert swept == [] and not resume.exists()
     assert [(c.case, c.quantity, c.measured, c.passed) for c in again.checks] == \
-        [(c.case, c.quantity, c.measured, c.passed) for c in whole.checks]
+        [(c["case"], c["quantity"], c["measured"], c["passed"]) for c in whole]

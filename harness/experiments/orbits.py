@@ -10,73 +10,51 @@ The stroboscopic map. A period-n orbit is a fixed point of P_n, the map over n m
 the vibration state x (docs/model.md §4.1: delta_1..4, delta_6 and their rates; the rigid
 rotation excluded) on the section mesh phase 0. One FMU instance evaluates it: restart it in
 initialization mode, set the start_* parameters to x (start_state = 2, start_phase = 0,
-mesh_phase_source = 0), f_mesh and the continuation parameter, initialize, step n/f_mesh in
-one doStep (the engine's Window of n periods, statistics from initialization), read u[1..4],
-u[6], v[1..4], v[6] and the window statistics. Scaled for Newton and the differences:
-x = (delta / b_c, rate / (b_c omega_n)).
+mesh_phase_source = 0), f_mesh and the continuation parameter, initialize, step n/f_mesh
+(one doStep, or one a period for n > 1 so that the returns after each period come from the
+same run), read u[1..4], u[6], v[1..4], v[6], the window statistics and the window's extremes
+of delta_1..4 (u_min, u_max: the grazing tests). Scaled for Newton: x = (delta / b_c, rate /
+(b_c omega_n)).
 
-Restarting the instance (measured in benchmarks/orbits_speed.py and tests/test_orbits.py):
-fmi2Reset works and gives a fresh start, but under pythonfmu 0.7 it builds a new Python slave
-(~9 ms: the build file, the requirements check, the core's content hash, 150 variables
-registered) and the slave keeps every one alive (pythonfmu's teardown fault, README), ~190 KiB
-each: a branch needs thousands of evaluations. The default restart is instead the FMU-state
-call: the state taken once in initialization mode (before exitInitializationMode) is restored
-(fmi2SetFMUstate), the start values are set and initialization is left again. It is bitwise the
-same start as a new instance (tested), takes ~1 ms with the initialization, and keeps no
-memory. CrossGearTrain's state holds whether it is initialized, so its slave accepts the
-parameters and exitInitializationMode after the restore; the FMI 2.0 standard allows
-fmi2SetFMUstate in every state but does not say whether a state restores the mode, so for
-another FMU use restart="reset".
+Restarting the instance: the FMU state taken once in initialization mode is restored
+(fmi2SetFMUstate), the start values are set and initialization is left again: bitwise the same
+start as a new instance (tested). fmi2Reset (restart="reset") works too, but under pythonfmu
+0.7 it builds a new Python slave each time and keeps every one alive (README). The FMI 2.0
+standard does not say whether a state restores the mode; for another FMU use "reset".
 
-The monodromy matrix M = DP_n is taken by differences through the FMU, one or two evaluations
-per coordinate plus one for the parameter: the core has no variational equations, and the
-harness reaches the model through FMI only. The vector field is continuous at a contact
-boundary (the elastic force is zero on both sides of |delta_i| = b_i, the damping force the
-same), so the saltation matrix of a transversal crossing is the identity and a difference
-quotient across contact events is the derivative of the event-located flow as long as the
-perturbed orbits cross the same boundaries. The step (ShootingMap.fd_plan) follows from what
-was measured along the baseline's branch:
+The monodromy matrix M = DP_n and p = dP_n/d(lam/scale) come from the FMU's variational
+equations (docs/model.md §5.6: the switch parameter `variational`, the outputs transition[i,j]
+and transition_f_mesh[i]) in the same run that evaluates P_n: exact to the integrator's
+tolerance, also across contact boundaries (the saltation matrix of a crossing is the
+identity). A continuation in another parameter than f_mesh takes p by one forward difference.
+Differences through the FMU (OrbitSettings(monodromy="differences"): ShootingMap.jacobian,
+fd_plan) are kept as the check of the variational equations: they need tight tolerances, a
+step inside the contact set in contact and central differences of a step below the distance
+to the nearest boundary across boundaries, and 11 to 21 runs per matrix.
 
-* the map's noise: two evaluations 1e-12 apart differ by ~2e-13 in x at the orbit tolerances
-  (ORBIT_RTOL 1e-10, ORBIT_ATOL 1e-15 m), ~1e-7 at the FMU's defaults (1e-8, 1e-12 m), where
-  the quotients are too noisy for the multipliers (6e-4 at 550 Hz); hence the orbit
-  tolerances (a --set rtol/atol overrides them);
-* in one contact set the equations are linear, the map affine in x: no truncation error, so
-  forward differences with the largest step that stays in the contact set, 0.1 of the
-  distance to the nearest boundary (7.3e-4 at the baseline in contact: mesh 1 is 0.0073 b_c
-  past its backlash); the error is the noise over the step, ~6e-7 in the multipliers at the
-  orbit tolerances, below 1e-8 at rtol 1e-13, atol 1e-18 (the linear check in the tests);
-* across boundaries the map is smooth only within about the distance d of the orbit's
-  extremes from the boundaries (the grazing tests): central differences of step 0.003 d for
-  the multipliers that are reported at a bifurcation and the points around it, and the cheaper
-  forward differences of step 1e-7 (error ~2e2 h ~ 1e-5 in M, measured against the central
-  ones) elsewhere on the branch.
-
-Newton's method on P_n(x) - x (bordered, below) converges quadratically with a monodromy at
-every iterate (the test shows orders 1.7, 2.0 from 6e-3 on a separating orbit); along a branch
-the corrector starts from the previous point's monodromy and updates it by Broyden's formula
-(no evaluations), refreshing it by differences only when two iterations in a row contract by
-less than 4.
+Newton's method on P_n(x) - x (bordered, below) has the exact monodromy at every iterate and
+converges quadratically (the test shows orders 1.7, 2.0 from 6e-3 on a separating orbit).
 
 Continuation (AUTO's pseudo-arclength, on (x, lambda / scale)): a tangent predictor and the
 corrector on the bordered system [P_n(x) - x; constraint]; on the stretches where the branch
 is a graph over the parameter the constraint is lambda = the next grid value (so branch points
 fall on the sweep grid: the sweeps' points compare one to one), elsewhere the arclength
-hyperplane. A step is taken again shorter when the corrector needs many iterations, moves the
-point far from the predictor, the tangent turns by more than ~32 degrees, or a test function's
-zero between the two points is not a bifurcation (the step jumped between two close parts of
-the branch, as next to the fold that follows a grazing). Every accepted point gets its own
-monodromy (multipliers, tangent) and a sampled run (20 steps per period, extremes by Hermite
-interpolation: the grazing tests and the true period). Between two points a bifurcation shows
-as a sign change of a test function (analysis/floquet.py) or of the tangent's parameter
-component (a turning fold); it is located on the chord between the two points, each trial
-point corrected onto the branch: a turning fold as the extreme of the parameter (Brent), the
-others by the Illinois method on their test function, to locate_share of a grid step (0.01 Hz).
-At a period doubling the branch of twice the period starts from the located orbit moved along
-the multiplier's eigenvector (branch switching); it ends where it comes back to a period
-doubling of the branch it left. Branch points (a real multiplier through +1 without the branch
-turning: the A/C symmetry breaking) are reported as folds (test "det") and switched only on
-request (switch_at=BRANCH_POINT_SWITCHES).
+hyperplane. The grid is landed on wherever a point is reported (_Tracer._reported): on the
+period-1 branch everywhere, on longer periods where a sweep could settle on the orbit; deep
+in an unstable stretch of those the steps are adaptive up to report_steps grid steps. A step
+is taken again shorter when the corrector needs many iterations, moves the point far from the
+predictor, the tangent turns by more than ~32 degrees, or a test function's zero between the
+two points is not a bifurcation (the step jumped between two close parts of the branch, as
+next to the fold that follows a grazing). Between two points a bifurcation shows as a sign
+change of a test function (analysis/floquet.py) or of the tangent's parameter component (a
+turning fold); it is located on the chord between the two points, each trial point corrected
+onto the branch: a turning fold as the extreme of the parameter (Brent), the others by the
+Illinois method on their test function, to locate_share of a grid step (0.01 Hz). At a period
+doubling the branch of twice the period starts from the located orbit moved along the
+multiplier's eigenvector (branch switching); it ends where it comes back to a period doubling
+of the branch it left. Branch points (a real multiplier through +1 without the branch turning:
+the A/C symmetry breaking) are reported as folds (test "det") and switched only on request
+(switch_at=BRANCH_POINT_SWITCHES).
 """
 from __future__ import annotations
 
@@ -870,18 +848,21 @@ class _Tracer:
         radius = float(np.abs(a.multipliers).max()) ** (1.0 / branch.period)
         return radius < self.s.report_radius
 
-    def _step(self, branch: Branch, a: OrbitPoint, ds: float):
+    def _step(self, branch: Branch, a: OrbitPoint, ds: float,
+              reported: Optional[bool] = None):
         """(next point, bifurcations between a and it, next arclength step): on a reported
         stretch (_reported) where the branch is a graph over the parameter, the next grid
         value if the step allows it; otherwise an arclength step of ds, halved until
-        accepted."""
+        accepted. A long step off a reported stretch that lands on one is taken again as a
+        reported step, so a stretch entered from deep in an unstable one starts on the grid."""
         par, s = self.par, self.s
         scale = par.scale
         za = _z(a, scale)
         t = a.tangent
         tx = float(np.abs(t[:N_X]).max())
         tl = float(t[N_X])
-        reported = self._reported(branch, a)
+        if reported is None:
+            reported = self._reported(branch, a)
         stride = par.max_step * (1 if reported else s.report_steps)
         ds_cap = min(stride / scale / max(abs(tl), 1e-12), s.max_dx / max(tx, 1e-12))
         ds_min = 1e-6 * par.max_step / scale
@@ -901,6 +882,9 @@ class _Tracer:
             zp = za + ds * t
             got = self._accept(branch, a, zp, t, zp)
             if got is not None:
+                if not reported and abs(got[0].lam - a.lam) > 1.01 * par.max_step and \
+                        self._reported(branch, got[0]):
+                    return self._step(branch, a, ds, reported=True)
                 return got[0], got[1], min(1.5 * ds, ds_cap)
             ds *= 0.5
         return None, [], ds
