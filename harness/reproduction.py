@@ -54,6 +54,7 @@ from tqdm import tqdm
 from harness.protocol import DEFAULT_MODEL, DEFAULT_STUDIES, DIRECTIONS, ROOT, load_protocol
 from harness.reproduction_stages import StageFailed  # noqa: F401  (the public name)
 from harness.schedule import Graph, Job, Outcome, _call, outcome_of
+from harness.verification import run as verification
 
 RUN_NAME = "reproduce.json"
 
@@ -168,9 +169,11 @@ STAGES = ("fmu", "studies", "study_figures", "powerflow", "nonlinear", "bifurcat
 
 # Estimated seconds of each job on one core of the full run (measured; a quick run's are
 # smaller alike): only their order matters, the longest ready job starts first.
-COST = {"sweep": 3.5, "orbits_traced": 6.0, "orbits_baseline": 8.0, "verify": 17.0,
-        "nonlinear": 7.0, "powerflow": 6.0, "bifurcation": 5.0, "study_figures": 2.5,
-        "orbit_figures": 3.0}
+COST = {"sweep": 2.0, "orbits_traced": 6.0, "orbits_baseline": 7.0, "verify": 15.0,
+        "nonlinear": 5.0, "powerflow": 5.0, "bifurcation": 2.0, "study_figures": 2.0,
+        "orbit_figures": 1.0}
+# the quick verification's cases, by their first word: their share of its time (measured)
+VERIFY_SHARE = {"sweep": 0.33, "periodic": 0.16, "runup": 0.17}
 
 
 def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
@@ -320,9 +323,10 @@ class _Run:
 
     def add(self, stage: str, key: str, func, args: tuple = (), cost: float = 0.1,
             needs: tuple = (), here: bool = False, summary: bool = False,
-            after: tuple = ()) -> None:
+            after: tuple = (), tail: float = 0.0) -> None:
         """A job of `stage`; one added from this process's methods (a closure) runs here."""
-        self.graph.add(Job(key, func, args, cost, needs, here or after != (), stage, after))
+        self.graph.add(Job(key, func, args, cost, needs, here or after != (), stage, after,
+                           tail))
         if summary:
             self._summaries.add(key)
         if self.bar is not None:
@@ -335,8 +339,13 @@ class _Run:
         s, fmu, out, protocol = self.s, self.fmu, self.out, self.protocol
         scale = 0.3 if s.quick else 1.0
         if self.level == "quick" and self.ready("verify", needs_protocol=False):
-            self.add("verify", "verify", jobs.verify, (fmu, out, self.level, protocol),
-                     COST["verify"], summary=True)
+            cases = {name: f"verify {name}" for name in verification.case_names(self.level)}
+            for name, key in cases.items():
+                self.add("verify", key, jobs.verify_case, (fmu, self.level, name, protocol),
+                         COST["verify"] * VERIFY_SHARE.get(name.split()[0], 0.05))
+            self.add("verify", "verify", lambda: jobs.write_verify(
+                {n: self.graph.outcomes[k].value for n, k in cases.items()}, fmu, out,
+                self.level, protocol), needs=tuple(cases.values()), here=True, summary=True)
         if self.ready("nonlinear"):
             self.add("nonlinear", "nonlinear", jobs.nonlinear, (fmu, out, protocol, s),
                      COST["nonlinear"] * scale, summary=True)
@@ -368,6 +377,8 @@ class _Run:
         if not self.ready("studies", needs_folder=True):
             return
         grid, freqs = self.grid, self.grid.frequencies()
+        # every study's figures wait for all the sweeps: the chain behind each of them
+        figures = len(self.plans) * COST["study_figures"] / self.workers
         first: dict = {}
         for plan in self.plans:
             for index, case in enumerate(plan.cases):
@@ -379,7 +390,8 @@ class _Run:
                         self.add("studies", key, jobs.sweep,
                                  (str(self.folder), d, freqs, grid.settle, grid.record,
                                   dict(case)), COST["sweep"] * len(freqs) * (
-                                      grid.settle + grid.record) / (281 * 300))
+                                      grid.settle + grid.record) / (281 * 300),
+                                 tail=figures)
                     self.sweeps[(plan.name, index, d)] = key
         self.add("studies", "studies", self.write_studies,
                  after=tuple(dict.fromkeys(self.sweeps.values())), summary=True)
@@ -443,7 +455,8 @@ class _Run:
                          here=True)
             else:
                 cost = COST["orbits_baseline" if job.baseline else "orbits_traced"] * scale
-                self.add("orbits", key, jobs.orbit_case, (str(self.folder), job), cost)
+                self.add("orbits", key, jobs.orbit_case, (str(self.folder), job), cost,
+                         tail=COST["orbit_figures"] if job.baseline else 0.0)
 
     def derive_orbits(self, job) -> object:
         """A backlash or load case from the baseline's branches, or (the condition fails)
@@ -458,6 +471,10 @@ class _Run:
 
     def on_done(self, job: Job, outcome: Outcome) -> None:
         """A job finished: its stage's record, the bar, and the work it makes possible."""
+        self.record.setdefault("jobs", []).append({
+            "key": job.key, "stage": job.stage, "where": "here" if job.here else "worker",
+            "start_s": outcome.started - self.started, "seconds": outcome.seconds,
+            "ok": outcome.ok})
         self._merge(self.stages[job.stage], job.key, outcome,
                     job.key in self._summaries)
         if self.bar is not None:

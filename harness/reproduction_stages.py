@@ -174,8 +174,23 @@ def verify(fmu_path: Path, out: Path, level: str, protocol: Mapping) -> str:
             return
         bad = sum(not c.passed for c in checks)
         _stderr(f"    verify {name}: {len(checks) - bad}/{len(checks)} pass ({seconds:.1f} s)")
-    result = verification.run_verify(fmu_path, level, progress=say if level == "full" else None,
-                                     model_values=protocol)
+    return _verified(verification.run_verify(fmu_path, level, progress=say,
+                                             model_values=protocol), out)
+
+
+def verify_case(fmu_path: Path, level: str, name: str, protocol: Mapping) -> tuple:
+    """One case of a verification level (verification/run.py run_case, one core)."""
+    return verification.run_case(fmu_path, level, name, model_values=protocol)
+
+
+def write_verify(results: Mapping[str, tuple], fmu_path: Path, out: Path, level: str,
+                 protocol: Mapping) -> str:
+    """The level's report from its cases' results, written to DIR/verify/."""
+    return _verified(verification.report(fmu_path, level, results, model_values=protocol),
+                     out)
+
+
+def _verified(result, out: Path) -> str:
     verify_files.write_reports(result, out / "verify")
     text = verify_files.summary(result)
     if not result.passed:

@@ -8,8 +8,9 @@
 A job runs a top-level function with picklable arguments in a worker process (or, with
 here=True, in this process: cheap work on results held here, such as writing files). A job
 whose `needs` have all finished becomes ready; of the ready jobs the one with the largest
-`cost` (estimated seconds) starts first whenever a worker is free, so long jobs do not wait
-behind short ones at the end. `done(job, outcome)` is called in this process as each job
+`cost` + `tail` (estimated seconds of its own and of the work that waits for it: the longest
+chain through it) starts first whenever a worker is free, so long chains do not wait behind
+short jobs at the end. `done(job, outcome)` is called in this process as each job
 finishes, in the order they finish, and may add jobs (work found only then). A job whose
 function raises, or whose worker process dies, has an outcome with its error, and every job
 that needs it is not run (an outcome saying which job it waited for); the others go on.
@@ -39,6 +40,7 @@ class Job:
     stage: str = ""                        # what it is part of, for the caller
     after: tuple[str, ...] = ()            # keys of jobs that must have finished, whether
                                            # they failed or not (one that is no job: none)
+    tail: float = 0.0                      # estimated seconds of the work that waits for it
 
 
 @dataclass
@@ -103,7 +105,7 @@ class Graph:
             waiting = [n for n in job.after if n in self.jobs and n not in self.outcomes]
             if all(n in self.outcomes for n in job.needs) and not waiting:
                 ready.append(job)
-        return sorted(ready, key=lambda j: -j.cost)
+        return sorted(ready, key=lambda j: -(j.cost + j.tail))
 
     def run(self, workers: int = 1,
             done: Optional[Callable[[Job, Outcome], None]] = None) -> dict[str, Outcome]:

@@ -87,6 +87,61 @@ def _full_sweep(pb: Problem):
                                 workers=c.workers, say=pb.say, bars=pb.bars, block=c.block)
 
 
+def _tolerances(tolerances: Optional[Mapping[str, float]]) -> dict:
+    tol = dict(TOLERANCES)
+    for key, value in (tolerances or {}).items():
+        if key not in tol:
+            raise ValueError(f"unknown tolerance {key!r}; known: {', '.join(sorted(tol))}")
+        tol[key] = Tolerance(float(value), tol[key].kind, tol[key].why + " (OVERRIDDEN)")
+    return tol
+
+
+def case_names(level: str) -> list[str]:
+    """The names of a level's cases, in the order a report lists them."""
+    return [name for name, _ in plan(level)]
+
+
+def run_case(fmu_path: str | Path, level: str, name: str,
+             fmu_start_values: Optional[Mapping[str, Any]] = None,
+             tolerances: Optional[Mapping[str, float]] = None,
+             model_values: Optional[Mapping[str, Any]] = None) -> tuple:
+    """One case of a level on its own, (checks, extra data, seconds): the cases share no
+    state, so a level's cases can run side by side (reproduce runs the quick level's on its
+    worker pool) and report() puts them together as run_verify would have."""
+    func = dict(plan(level))[name]
+    with fmi.extracted(fmu_path) as folder:
+        pb = make_problem(folder, fmi.model_description(folder), model_values,
+                          fmu_start_values, _tolerances(tolerances))
+        pb.fmu_file = Path(fmu_path)
+        t0 = time.perf_counter()
+        out = func(pb)
+    checks, extra = out if isinstance(out, tuple) else (out, None)
+    return checks, extra, time.perf_counter() - t0
+
+
+def report(fmu_path: str | Path, level: str, results: Mapping[str, tuple],
+           fmu_start_values: Optional[Mapping[str, Any]] = None,
+           tolerances: Optional[Mapping[str, float]] = None,
+           model_values: Optional[Mapping[str, Any]] = None,
+           seconds: Optional[float] = None) -> Report:
+    """The Report of a level from its cases' run_case() results {name: (checks, extra,
+    seconds)}, in the level's order; `seconds`: the run's wall time (default: the cases'
+    sum)."""
+    tol = _tolerances(tolerances)
+    out = Report(level, str(fmu_path))
+    for name in case_names(level):
+        checks, extra, took = results[name]
+        out.checks += checks
+        out.cases[name] = {"seconds": took, **({"data": extra} if extra else {})}
+    out.seconds = sum(r[2] for r in results.values()) if seconds is None else seconds
+    out.cases["_tolerances"] = {k: asdict(v) for k, v in tol.items()}
+    with fmi.extracted(fmu_path) as folder:
+        pb = make_problem(folder, fmi.model_description(folder), model_values,
+                          fmu_start_values, tol)
+    out.cases["_model_values"] = {k: jsonable(v, str) for k, v in pb.model_values.items()}
+    return out
+
+
 def run_verify(fmu_path: str | Path, level: str = "quick",
                fmu_start_values: Optional[Mapping[str, Any]] = None,
                tolerances: Optional[Mapping[str, float]] = None,
@@ -103,14 +158,10 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
     level's two sweep directions run on the Dask cluster at that address. `resume_dir`: the
     full level keeps its long parts there as they finish and reads back what an interrupted
     run of the same arguments kept (verification/resume.py); removed when the run ends."""
-    tol = dict(TOLERANCES)
-    for key, value in (tolerances or {}).items():
-        if key not in tol:
-            raise ValueError(f"unknown tolerance {key!r}; known: {', '.join(sorted(tol))}")
-        tol[key] = Tolerance(float(value), tol[key].kind, tol[key].why + " (OVERRIDDEN)")
+    tol = _tolerances(tolerances)
     cases = plan(level)
     started = time.perf_counter()
-    report = Report(level, str(fmu_path))
+    results = {}
     with fmi.extracted(fmu_path) as folder:
         pb = make_problem(folder, fmi.model_description(folder), model_values,
                           fmu_start_values, tol,
@@ -127,14 +178,10 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
             t0 = time.perf_counter()
             out = func(pb)
             checks, extra = out if isinstance(out, tuple) else (out, None)
-            seconds = time.perf_counter() - t0
-            report.checks += checks
-            report.cases[name] = {"seconds": seconds, **({"data": extra} if extra else {})}
+            results[name] = (checks, extra, time.perf_counter() - t0)
             if progress is not None:
-                progress(name, seconds, checks)
+                progress(name, results[name][2], checks)
     if pb.resume is not None:
         pb.resume.clear()                       # every case ran: nothing left to resume
-    report.seconds = time.perf_counter() - started
-    report.cases["_tolerances"] = {k: asdict(v) for k, v in tol.items()}
-    report.cases["_model_values"] = {k: jsonable(v, str) for k, v in pb.model_values.items()}
-    return report
+    return report(fmu_path, level, results, fmu_start_values, tolerances, model_values,
+                  seconds=time.perf_counter() - started)
