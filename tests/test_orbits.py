@@ -172,7 +172,7 @@ def test_the_linear_check_by_the_variational_equations_and_by_differences(fmu_pa
     want = _linear_multipliers(LINEAR, f, 1)
     with ob.shooting_map(fmu_path, LINEAR, ob.frequency_parameter(f, f)) as smap:
         orbit = ob.periodic_orbit(smap, f, smap.settled(f, 0), 1)
-    assert orbit.accurate and _worst(orbit.multipliers, want) < 1e-8
+    assert _worst(orbit.multipliers, want) < 1e-8
     errors = {}
     for label, settings in (("tight", TIGHT), ("orbit", ob.OrbitSettings()),
                             ("default", ob.OrbitSettings(rtol=1e-8, atol=1e-12))):
@@ -331,7 +331,7 @@ def test_every_jump_out_of_a_periodic_sweep_point_is_next_to_a_bifurcation(coars
 
 
 def test_newton_converges_quadratically_away_from_grazing(coarse, fmu_path):
-    """Newton's method proper (a monodromy by central differences at every iterate) on the
+    """Newton's method (the exact monodromy of every iterate, docs/model.md §5.6) on the
     unstable separating orbit at ~1600 Hz (meshes 1 and 3 open 0.5 um deep, the back flanks
     0.2 um away): from 5e-3 off, each residual is at most C times the square of the one
     before (measured C ~ 30) and the convergence order log(r2/r1) / log(r1/r0) reaches 2
@@ -344,7 +344,7 @@ def test_newton_converges_quadratically_away_from_grazing(coarse, fmu_path):
     start = target.x + 5e-3 * rng.uniform(-1, 1, 10)
     par = ob.frequency_parameter(*COARSE)
     with ob.shooting_map(fmu_path, PROTOCOL, par) as smap:
-        orbit = ob.periodic_orbit(smap, target.lam, start, 1, full=True)
+        orbit = ob.periodic_orbit(smap, target.lam, start, 1)
     r = orbit.residuals
     assert np.abs(orbit.x - target.x).max() < 1e-7
     assert len(r) >= 3 and r[-1] < 1e-9

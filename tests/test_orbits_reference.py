@@ -49,7 +49,7 @@ def test_the_reference_finds_the_same_orbits_and_multipliers(fmu_path):
             # the FMU's own Newton, from the reference orbit moved by 1e-3 (in units of
             # b_c and b_c*omega_n): it must come back to within TOL of it on its own map
             start = np.asarray(ref.x) / scale + 1e-3
-            fmu = periodic_orbit(smap, f, start, full=True)
+            fmu = periodic_orbit(smap, f, start)
             assert fmu.iterations >= 1 and fmu.residuals[0] > 1e-4
             gap = np.max(np.abs(fmu.state - np.asarray(ref.x)) / scale)
             assert gap < TOL, (f, gap)

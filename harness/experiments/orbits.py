@@ -133,15 +133,13 @@ class OrbitSettings:
     rtol: float = ORBIT_RTOL
     atol: float = ORBIT_ATOL
     fd_step: float = 1e-4          # largest difference step across contact boundaries, in
-                                   # x (and lambda / scale); ShootingMap.fd_plan
+                                   # x (and lambda / scale); ShootingMap.fd_plan (the check)
     newton_tol: float = 1e-9       # converged: |P_n(x) - x| and the constraint below this,
                                    # or below 100 atol / b_c if that is larger (the map's
                                    # noise is ~atol / b_c: 2e-13 at the orbit tolerances,
                                    # ~1e-7 at the FMU's default atol 1e-12 m)
     newton_max: int = 12           # iterations per correction
     accept_iterations: int = 6     # a continuation step needing more is taken shorter
-    contraction: float = 0.25      # a Broyden iteration shrinks the residual by this, or
-                                   # (twice in a row) the monodromy is taken again
     settle: int = 200              # mesh periods settled before the first Newton solve
     max_dx: float = 0.05           # largest change of x from one branch point to the next
     max_turn: float = 0.85         # cosine: tangents of neighbouring points at most ~32 deg
@@ -271,7 +269,6 @@ class OrbitPoint:
     tangent: np.ndarray = field(repr=False, default=None)     # (11,) unit, (x, lam/scale)
     crossing: bool = False             # the orbit crosses a contact boundary
     boundary: float = math.inf         # its extremes' distance from the nearest one (x)
-    accurate: bool = True              # monodromy by central differences (or exact)
 
     @property
     def Kd(self) -> np.ndarray:
@@ -415,8 +412,12 @@ class ShootingMap:
             return Evaluation(y, got, returns=returns)
         if variational:
             m, p = self._transition(x, lam, period, y)
-        else:
-            m, p = self.jacobian(x, lam, period, y)
+        else:                        # the check: differences planned from the run's extremes
+            extremes_of = got if stats else self.run(x, lam, period, stats=True,
+                                                     purpose="sample").stats
+            distance, crossing = floquet.boundary_distance(*extremes(
+                Evaluation(y, extremes_of)), self.backlash)
+            m, p = self.jacobian(x, lam, period, y, (distance / B_C, crossing))
         return Evaluation(y, got, m, p, returns)
 
     def _window(self, f: float, period: int, stats) -> tuple[dict, np.ndarray]:
@@ -469,13 +470,6 @@ class ShootingMap:
     def _moved(self, x, lam: float, period: int) -> np.ndarray:
         return self.run(x, lam, period, purpose="difference").y
 
-    def geometry(self, x, lam: float, period: int) -> tuple[float, bool]:
-        """(distance of the orbit's extremes from the nearest contact boundary in x units,
-        whether it crosses a boundary): what the difference step is chosen from."""
-        ev = self.run(x, lam, period, stats=True, purpose="sample")
-        distance, crossing = floquet.boundary_distance(*extremes(ev), self.backlash)
-        return distance / B_C, crossing
-
     @property
     def backlash(self) -> np.ndarray:
         """b[1..4] [m] of the map's model."""
@@ -483,39 +477,26 @@ class ShootingMap:
             self._backlash = np.array(list(fmi.get_values(self.inst, list(B_NAMES)).values()))
         return self._backlash
 
-    def fd_plan(self, geometry: tuple[float, bool], residual: Optional[float] = None,
-                accurate: bool = True) -> tuple[float, bool]:
-        """(step, central) of the differences (module docstring). In one contact set the map
-        is affine, so the only error is the map's noise over the step: forward differences,
-        the step as large as stays inside the contact set, 0.1 of the distance d to the
-        nearest boundary (at most 1e-2; a rate perturbation h moves a delta by at most
-        ~2.2 h, omega_n over the lowest mode). Across boundaries the map is smooth only
-        within about d: central differences of step 0.003 d (at most fd_step, at least
-        3e-8), or with accurate=False forward differences of step 1e-7, whose error is
-        ~2e2 h (measured along the baseline's separated branch; 1e-5 in M, ~2e-6 of it the
-        map's noise) for half the evaluations. In Newton's iterations the forward step
-        follows the residual, 1e-7 to 1e-5 (Dennis and Schnabel: a step O(|F|) keeps the
-        convergence quadratic)."""
-        s = self.settings
+    def fd_plan(self, geometry: tuple[float, bool]) -> tuple[float, bool]:
+        """(step, central) of the differences (module docstring; the check of the
+        variational equations). In one contact set the map is affine, so the only error is
+        the map's noise over the step: forward differences, the step as large as stays
+        inside the contact set, 0.1 of the distance d to the nearest boundary (at most 1e-2;
+        a rate perturbation h moves a delta by at most ~2.2 h, omega_n over the lowest mode).
+        Across boundaries the map is smooth only within about d: central differences of step
+        0.003 d (at most fd_step, at least 3e-8)."""
         distance, crossing = geometry
         if not crossing:
             return max(min(1e-2, 0.1 * distance), 1e-9), False
-        if residual is not None:
-            return min(max(residual, 1e-7), 1e-5, s.fd_step), False
-        if not accurate:
-            return min(1e-7, s.fd_step), False
-        return min(s.fd_step, max(0.003 * distance, 3e-8)), True
+        return min(self.settings.fd_step, max(0.003 * distance, 3e-8)), True
 
     def jacobian(self, x, lam: float, period: int, y0: np.ndarray,
-                 geometry: Optional[tuple[float, bool]] = None,
-                 residual: Optional[float] = None, accurate: bool = True
-                 ) -> tuple[np.ndarray, np.ndarray]:
-        """(M, p): M = DP_n(x) by differences through the FMU planned by fd_plan (residual:
-        for a Newton iteration), p = dP_n / d(lam/scale) by a forward difference of the same
-        step."""
-        if geometry is None:
-            geometry = self.geometry(x, lam, period)
-        h, central = self.fd_plan(geometry, residual, accurate)
+                 geometry: tuple[float, bool]) -> tuple[np.ndarray, np.ndarray]:
+        """(M, p): M = DP_n(x) by differences through the FMU planned by fd_plan from the
+        orbit's `geometry` (distance of its extremes from the nearest contact boundary in x
+        units, whether it crosses one), p = dP_n / d(lam/scale) by a forward difference of
+        the same step."""
+        h, central = self.fd_plan(geometry)
         x = np.asarray(x, dtype=float)
         m = np.empty((N_X, N_X))
         for j in range(N_X):
@@ -554,82 +535,18 @@ class _Corrected:
 
 
 def correct(smap: ShootingMap, z0: np.ndarray, period: int, row: np.ndarray,
-            ref: np.ndarray, jac: Optional[tuple[np.ndarray, np.ndarray]] = None,
-            full: bool = False, geometry: Optional[tuple[float, bool]] = None,
-            fixed: Optional[float] = None,
+            ref: np.ndarray, fixed: Optional[float] = None,
             iterations: Optional[int] = None) -> Optional[_Corrected]:
-    """Newton on [P_n(x) - x; row . (z - ref)] = 0 from z0 = (x, lam/scale); with `fixed`
-    the parameter is that value exactly (natural continuation: row is e_lambda).
+    """Newton's method on [P_n(x) - x; row . (z - ref)] = 0 from z0 = (x, lam/scale); with
+    `fixed` the parameter is that value exactly (natural continuation: row is e_lambda).
 
-    jac: the (M, p) to start with (None: differences at z0), then updated by Broyden's
-    rank-one formula after each iteration (no evaluations); two iterations in a row that
-    shrink the residual by less than settings.contraction refresh it by forward differences
-    at the current z. full=True takes differences at every iteration instead (Newton's method
-    proper, quadratic; central across contact boundaries). geometry: the (distance, crossing)
-    the difference step is planned from (ShootingMap.fd_plan; None: sampled at the first
-    refresh). None if it does not converge in settings.newton_max iterations.
-
-    With the FMU's variational equations (smap.variational) every iteration is Newton's
-    method proper: its run gives P_n(x) and the exact (M, p) at once, and jac, full and
-    geometry have no use; `iterations` (default settings.newton_max) bounds the iterations,
-    and two that grow the residual in a row end it (Newton's method has left its basin)."""
-    if smap.variational:
-        return _newton(smap, z0, period, row, ref, fixed,
-                       smap.settings.newton_max if iterations is None else iterations)
+    Every iterate's run gives P_n(x) with its (M, p) (ShootingMap.run with monodromy: the
+    FMU's variational equations, or the differences of the check), so the method converges
+    quadratically. `iterations` (default settings.newton_max) bounds the iterations, and two
+    that grow the residual in a row end it (Newton's method has left its basin); None if it
+    does not converge."""
     s = smap.settings
-    scale = smap.parameter.scale
-    z = np.array(z0, dtype=float)
-    residuals: list[float] = []
-    previous = math.inf
-    a = None if jac is None else _bordered(*jac)
-    poor = 0
-    last = None                              # (dz, F) of the previous iteration
-    for it in range(s.newton_max + 1):
-        x, lam = z[:N_X], (z[N_X] * scale if fixed is None else float(fixed))
-        try:
-            ev = smap.run(x, lam, period, stats=True)
-        except fmi.FMUError:
-            return None
-        F = ev.y - x
-        g = float(row @ (z - ref)) if fixed is None else 0.0
-        r = max(float(np.abs(F).max()), abs(g))
-        residuals.append(r)
-        if not math.isfinite(r):
-            return None
-        if r <= smap.newton_tol:
-            return _Corrected(x.copy(), lam, ev, it, tuple(residuals))
-        if it == s.newton_max:
-            return None
-        poor = poor + 1 if r > s.contraction * previous else 0
-        if a is not None and last is not None and not full:
-            dz, F_old = last                 # Broyden: a dz = F - F_old from now on
-            a = a + np.outer(F - F_old - a @ dz, dz) / float(dz @ dz)
-        if a is None or full or poor >= 2:
-            try:
-                if geometry is None:
-                    geometry = smap.geometry(x, lam, period)
-                a = _bordered(*smap.jacobian(x, lam, period, ev.y, geometry,
-                                             None if full else r))
-            except fmi.FMUError:
-                return None
-            poor = 0
-        try:
-            dz = np.linalg.solve(np.vstack([a, row]), -np.concatenate([F, [g]]))
-        except np.linalg.LinAlgError:
-            return None
-        big = float(np.abs(dz[:N_X]).max())
-        if big > 4 * s.max_dx:           # a damped step: never far outside the predictor
-            dz *= 4 * s.max_dx / big
-        z = z + dz
-        last = (dz, F)
-        previous = r
-    return None
-
-
-def _newton(smap: ShootingMap, z0: np.ndarray, period: int, row: np.ndarray,
-            ref: np.ndarray, fixed: Optional[float], limit: int) -> Optional[_Corrected]:
-    """correct() with the monodromy of every iterate from the same run (variational)."""
-    s = smap.settings
+    limit = s.newton_max if iterations is None else iterations
     scale = smap.parameter.scale
     z = np.array(z0, dtype=float)
     residuals: list[float] = []
@@ -686,7 +603,7 @@ def tangent(m: np.ndarray, p: np.ndarray, previous: Optional[np.ndarray] = None,
 
 def finish(smap: ShootingMap, c: _Corrected, period: int,
            previous: Optional[np.ndarray] = None, direction: float = 1.0,
-           monodromy: bool = True, accurate: bool = True) -> OrbitPoint:
+           monodromy: bool = True) -> OrbitPoint:
     """The branch point of a corrected orbit: the sampled run's extremes and true period,
     its monodromy (differences planned from those extremes; accurate=False: the cheaper
     forward differences across contact boundaries), multipliers, tangent and statistics
@@ -696,12 +613,7 @@ def finish(smap: ShootingMap, c: _Corrected, period: int,
     backlash = smap.backlash
     distance, crossing = floquet.boundary_distance(d_min, d_max, backlash)
     if monodromy:
-        if c.evaluation.m is not None:         # exact, from the converged run
-            m, p = c.evaluation.m, c.evaluation.p
-            accurate = True
-        else:
-            m, p = smap.jacobian(c.x, c.lam, period, c.evaluation.y,
-                                 (distance / B_C, crossing), accurate=accurate)
+        m, p = c.evaluation.m, c.evaluation.p   # of the converged run
         mu = floquet.multipliers(m)
         t = tangent(m, p, previous, direction)
     else:
@@ -722,17 +634,16 @@ def finish(smap: ShootingMap, c: _Corrected, period: int,
                       stats=dict(c.evaluation.stats), d_min=d_min, d_max=d_max,
                       backlash=backlash, true_period=true_period, distinct=distinct, iterations=c.iterations, residual=c.residuals[-1],
                       residuals=c.residuals, monodromy=m, p_lam=p, tangent=t,
-                      crossing=crossing, boundary=distance / B_C,
-                      accurate=bool(monodromy and (accurate or not crossing)))
+                      crossing=crossing, boundary=distance / B_C)
 
 
-def periodic_orbit(smap: ShootingMap, lam: float, x0, period: int = 1, full: bool = False,
+def periodic_orbit(smap: ShootingMap, lam: float, x0, period: int = 1,
                    direction: float = 1.0) -> OrbitPoint:
     """The period-n orbit at the parameter value lam by Newton from x0 (scaled), with its
     multipliers; OrbitError if Newton does not converge."""
     z0 = np.concatenate([np.asarray(x0, dtype=float), [lam / smap.parameter.scale]])
     row = np.eye(N_X + 1)[N_X]
-    c = correct(smap, z0, period, row, z0.copy(), None, full=full, fixed=lam)
+    c = correct(smap, z0, period, row, z0.copy(), fixed=lam)
     if c is None:
         raise OrbitError(f"no period-{period} orbit found from the given start at "
                          f"{smap.parameter.name} = {lam:g}: Newton did not converge")
@@ -898,8 +809,7 @@ class _Tracer:
         max_turn, or a test function changed sign but its zero is not a bifurcation (the
         step jumped between two close parts of the branch, as next to a fold at grazing)."""
         s = self.s
-        c = correct(self.smap, zp, branch.period, row, ref, (a.monodromy, a.p_lam),
-                    geometry=(a.boundary, a.crossing), fixed=fixed,
+        c = correct(self.smap, zp, branch.period, row, ref, fixed=fixed,
                     iterations=s.accept_iterations)
         if c is None or c.iterations > s.accept_iterations:
             return None
@@ -910,7 +820,7 @@ class _Tracer:
         if float(np.abs(c.x - a.x).max()) > 2 * s.max_dx:
             return None
         try:
-            b = finish(self.smap, c, branch.period, a.tangent, accurate=False)
+            b = finish(self.smap, c, branch.period, a.tangent)
         except fmi.FMUError:
             return None
         if float(b.tangent @ a.tangent) < s.max_turn:
@@ -932,21 +842,13 @@ class _Tracer:
     # -- bifurcations between two points --
     def _locate_between(self, branch: Branch, a: OrbitPoint, b: OrbitPoint
                         ) -> Optional[tuple[list, OrbitPoint]]:
-        """(the bifurcations between neighbouring points a and b, located; b, with its
-        monodromy by central differences if a multiplier test changed sign), or None if a
+        """(the bifurcations between neighbouring points a and b, located; b), or None if a
         test function's zero is not a bifurcation (see _accept)."""
         found = []
         turned = a.tangent[N_X] * b.tangent[N_X] < 0
         if turned:
             found.append(("fold", "turn", None))
         changed = floquet.crossings(a.tests, b.tests)
-        if changed and not (a.accurate and b.accurate):
-            # the ends again by central differences: a sign change seen in the cheaper
-            # monodromies may be their error, and Illinois starts from the ends' values
-            a, b = self._accurate(branch, a), self._accurate(branch, b)
-            if branch.points and branch.points[-1].lam == a.lam:
-                branch.points[-1] = a
-            changed = floquet.crossings(a.tests, b.tests)
         for kind in changed:
             if kind == "fold" and turned:
                 continue
@@ -966,17 +868,6 @@ class _Tracer:
             if bif is not None:
                 out.append(bif)
         return out, b
-
-    def _accurate(self, branch: Branch, point: OrbitPoint) -> OrbitPoint:
-        """The point with its monodromy again by central differences (tangent, tests)."""
-        if point.accurate:
-            return point
-        m, p = self.smap.jacobian(point.x, point.lam, branch.period,
-                                  self.smap.run(point.x, point.lam, branch.period).y,
-                                  (point.boundary, point.crossing), accurate=True)
-        mu = floquet.multipliers(m)
-        return replace(point, monodromy=m, p_lam=p, multipliers=mu, stable=floquet.stable(mu),
-                       tangent=tangent(m, p, point.tangent), accurate=True)
 
     def _at_zero(self, point, a, b, test, mesh) -> bool:
         value = float(point.grazing[test][mesh])
@@ -1003,7 +894,6 @@ class _Tracer:
         chord = zb - za
         length = float(np.linalg.norm(chord))
         unit = chord / length
-        geometry = (min(a.boundary, b.boundary), a.crossing or b.crossing)
         tol = s.locate_share * par.max_step
         corrected: dict = {}
         at = {0.0: a, 1.0: b}
@@ -1011,8 +901,7 @@ class _Tracer:
         def correction(sigma: float) -> _Corrected:
             if sigma not in corrected:
                 ref = za + sigma * chord
-                c = correct(self.smap, ref, branch.period, unit, ref, (a.monodromy, a.p_lam),
-                            geometry=geometry)
+                c = correct(self.smap, ref, branch.period, unit, ref)
                 if c is None:
                     raise OrbitError(f"no orbit on the chord at sigma = {sigma:g}")
                 corrected[sigma] = c
@@ -1105,7 +994,7 @@ class _Tracer:
         eps = s.switch_step
         while eps >= s.switch_step / 128:
             z0 = zpd + eps * np.linalg.norm(vec) * unit
-            c = correct(self.smap, z0, period, unit, z0.copy(), None, full=True)
+            c = correct(self.smap, z0, period, unit, z0.copy())
             if c is not None:
                 try:
                     first = finish(self.smap, c, period, None)
