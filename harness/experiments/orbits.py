@@ -447,13 +447,18 @@ class ShootingMap:
         if self.parameter.name == "f_mesh":
             p = values[N_X * N_X:] / self.scale * self.parameter.scale
         else:
-            h = 1e-6
-            dlam = h * self.parameter.scale
-            try:
-                p = (self._moved(x, lam + dlam, period) - y) / h
-            except fmi.FMUError:      # at the top of a variable's range: the other side
-                p = (y - self._moved(x, lam - dlam, period)) / h
+            p = self._parameter_difference(x, lam, period, y, 1e-6)
         return m, p
+
+    def _parameter_difference(self, x, lam: float, period: int, y: np.ndarray,
+                              h: float) -> np.ndarray:
+        """dP_n / d(lam / scale) by a forward difference of h (of the scale), backward at
+        the top of the variable's range."""
+        dlam = h * self.parameter.scale
+        try:
+            return (self._moved(x, lam + dlam, period) - y) / h
+        except fmi.FMUError:
+            return (y - self._moved(x, lam - dlam, period)) / h
 
     def settled(self, lam: float, periods: int) -> np.ndarray:
         """The scaled state after `periods` mesh periods from the paper's start (start_state
@@ -508,12 +513,7 @@ class ShootingMap:
                 m[:, j] = (self._moved(e, lam, period) - self._moved(w, lam, period)) / (2 * h)
             else:
                 m[:, j] = (self._moved(e, lam, period) - y0) / h
-        dlam = h * self.parameter.scale
-        try:
-            p = (self._moved(x, lam + dlam, period) - y0) / h
-        except fmi.FMUError:          # at the top of a variable's range: the other side
-            p = (y0 - self._moved(x, lam - dlam, period)) / h
-        return m, p
+        return m, self._parameter_difference(x, lam, period, y0, h)
 
 
 def extremes(ev: Evaluation) -> tuple[np.ndarray, np.ndarray]:
