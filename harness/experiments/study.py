@@ -140,13 +140,24 @@ class _Jobs:
         self.done = 0
         self.progress, self.on_job = progress, on_job
         self.jobs = []                  # the jobs to run; the finished ones are stored now
+        # a case that sweeps the same values as another (the baseline in four studies) is
+        # swept once: its job's rows are stored for each (the same computation, the same bits)
+        self.copies: dict = {}          # job to run -> the jobs that take its rows
+        first: dict = {}
         for job in every:
             kept = finished.get(self.key(job))
-            if kept is None:
-                self.jobs.append(job)
-            else:
+            if kept is not None:
                 self.store(job, (list(kept[0]), kept[1], None), keep=False)
                 self.done += len(self.freqs)
+                continue
+            identity = (tuple(sorted((k, repr(v)) for k, v in self.start_values(job).items())),
+                        job[2])
+            if identity in first:
+                self.copies[first[identity]].append(job)
+            else:
+                first[identity] = job
+                self.copies[job] = []
+                self.jobs.append(job)
 
     def key(self, job) -> JobKey:
         s, c, d = job
@@ -164,14 +175,18 @@ class _Jobs:
                           f"{self.results[s].plan.name} case {c + 1} {d} {f:g} Hz")
 
     def store(self, job, outcome, keep: bool = True) -> None:
-        s, c, d = job
-        rows, seconds, error = outcome
-        case = self.results[s].cases[c]
-        case.rows[d], case.seconds[d] = rows, seconds
-        if error is not None:
-            case.errors[d] = error
-        elif keep and self.on_job is not None:
-            self.on_job(self.key(job), rows, seconds)
+        """A job's (rows, seconds, error), and the same for the jobs that take its rows."""
+        for target in [job] + (self.copies.get(job, []) if keep else []):
+            s, c, d = target
+            rows, seconds, error = outcome
+            case = self.results[s].cases[c]
+            case.rows[d], case.seconds[d] = list(rows), seconds
+            if error is not None:
+                case.errors[d] = error
+            elif keep and self.on_job is not None:
+                self.on_job(self.key(target), rows, seconds)
+            if target is not job:
+                self.done += len(self.freqs)
 
 
 def _timed(jobs: _Jobs, runner, *args) -> list[StudyResult]:
