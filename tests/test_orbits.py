@@ -17,6 +17,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -414,6 +415,70 @@ def test_a_derivation_that_reaches_a_back_flank_is_refused(coarse):
     derived = hg.derive(result, hg.Scaling(0.0, 3 * 2 * 5e-5 / -deepest, 5e-5), PROTOCOL)
     ok, why = hg.holds(result, derived)
     assert not ok and "back flank" in why and "derived" in why
+
+
+# ---- against the orbits of a800ec2 (differences and a sampled run) --------------------------
+
+TODAY = json.loads((Path(__file__).parent / "data" / "orbits_a800ec2.json").read_text())
+
+
+@pytest.fixture(scope="module")
+def quick_branch(fmu_path):
+    """The baseline's period-1 branch on the quick grid (200-3000 Hz, 50 Hz steps)."""
+    return ob.orbits(fmu_path, values=PROTOCOL, parameter=ob.frequency_parameter(200, 3000, 50),
+                     max_period=1)
+
+
+def test_the_bifurcations_are_those_of_a800ec2(quick_branch):
+    """The same 18 bifurcations of the period-1 branch, kind and mesh, in the same order; each
+    within the 0.01 Hz it is located to of a800ec2's (folds to 2e-5 Hz, period doublings to
+    1.3e-3 Hz measured). A grazing is where the orbit's smallest delta_i reaches b_i; a800ec2
+    took that smallest value from a Hermite fit of 20 samples a period, which misses the true
+    minimum a little, so its grazings lie up to 0.0114 Hz off (1739.776 against 1739.765 Hz);
+    with 80 samples a period its own method agrees with the window extremes u_min
+    (docs/model.md §5.5) to 9e-4 Hz."""
+    got = [(b.kind, b.mesh, b.f_mesh) for b in quick_branch.bifurcations]
+    for key in ("bifurcations", "bifurcations_80_samples"):
+        assert [(b["kind"], b["mesh"]) for b in TODAY[key]] == [g[:2] for g in got]
+    for g, then, sampled in zip(got, TODAY["bifurcations"], TODAY["bifurcations_80_samples"]):
+        if g[0] == "grazing":
+            assert abs(g[2] - sampled["f_mesh"]) < 0.01, (g, sampled)
+            assert abs(then["f_mesh"] - g[2]) < 0.0115, (g, then)
+        else:
+            assert abs(g[2] - then["f_mesh"]) < 0.01, (g, then)
+
+
+def test_the_multipliers_are_those_of_a800ec2_within_its_own_error(quick_branch, fmu_path):
+    """At a800ec2's orbits in contact on the quick grid, the multipliers agree with its to
+    1e-6 from 500 Hz up. Its differences (forward, 0.1 of the distance to the nearest contact
+    boundary, at the orbit tolerances) carry the map's noise over their step, which grows
+    with the steps a period takes: against differences at rtol 1e-13 they are off by 6e-7 at
+    550 Hz and 1.4e-6 at 200 Hz, where the variational equations are within 1e-8 of those;
+    so below 500 Hz the bound is a800ec2's own error, 1.5e-6."""
+    points = quick_branch.branches[0].points
+    compared = 0
+    for q in TODAY["contact_points"]:
+        state = np.array(q["state"])
+        match = [p for p in points if abs(p.f_mesh - q["f_mesh"]) < 1e-9
+                 and np.abs(p.state - state).max() < 1e-9]
+        if not match:
+            continue                       # a grid point the adaptive steps passed by
+        then = np.array([complex(*m) for m in q["multipliers"]])
+        worst = max(float(np.min(np.abs(match[0].multipliers - m))) for m in then)
+        assert worst < (1e-6 if q["f_mesh"] >= 500 else 1.5e-6), (q["f_mesh"], worst)
+        compared += 1
+    assert compared >= 40
+    f = 200.0
+    with ob.shooting_map(fmu_path, PROTOCOL, ob.frequency_parameter(f, f)) as smap:
+        exact = ob.periodic_orbit(smap, f, smap.settled(f, 200), 1).multipliers
+    tight = replace(TIGHT, monodromy="differences")
+    with ob.shooting_map(fmu_path, PROTOCOL, ob.frequency_parameter(f, f), tight) as smap:
+        check = ob.periodic_orbit(smap, f, smap.settled(f, 200), 1).multipliers
+    assert _worst(exact, check) < 1e-8
+    with ob.shooting_map(fmu_path, PROTOCOL, ob.frequency_parameter(f, f),
+                         ob.OrbitSettings(monodromy="differences")) as smap:
+        then = ob.periodic_orbit(smap, f, smap.settled(f, 200), 1).multipliers
+    assert _worst(then, check) > 1e-6              # a800ec2's method: its own error here
 
 
 # ---- the command line ----------------------------------------------------------------------
