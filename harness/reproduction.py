@@ -324,9 +324,9 @@ class _Run:
     def add(self, stage: str, key: str, func, args: tuple = (), cost: float = 0.1,
             needs: tuple = (), here: bool = False, summary: bool = False,
             after: tuple = (), tail: float = 0.0) -> None:
-        """A job of `stage`; one added from this process's methods (a closure) runs here."""
-        self.graph.add(Job(key, func, args, cost, needs, here or after != (), stage, after,
-                           tail))
+        """A job of `stage`; here=True for one on results held in this process (a closure,
+        a bound method), which never goes to a worker."""
+        self.graph.add(Job(key, func, args, cost, needs, here, stage, after, tail))
         if summary:
             self._summaries.add(key)
         if self.bar is not None:
@@ -394,7 +394,7 @@ class _Run:
                                  tail=figures)
                     self.sweeps[(plan.name, index, d)] = key
         self.add("studies", "studies", self.write_studies,
-                 after=tuple(dict.fromkeys(self.sweeps.values())), summary=True)
+                 after=tuple(dict.fromkeys(self.sweeps.values())), here=True, summary=True)
 
     def write_studies(self) -> str:
         results = []
@@ -517,7 +517,7 @@ class _Run:
                                     for m in case.members for d in DIRECTIONS)
                       ) if "studies" in self.wanted else ()
         self.add("orbits", f"write {case.key}", self.write_orbits, (case, result),
-                 after=needs + (("studies",) if needs else ()), summary=True)
+                 after=needs + (("studies",) if needs else ()), here=True, summary=True)
 
     def member_rows(self, case) -> list:
         if "studies" not in self.wanted:

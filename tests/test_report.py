@@ -298,6 +298,25 @@ def test_reproduce_quick_end_to_end(quick_run):
 
 @pytest.mark.xdist_group("quick_reproduction")
 @pytest.mark.slow
+def test_the_orbits_stage_alone_reads_the_studies_back(quick_run, fmu_path, tmp_path):
+    # `reproduce --stage orbits` on a folder whose studies are there: the orbits are traced
+    # again (on the worker pool), their sweep jumps matched against the CSVs read back, and
+    # the summary is the whole run's
+    _, out = quick_run
+    again = tmp_path / "again"
+    shutil.copytree(out, again)
+    shutil.rmtree(again / "orbits")
+    record = rp.reproduce(again, quick=True, workers=2, fmu_path=fmu_path, bars=False,
+                          progress=lambda text: None, stages={"orbits"})
+    stages = {s["name"]: s for s in record["stages"]}
+    assert stages["orbits"]["status"] == "ok", stages["orbits"]["error"]
+    assert stages["studies"]["status"] == "skipped"
+    assert json.loads((again / "orbits" / "summary.json").read_text()) == \
+        json.loads((out / "orbits" / "summary.json").read_text())
+
+
+@pytest.mark.xdist_group("quick_reproduction")
+@pytest.mark.slow
 def test_report_renders_in_headless_chromium(quick_run, tmp_path):
     import matplotlib.image
     _, out = quick_run
