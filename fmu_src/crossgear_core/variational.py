@@ -27,6 +27,8 @@ control (sensitivity_error): a state at rest (a linear train at its equilibrium)
 steps grow without bound while its sensitivities still vibrate. So with variational on the
 step sizes, and the state's trajectory, differ from a run without it within the tolerances.
 """
+import math
+
 import numpy as np
 from numba import njit
 
@@ -218,4 +220,4 @@ def sensitivity_error(PH, PH_new, KP, h, C, E):
                 total += (_scaled(C, e, offset, c, w_n) / (rtol * (1.0 + size))) ** 2
     if not largest <= CONTROL_LIMIT:
         return 0.0
-    return (total / (N_X * 14)) ** 0.5
+    return math.sqrt(total / (N_X * 14))
