@@ -144,13 +144,13 @@ def description(module) -> str:
     return text
 
 
-def skeleton(module, guid: str) -> bytes:
+def skeleton(module, guid: str, tool: str = "CrossGearTrain compiled components") -> bytes:
     """The modelDescription.xml pythonfmu 0.7 writes for the component slave (the same
     attributes, variables, value references and initial attributes), for
     exporter.model_description to complete; what must differ already differs."""
     root = ET.Element("fmiModelDescription", {
         "fmiVersion": "2.0", "modelName": module.NAME, "guid": guid,
-        "generationTool": f"CrossGearTrain compiled components ({_gcc_version()})",
+        "generationTool": f"{tool} ({_gcc_version()})",
         "generationDateAndTime": datetime.now(timezone.utc).isoformat(timespec="seconds"),
         "variableNamingConvention": "structured", "description": module.DESCRIPTION})
     ET.SubElement(root, "CoSimulation", {

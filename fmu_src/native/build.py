@@ -45,10 +45,15 @@ def stage_sources(folder: str | Path) -> list[Path]:
     return copied
 
 
+# the FMU's model over the FMI glue (fmu_src/components/c/model.h), not part of the core
+FMU_MODEL = "gear.c"
+
+
 def build_core(folder: str | Path, name: str = "libcrossgear_core.so") -> Path:
-    """The core as a shared library in `folder` (sources staged there too)."""
+    """The core as a shared library in `folder` (sources staged there too): the stepping
+    core and its start (constants, equilibria), without the FMU's model file."""
     folder = Path(folder)
-    sources = [p for p in stage_sources(folder) if p.suffix == ".c"]
+    sources = [p for p in stage_sources(folder) if p.suffix == ".c" and p.name != FMU_MODEL]
     target = folder / name
     proc = subprocess.run([compiler(), *CFLAGS, "-shared", "-o", str(target),
                            *map(str, sources), f"-I{folder}", "-lm"],

@@ -26,15 +26,21 @@ bool model_check_parameters(const Model *m, char why[MESSAGE_SIZE]) {
     return true;
 }
 
-void model_initialize(Model *m) {
+bool model_initialize(Model *m, char why[MESSAGE_SIZE]) {
+    (void)why;                           /* it always has a start state */
     m->t = m->start_time;
     m->x[INDEX] = 0.0;
     m->x[RESET] = 0.0;
     m->x[CROSSED] = 0.0;
+    return true;
 }
 
 void model_set_inputs(Model *m) {
     (void)m;                             /* the clock has no inputs */
+}
+
+void model_restored(Model *m) {
+    (void)m;                             /* its state is all it needs */
 }
 
 void model_outputs(Model *m) {

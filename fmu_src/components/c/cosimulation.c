@@ -307,6 +307,15 @@ static bool check_value(const Variable *var, double value, char why[MESSAGE_SIZE
     }
     explain(why, "%s = %s%s%s is out of range: allowed %s", var->name,
             value_text(var, value).text, *var->unit ? " " : "", var->unit, range);
+#ifdef RPM_PER_RAD_S
+    /* a model whose speeds are often typed in rpm (the gear's w_in_start): its Python
+     * table's hint, RPM_PER_RAD_S = its RPM factor */
+    if (strcmp(var->unit, "rad/s") == 0) {
+        size_t used = strlen(why);
+        snprintf(why + used, MESSAGE_SIZE - used, " (the unit is rad/s; if %s was meant in rpm, "
+                 "give %.6g rad/s)", value_text(var, value).text, value * RPM_PER_RAD_S);
+    }
+#endif
     return false;
 }
 
@@ -331,7 +340,11 @@ static bool provisional_outputs(Instance *s) {
         return false;
     }
     Model trial = s->model;
-    model_initialize(&trial);
+    if (!model_initialize(&trial, why)) {
+        say(s, fmi2Warning, "cannot compute the initial outputs (0 shown): %s", why);
+        zero_outputs(&s->model);
+        return false;
+    }
     model_outputs(&trial);
     for (int vr = 0; vr < N_VARIABLES; vr++)
         if (VARIABLES[vr].causality == CAUSALITY_OUTPUT) s->model.v[vr] = trial.v[vr];
@@ -612,9 +625,8 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
         return fmi2Error;
     }
     char why[MESSAGE_SIZE];
-    if (!model_check_parameters(&s->model, why))
+    if (!model_check_parameters(&s->model, why) || !model_initialize(&s->model, why))
         return refuse(s, "initialization failed: %s", why);
-    model_initialize(&s->model);
     s->mode = STEP_MODE;
     s->outputs_valid = false;
     return fmi2OK;
@@ -901,6 +913,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     }
     s->model = node->snapshot.model;
     s->mode = (Mode)node->snapshot.mode;
+    model_restored(&s->model);
     s->refused = false;      /* the restored state is consistent: the instance may step */
     s->outputs_valid = false;
     return fmi2OK;

@@ -48,7 +48,8 @@ bool model_check_parameters(const Model *m, char why[MESSAGE_SIZE]) {
     return true;
 }
 
-void model_initialize(Model *m) {
+bool model_initialize(Model *m, char why[MESSAGE_SIZE]) {
+    (void)why;                           /* it always has a start state */
     m->t = m->start_time;
     if (P(J) > 0.0) {
         m->x[W_FAN] = P(w_start);
@@ -57,10 +58,15 @@ void model_initialize(Model *m) {
         m->x[W_FAN] = P(w);
         m->x[THETA] = 0.0;
     }
+    return true;
 }
 
 void model_set_inputs(Model *m) {
     if (P(J) == 0.0) m->x[W_FAN] = P(w);
+}
+
+void model_restored(Model *m) {
+    (void)m;                             /* its state is all it needs */
 }
 
 void model_outputs(Model *m) {

@@ -69,14 +69,20 @@ bool model_check_parameters(const Model *m, char why[MESSAGE_SIZE]) {
     return true;
 }
 
-void model_initialize(Model *m) {
+bool model_initialize(Model *m, char why[MESSAGE_SIZE]) {
+    (void)why;                           /* it always has a start state */
     m->x[W_F] = P(w_meas);               /* the filter starts settled on the start speed */
     m->x[I] = P(tau_start);
     m->t = m->start_time;
+    return true;
 }
 
 void model_set_inputs(Model *m) {
     (void)m;                             /* w_meas is read where it is held, in v */
+}
+
+void model_restored(Model *m) {
+    (void)m;                             /* its state is all it needs */
 }
 
 void model_outputs(Model *m) {

@@ -29,7 +29,9 @@ typedef struct {
 
 #include "component_build.h"
 
+#ifndef STATE_MAX            /* component_build.h may give a model a larger state */
 #define STATE_MAX 4          /* numbers of a component's own state (named in its C file) */
+#endif
 #define MESSAGE_SIZE 1024
 
 /* Everything a component computes with. Every variable's value sits in v by value reference;
@@ -49,10 +51,13 @@ typedef enum { STEP_TAKEN, STEP_TAKEN_WITH_WARNING, STEP_REFUSED } StepResult;
 /* The rules between parameters (each value is already in its range); false: `why` names the
  * offending ones. */
 bool model_check_parameters(const Model *m, char why[MESSAGE_SIZE]);
-/* The start state from the parameters, the inputs and m->start_time (the rules hold). */
-void model_initialize(Model *m);
+/* The start state from the parameters, the inputs and m->start_time (the rules hold); false:
+ * `why` says why there is none (a gear train whose torques leave a gear held by no mesh). */
+bool model_initialize(Model *m, char why[MESSAGE_SIZE]);
 /* An input changed on an initialized model. */
 void model_set_inputs(Model *m);
+/* A state was restored (fmi2SetFMUstate): it is not a start. */
+void model_restored(Model *m);
 /* The output slots of m->v from the parameters, the inputs and the state. */
 void model_outputs(Model *m);
 /* One step from the master's t by h, the inputs held; the state is unchanged unless the step
@@ -75,7 +80,10 @@ bool finite_field(double x, const char *name, char why[MESSAGE_SIZE]);
 
 /* Python's max(a, b) and min(a, b): the first argument unless the second is strictly
  * larger (smaller). fmax/fmin treat signed zeros and NaN differently. */
+#ifndef CROSSGEAR_PY_MIN_MAX       /* core.h and model.h both define them */
+#define CROSSGEAR_PY_MIN_MAX
 static inline double py_max(double a, double b) { return b > a ? b : a; }
 static inline double py_min(double a, double b) { return b < a ? b : a; }
+#endif
 
 #endif

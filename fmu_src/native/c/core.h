@@ -23,8 +23,11 @@
 
 /* Python's max(a, b) and min(a, b) on floats: the first unless the second is strictly larger
  * (smaller), as numba's builtins on two floats. */
+#ifndef CROSSGEAR_PY_MIN_MAX       /* core.h and model.h both define them */
+#define CROSSGEAR_PY_MIN_MAX
 static inline double py_max(double a, double b) { return b > a ? b : a; }
 static inline double py_min(double a, double b) { return b < a ? b : a; }
+#endif
 
 /* physics.c */
 void relative(const double *y, const double *C, double *R);

@@ -1,0 +1,173 @@
+"""The C core's start (fmu_src/native/c/constants.c, equilibrium.c) against the Python core's
+(constants.py, equilibrium.py, variational.start_sensitivities).
+
+Bit for bit: the constants derived from the parameters (and each rule's refusal, word for
+word), the given start (start_state = 2) and the start sensitivities: the same operations in
+the same order on the same libm.
+
+Not bit for bit, and why: the two equilibria (start_state 0 and 1) solve the bordered 7 x 7
+system K u = Q by numpy.linalg.solve in Python (OpenBLAS's dgesv: its own blocking and fused
+multiply-adds) and by Gaussian elimination with partial pivoting in C. Both are backward stable,
+so each solution is within a few units of round-off times the condition number of the system of
+the exact one; the bound below is 64 eps * cond(A) relative to the largest deflection, with
+cond(A) computed for each case (1e2..1e4 here). The contact modes, which decide the branch of
+the physics, must be the same.
+"""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+import pytest
+
+from fmu_src.native.build import build_core
+from tests.core_helpers import core_module
+
+L = core_module("layout")
+V = core_module("variables")
+constants = core_module("constants")
+equilibrium = core_module("equilibrium")
+variational = core_module("variational")
+EPS = np.finfo(float).eps
+
+PARAMETER_SETS = {
+    "baseline": {},
+    "prescribed, phases": {"mesh_phase_source": 0, "phi0[2]": 1.0, "phi0[4]": -2.0,
+                           "kappa[1]": 0.3, "kappa[3]": 0.05, "psi[3]": 0.7},
+    "unequal": {"J_a1": 0.05, "J_c2": 0.2, "k_mean[3]": 2e8, "k_twist[2]": 5e9, "b[2]": 0.0,
+                "beta": 0.6, "zeta_mesh": 0.1, "rtol": 1e-10, "variational": True},
+    "other pitch": {"z_a": 80, "r_a": 0.1 * 80 / 55, "z_c": 30, "r_c": 0.1 * 30 / 55},
+}
+INPUTS = {
+    "balanced": {},
+    "unbalanced": {"tau_in": 300.0, "tau_load1": 20.0, "tau_load2": 80.0},
+    "reversed": {"tau_in": -100.0, "tau_load1": -50.0, "tau_load2": -50.0},
+    "one side": {"tau_in": 100.0, "tau_load1": 100.0, "tau_load2": 0.0},
+}
+
+
+@pytest.fixture(scope="module")
+def core(tmp_path_factory):
+    lib = ctypes.CDLL(str(build_core(tmp_path_factory.mktemp("native-start"))))
+    array = np.ctypeslib.ndpointer(dtype=np.float64, flags="C_CONTIGUOUS")
+    modes = np.ctypeslib.ndpointer(dtype=np.int64, flags="C_CONTIGUOUS")
+    lib.derive_constants.argtypes = [array, array, ctypes.c_char_p, ctypes.c_size_t]
+    lib.derive_constants.restype = ctypes.c_int
+    lib.static_state.argtypes = [array, array, ctypes.c_double, array, modes]
+    lib.static_state.restype = ctypes.c_int
+    lib.quasi_static_state.argtypes = [array, array, ctypes.c_double, ctypes.c_double, array,
+                                       modes]
+    lib.quasi_static_state.restype = ctypes.c_int
+    lib.given_state.argtypes = [array, array, array, modes, ctypes.POINTER(ctypes.c_double)]
+    lib.given_state.restype = None
+    lib.start_sensitivities.argtypes = [array, array]
+    lib.start_sensitivities.restype = None
+    return lib
+
+
+def _parameters(values: dict) -> np.ndarray:
+    P = np.array([float(v.start) for v in V.of(V.PARAMETER)])
+    for name, value in values.items():
+        P[V.slot(name)] = float(value)
+    return P
+
+
+def _inputs(values: dict) -> np.ndarray:
+    U = np.array([float(v.start) for v in V.of(V.INPUT)])
+    for name, value in values.items():
+        U[V.slot(name)] = float(value)
+    return U
+
+
+def _c_constants(core, P):
+    C, why = np.zeros(L.N_C), ctypes.create_string_buffer(1024)
+    ok = core.derive_constants(P, C, why, len(why))
+    return (C if ok else None), why.value.decode()
+
+
+@pytest.mark.parametrize("name", list(PARAMETER_SETS))
+def test_constants_are_the_pythons_bit_for_bit(core, name):
+    P = _parameters(PARAMETER_SETS[name])
+    C, why = _c_constants(core, P)
+    assert C is not None, why
+    assert np.array_equal(C, constants.derive_constants(P)), \
+        np.flatnonzero(C != constants.derive_constants(P))
+
+
+@pytest.mark.parametrize("values", [{"kappa[1]": 0.6, "kappa[2]": 0.4},
+                                    {"z_a": 56}, {"r_c": 0.1001}])
+def test_a_broken_rule_is_refused_in_the_pythons_words(core, values):
+    P = _parameters(values)
+    C, why = _c_constants(core, P)
+    with pytest.raises(ValueError) as python:
+        constants.derive_constants(P)
+    assert C is None and why == str(python.value)
+
+
+def _condition(C, modes, k_mesh) -> float:
+    A = np.zeros((L.N_DOF + 1, L.N_DOF + 1))
+    A[:L.N_DOF, :L.N_DOF] = equilibrium.stiffness_matrix(C, modes != 0, k_mesh)
+    A[L.N_DOF, L.B2] = A[L.B2, L.N_DOF] = 1.0
+    return float(np.linalg.cond(A))
+
+
+@pytest.mark.parametrize("inputs", list(INPUTS))
+@pytest.mark.parametrize("name", list(PARAMETER_SETS))
+def test_equilibria_agree_to_round_off_with_the_same_contacts(core, name, inputs):
+    P, U = _parameters(PARAMETER_SETS[name]), _inputs(INPUTS[inputs])
+    C = constants.derive_constants(P)
+    w = P[L.P_W_START]
+    for start in ("static", "quasi-static"):
+        y, modes = np.zeros(L.N_Y), np.zeros(L.N_MESH, dtype=np.int64)
+        if start == "static":
+            ok = core.static_state(C, U, w, y, modes)
+            y_py, modes_py = equilibrium.static_state(C, U, w)
+            k = C[L.C_K:L.C_K + L.N_MESH]
+        else:
+            ok = core.quasi_static_state(C, U, w, U[L.U_F_MESH], y, modes)
+            y_py, modes_py = equilibrium.quasi_static_state(C, U, w, U[L.U_F_MESH])
+            k = None
+        assert ok, (name, inputs, start)
+        assert np.array_equal(modes, modes_py), (name, inputs, start)
+        bound = 64 * EPS * _condition(C, modes, k if k is not None else C[L.C_K:L.C_K + 4])
+        u, u_py = y[:L.N_DOF], y_py[:L.N_DOF]
+        assert np.abs(u - u_py).max() <= bound * np.abs(u_py).max(), (name, inputs, start)
+        v, v_py = y[L.N_DOF:], y_py[L.N_DOF:]
+        assert np.abs(v - v_py).max() <= bound * max(np.abs(v_py).max(), 1e-300), \
+            (name, inputs, start)
+
+
+def test_no_equilibrium_is_refused_where_the_python_refuses(core):
+    # found by the conformance suite's fuzzing: a small negative tau_in against the loads
+    # leaves a gear held by no mesh (every mesh of it on neither flank): a singular system
+    P = _parameters({})
+    C = constants.derive_constants(P)
+    U = _inputs({"tau_in": -39.0625})
+    w = P[L.P_W_START]
+    y, modes = np.zeros(L.N_Y), np.zeros(L.N_MESH, dtype=np.int64)
+    with pytest.raises(np.linalg.LinAlgError):
+        equilibrium.static_state(C, U, w)
+    assert core.static_state(C, U, w, y, modes) == 0
+    with pytest.raises(np.linalg.LinAlgError):
+        equilibrium.quasi_static_state(C, U, w, U[L.U_F_MESH])
+    assert core.quasi_static_state(C, U, w, U[L.U_F_MESH], y, modes) == 0
+
+
+@pytest.mark.parametrize("source", [0, 1])
+def test_the_given_start_and_its_sensitivities_are_the_pythons_bit_for_bit(core, source):
+    values = {"mesh_phase_source": source, "start_state": 2, "start_mesh[1]": 3e-5,
+              "start_mesh[2]": -1e-5, "start_mesh[3]": 7e-5, "start_mesh[4]": 2e-6,
+              "start_twist": 1e-6, "start_mesh_rate[1]": 0.01, "start_mesh_rate[3]": -0.02,
+              "start_twist_rate": 0.003, "start_phase": 5.0, "w_in_start": 80.0,
+              "variational": True}
+    P = _parameters(values)
+    C = constants.derive_constants(P)
+    y, modes, phase = np.zeros(L.N_Y), np.zeros(L.N_MESH, dtype=np.int64), ctypes.c_double()
+    core.given_state(C, P, y, modes, ctypes.byref(phase))
+    y_py, modes_py, phase_py = equilibrium.given_state(C, P)
+    assert np.array_equal(y, y_py) and np.array_equal(modes, modes_py)
+    assert phase.value == phase_py
+    S, S_py = np.zeros(L.N_S), np.zeros(L.N_S)
+    core.start_sensitivities(S, C)
+    variational.start_sensitivities(S_py, C)
+    assert np.array_equal(S, S_py) and S.any()
