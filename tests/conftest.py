@@ -25,6 +25,13 @@ def fmu_path(tmp_path_factory) -> Path:
     return export(BASELINE, tmp_path_factory.mktemp("fmu"))
 
 
+@pytest.fixture(scope="session")
+def native_fmu_path(tmp_path_factory) -> Path:
+    """models/baseline.toml exported once as the native FMU (fmu_src/native)."""
+    from fmu_src.native.exporter import export_native
+    return export_native(BASELINE, tmp_path_factory.mktemp("native-fmu"))
+
+
 # ---- the expensive runs, once a session, for every test that reads them ----------------------
 
 @pytest.fixture(scope="session")

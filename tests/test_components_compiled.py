@@ -31,6 +31,7 @@ from fmu_src.components import compiled_exporter as CE
 from fmu_src.components.exporter import ParameterError
 from fmu_src.exporter import ExportError
 from harness.build import build_component
+from tests.fmu_scripts import RAW_PRELUDE as PRELUDE
 from tests.fmu_scripts import model_description_xml, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,48 +54,6 @@ def built(tmp_path_factory) -> dict:
 
 
 # ---- running FMUs in a subprocess -----------------------------------------------------------
-
-PRELUDE = '''
-import json, math, os, struct, sys, traceback
-from ctypes import byref, c_int, c_size_t, c_void_p, create_string_buffer
-sys.path.insert(0, {root!r})
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import (FMU2Slave, fmi2Boolean, fmi2FMUstate, fmi2Integer, fmi2Real,
-                       fmi2String, fmi2ValueReference)
-from harness import fmi
-FMU = {fmus!r}
-LOGGED = []
-EXTRACTED = {{}}
-def keep(status, text):
-    LOGGED.append((int(status), text))
-def done(**result):
-    result["logged"] = LOGGED
-    print("RESULT " + json.dumps(result), flush=True)
-    os._exit(0)
-def raw(path, name="raw"):
-    """An instantiated FMU2Slave, every message kept in LOGGED; call(...) reaches its raw C
-    functions, which return their status instead of raising."""
-    if path not in EXTRACTED:                 # each FMU read and extracted once
-        EXTRACTED[path] = read_model_description(path), extract(path)
-    md, folder = EXTRACTED[path]
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    callbacks = fmi._callbacks([], keep)
-    slave.instantiate(callbacks=callbacks, loggingOn=False)
-    slave._keep = callbacks
-    slave.vr = {{v.name: v.valueReference for v in md.modelVariables}}
-    slave.md = md
-    return slave
-def call(slave, function, *args):
-    return int(slave._functions[function](*args))
-def vrs(*x):
-    return (fmi2ValueReference * len(x))(*x)
-def reals(*x):
-    return (fmi2Real * len(x))(*x)
-def ints(*x):
-    return (fmi2Integer * len(x))(*x)
-'''
-
 
 def run_fmus(fmus: dict, body: str) -> dict:
     """Run `body` (which ends with done(...)) after PRELUDE in a fresh interpreter."""

@@ -1,0 +1,334 @@
+"""The native CrossGearTrain.fmu (fmu_src/native) against the pythonfmu one: the same model
+description but for what must differ, no Python inside, the same numbers, and every wrong
+call answered with fmi2Error by the call itself.
+
+The numbers. From a given start (start_state = 2) the native FMU's outputs are the pythonfmu
+FMU's bit for bit: the C core performs the numba core's operations in the same order
+(tests/test_native_core.py, tests/test_native_start.py). From an equilibrium start
+(start_state 0 and 1) the start deflections differ in their last bits (numpy's LAPACK solve
+against the C elimination, tests/test_native_start.py), and the run carries that difference
+on: in these periodic, damped regimes it stays at the level of round-off amplified by the
+integrator's step-size decisions (measured: 1e-13 of an output's size in the deflections,
+3e-11 in the mesh forces after 0.1 s). They are held to the integrator's tolerance: rtol
+relative to the output's size over the run, plus atol (and atol times the first natural
+frequency for a rate) where an output is near zero.
+
+Runs of the native FMU go in-process (it is plain C); anything that needs a fresh process (no
+numba, raw calls, memory) runs through tests/fmu_scripts.py.
+"""
+from __future__ import annotations
+
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import fmpy
+import numpy as np
+import pytest
+from fmpy.validation import validate_fmu
+
+from fmu_src.components import compiled_exporter as CE
+from fmu_src.crossgear_core import variables as V
+from fmu_src.native import exporter as NE
+from tests.fmu_scripts import RAW_PRELUDE, model_description_xml, run_script
+
+pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
+
+TIMEOUT = 300
+OUTPUTS = [v.name for v in V.of(V.OUTPUT)]
+RTOL, ATOL = 1e-8, 1e-12         # models/baseline.toml's integrator tolerances
+W_N = 1.0e4                      # rad/s, above the first mesh natural frequency (7.5e3)
+
+GIVEN = {"start_state": 2, "start_mesh[1]": 2.1e-6, "start_mesh[2]": 1.9e-6,
+         "start_mesh[3]": 2.0e-6, "start_mesh[4]": 2.2e-6, "start_twist": 1e-7,
+         "start_mesh_rate[1]": 1e-3, "start_phase": 1.0}
+BITWISE = {
+    "550 Hz": {**GIVEN, "mesh_phase_source": 0},
+    "1650 Hz separating": {**GIVEN, "mesh_phase_source": 0, "f_mesh": 1650.0,
+                           "start_mesh[1]": 8e-5, "start_mesh[3]": -6e-5},
+    "rotation, unbalanced": {**GIVEN, "tau_in": 300.0, "tau_load1": 20.0},
+    "variational": {**GIVEN, "mesh_phase_source": 0, "f_mesh": 1700.0, "variational": True},
+}
+EQUILIBRIUM = {
+    "static, 550 Hz": {"start_state": 0, "mesh_phase_source": 0},
+    "quasi-static, rotation": {"start_state": 1},
+    "quasi-static, 1200 Hz, reversed": {"start_state": 1, "mesh_phase_source": 0,
+                                        "f_mesh": 1200.0, "tau_in": -100.0,
+                                        "tau_load1": -50.0, "tau_load2": -50.0},
+}
+
+
+def simulate(path: Path, start: dict, stop: float = 0.05, **kw):
+    return fmpy.simulate_fmu(str(path), stop_time=stop, output_interval=1e-3,
+                             start_values=start, output=OUTPUTS, **kw)
+
+
+# ---- the build ------------------------------------------------------------------------------
+
+def _without(element, attributes=()):
+    attrib = {k: v for k, v in element.attrib.items() if k not in attributes}
+    return element.tag, attrib, tuple(_without(child) for child in element)
+
+
+def test_model_description_is_the_pythonfmu_ones_but_for_what_must_differ(native_fmu_path,
+                                                                          fmu_path):
+    native, python = model_description_xml(native_fmu_path), model_description_xml(fmu_path)
+    for part in ("ModelVariables", "UnitDefinitions", "ModelStructure", "DefaultExperiment",
+                 "LogCategories"):
+        assert _without(native.find(part)) == _without(python.find(part)), part
+    differ = ("guid", "generationTool", "generationDateAndTime", "description")
+    assert _without(native, differ)[1] == _without(python, differ)[1]
+    assert native.get("generationTool").startswith("CrossGearTrain native build (gcc")
+    assert native.get("description") == python.get("description").replace(", pythonfmu)",
+                                                                           ", native C)")
+    cosim, python_cosim = native.find("CoSimulation"), python.find("CoSimulation")
+    assert cosim.get("needsExecutionTool") == "false"
+    assert _without(cosim, ["needsExecutionTool"])[1] == \
+        _without(python_cosim, ["needsExecutionTool"])[1]
+    assert cosim.get("canBeInstantiatedOnlyOncePerProcess") == "false"
+    files = [f.get("name") for f in cosim.find("SourceFiles")]
+    assert "cosimulation.c" in files and "gear.c" in files and "integrator.c" in files
+
+
+def test_the_fmu_holds_no_python_binds_no_python_and_validates(native_fmu_path):
+    with zipfile.ZipFile(native_fmu_path) as z:
+        names = set(z.namelist())
+    sources = {n[len("sources/"):] for n in names if n.startswith("sources/")}
+    assert names == {"modelDescription.xml", "binaries/linux64/CrossGearTrain.so",
+                     *(f"sources/{s}" for s in sources)}
+    assert {"core_tables.h", "component_build.h", "model.h", "core.h"} <= sources
+    assert not [n for n in names if n.endswith((".py", ".pyc", ".txt", ".json"))]
+    listed = {f.get("name") for f in
+              model_description_xml(native_fmu_path).find("CoSimulation/SourceFiles")}
+    assert listed == {s for s in sources if s.endswith(".c")}
+    assert validate_fmu(str(native_fmu_path)) == []
+    with zipfile.ZipFile(native_fmu_path) as z:
+        binary = z.read("binaries/linux64/CrossGearTrain.so")
+    assert b"Py_" not in binary and b"libpython" not in binary
+
+
+def test_the_shipped_sources_build_again_warning_free_and_give_the_same_numbers(
+        native_fmu_path, tmp_path):
+    folder = tmp_path / "unpacked"
+    with zipfile.ZipFile(native_fmu_path) as z:
+        z.extractall(folder)
+    c_files = sorted(p.name for p in (folder / "sources").glob("*.c"))
+    rebuilt = tmp_path / "CrossGearTrain.so"
+    warnings = CE.compile_binary(folder / "sources", rebuilt, c_files,
+                                 (*NE.CORE_FLAGS, "-Werror"))
+    assert warnings == ""
+    shutil.copyfile(rebuilt, folder / "binaries" / "linux64" / "CrossGearTrain.so")
+    again = tmp_path / "again.fmu"
+    shutil.make_archive(str(again.with_suffix("")), "zip", folder)
+    shutil.move(str(again.with_suffix(".zip")), again)
+    a = simulate(native_fmu_path, BITWISE["1650 Hz separating"])
+    b = simulate(again, BITWISE["1650 Hz separating"])
+    assert all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
+
+
+# ---- the numbers ----------------------------------------------------------------------------
+
+@pytest.mark.parametrize("case", list(BITWISE))
+def test_from_a_given_start_every_output_is_the_pythonfmu_ones_bit_for_bit(native_fmu_path,
+                                                                          fmu_path, case):
+    native, python = simulate(native_fmu_path, BITWISE[case]), simulate(fmu_path,
+                                                                        BITWISE[case])
+    differ = [n for n in native.dtype.names if not np.array_equal(native[n], python[n])]
+    assert differ == [], (case, differ[:8])
+    if "separating" in case:
+        assert native["impacts[1]"][-1] > 0 or native["sep_frac[1]"][-1] > 0
+
+
+def _floor(name: str) -> float:
+    """An output's absolute floor in the tolerance: atol for a length, atol*w_n for a rate,
+    and for the rest atol through the stiffness (a force: k*atol) or 0."""
+    var = V.BY_NAME.get(name)         # None: time
+    if var is None:
+        return 0.0
+    return {"m": ATOL, "m/s": ATOL * W_N, "N": 5e8 * ATOL, "W": 5e8 * ATOL * 10.0}.get(
+        var.unit, 0.0)
+
+
+@pytest.mark.parametrize("case", list(EQUILIBRIUM))
+def test_from_an_equilibrium_start_the_outputs_agree_to_the_integrators_tolerance(
+        native_fmu_path, fmu_path, case):
+    native, python = simulate(native_fmu_path, EQUILIBRIUM[case], stop=0.1), \
+        simulate(fmu_path, EQUILIBRIUM[case], stop=0.1)
+    for name in native.dtype.names:
+        a, b = native[name], python[name]
+        if V.BY_NAME.get(name) is not None and V.BY_NAME[name].type != "Real":
+            assert np.array_equal(a, b), (case, name)       # contacts, modes, impacts
+            continue
+        gap = np.abs(a - b)
+        if V.BY_NAME.get(name) is not None and V.BY_NAME[name].unit == "rad":
+            gap = np.minimum(gap, 2 * np.pi - gap)      # wrapped to [0, 2 pi): 0 is 2 pi
+        bound = RTOL * np.abs(b).max() + _floor(name)
+        assert gap.max() <= bound, (case, name, gap.max(), bound)
+
+
+def test_it_runs_where_numba_cannot_be_imported_with_todays_550_hz_numbers(native_fmu_path,
+                                                                           fmu_path):
+    script = f'''
+import sys, json
+sys.modules["numba"] = None          # import numba raises ImportError from here on
+try:
+    import numba
+    raise SystemExit("numba imported")
+except ImportError:
+    pass
+import fmpy
+r = fmpy.simulate_fmu({str(native_fmu_path)!r}, stop_time=0.1,
+                      output=["F_mesh[1]", "F_mesh[2]", "w_in", "Kd[1]", "u[1]"])
+print("RESULT " + json.dumps({{n: r[n].tolist() for n in r.dtype.names}}))
+'''
+    proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                          timeout=TIMEOUT)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT ")][-1]
+    native = {k: np.array(v) for k, v in __import__("json").loads(line[7:]).items()}
+    python = fmpy.simulate_fmu(str(fmu_path), stop_time=0.1, output=list(native)[1:])
+    for name in list(native)[1:]:
+        bound = RTOL * np.abs(python[name]).max() + _floor(name)
+        assert np.abs(native[name] - python[name]).max() <= bound, name
+    assert np.array_equal(native["time"], python["time"])
+
+
+# ---- wrong calls: fmi2Error from the call itself, the process goes on ------------------------
+
+NINE = '''
+r = {}
+def seen(key, status):
+    r[key] = [status, [m for _, m in LOGGED[seen.mark:]]]
+    seen.mark = len(LOGGED)
+seen.mark = 0
+def ready(s):
+    call(s, "fmi2SetupExperiment", s.component, 0, 0.0, 0.0, 0, 0.0)
+    call(s, "fmi2EnterInitializationMode", s.component)
+    return call(s, "fmi2ExitInitializationMode", s.component)
+s = raw(FMU["gear"], "gear")
+c = s.component
+TAU, F1 = s.vr["tau_in"], s.vr["F_mesh[1]"]
+value = reals(0.0)
+call(s, "fmi2SetupExperiment", c, 0, 0.0, 0.0, 0, 0.0)
+call(s, "fmi2EnterInitializationMode", c)
+seen("exit", call(s, "fmi2ExitInitializationMode", c))
+seen("get_unknown_vr", call(s, "fmi2GetReal", c, vrs(99999), 1, value))
+seen("set_unknown_vr", call(s, "fmi2SetReal", c, vrs(99999), 1, reals(1.0)))
+seen("get_integer_of_real", call(s, "fmi2GetInteger", c, vrs(TAU), 1, ints(0)))
+garbage = fmi2FMUstate()
+seen("garbage_state", call(s, "fmi2DeSerializeFMUstate", c, b"not a state" * 10, 110,
+                           byref(garbage)))
+other = raw(FMU["other"], "other")
+ready(other)
+foreign = fmi2FMUstate()
+call(other, "fmi2GetFMUstate", other.component, byref(foreign))
+size = c_size_t()
+call(other, "fmi2SerializedFMUstateSize", other.component, foreign, byref(size))
+blob = create_string_buffer(size.value)
+call(other, "fmi2SerializeFMUstate", other.component, foreign, blob, size)
+mine = fmi2FMUstate()
+seen("state_of_another_build", call(s, "fmi2DeSerializeFMUstate", c, blob.raw, size.value,
+                                    byref(mine)))
+seen("exit_again", call(s, "fmi2ExitInitializationMode", c))
+seen("wrong_point", call(s, "fmi2DoStep", c, 0.5, 1e-3, 1))
+seen("negative_step", call(s, "fmi2DoStep", c, 0.0, -1e-3, 1))
+seen("steps", [call(s, "fmi2DoStep", c, k * 1e-3, 1e-3, 1) for k in range(3)])
+call(s, "fmi2GetReal", c, vrs(F1), 1, value)
+r["F1"] = value[0]
+seen("terminate", call(s, "fmi2Terminate", c))
+seen("step_after_terminate", call(s, "fmi2DoStep", c, 3e-3, 1e-3, 1))
+s.freeInstance()
+fresh = raw(FMU["gear"], "fresh")
+seen("fresh_exit", ready(fresh))
+seen("fresh_steps", [call(fresh, "fmi2DoStep", fresh.component, k * 1e-3, 1e-3, 1)
+                     for k in range(3)])
+call(fresh, "fmi2GetReal", fresh.component, vrs(F1), 1, value)
+r["fresh_F1"] = value[0]
+done(r=r)
+'''
+
+
+def test_nine_wrong_calls_return_fmi2Error_and_a_new_instance_works(native_fmu_path,
+                                                                    tmp_path):
+    other = NE.export_native(Path(__file__).resolve().parents[1] / "models" / "baseline.toml",
+                             tmp_path)
+    r = run_script(RAW_PRELUDE, {"gear": native_fmu_path, "other": other}, NINE,
+                   TIMEOUT)["r"]
+    OK, ERROR = 0, 3
+
+    def status(key, expected, text=None):
+        got, messages = r[key]
+        assert got == expected, (key, got, messages)
+        assert text is None or any(text in m for m in messages), (key, text, messages)
+
+    status("exit", OK)
+    status("get_unknown_vr", ERROR, "value reference 99999 is no variable (this FMU's value "
+                                    f"references are 0..{len(V.VARIABLES) - 1})")
+    status("set_unknown_vr", ERROR, "value reference 99999 is no variable")
+    status("get_integer_of_real", ERROR, "is tau_in, not a Integer")
+    status("garbage_state", ERROR, "bytes are not a CrossGearTrain FMU state")
+    status("state_of_another_build", ERROR, "the state was taken from another FMU or build")
+    status("exit_again", ERROR, "fmi2ExitInitializationMode called in step mode")
+    status("wrong_point", ERROR, "the step starts at t = 0.5 s but the model is at t = 0.0 s")
+    status("negative_step", ERROR, "communication step size must be positive and finite")
+    status("steps", [OK] * 3)
+    status("step_after_terminate", ERROR, "fmi2DoStep called in terminated")
+    status("fresh_exit", OK)
+    status("fresh_steps", [OK] * 3)
+    assert r["F1"] == r["fresh_F1"] and r["F1"] > 100.0
+
+
+STARTS = '''
+r = {}
+def seen(key, status):
+    r[key] = [status, [m for _, m in LOGGED[seen.mark:]]]
+    seen.mark = len(LOGGED)
+seen.mark = 0
+s = raw(FMU["gear"], "gear")
+c = s.component
+seen("rpm", call(s, "fmi2SetReal", c, vrs(s.vr["w_in_start"]), 1, reals(3000.0)))
+call(s, "fmi2Reset", c)
+seen("no_equilibrium_set", call(s, "fmi2SetReal", c, vrs(s.vr["tau_in"]), 1,
+                                reals(-39.0625)))
+call(s, "fmi2SetupExperiment", c, 0, 0.0, 0.0, 0, 0.0)
+call(s, "fmi2EnterInitializationMode", c)
+value = reals(0.0)
+seen("provisional", call(s, "fmi2GetReal", c, vrs(s.vr["F_mesh[1]"]), 1, value))
+seen("no_equilibrium", call(s, "fmi2ExitInitializationMode", c))
+seen("step_refused", call(s, "fmi2DoStep", c, 0.0, 1e-3, 1))
+call(s, "fmi2Reset", c)
+call(s, "fmi2SetupExperiment", c, 0, 0.0, 0.0, 0, 0.0)
+call(s, "fmi2EnterInitializationMode", c)
+seen("after_reset", call(s, "fmi2ExitInitializationMode", c))
+seen("late_torque", call(s, "fmi2SetReal", c, vrs(s.vr["tau_in"]), 1, reals(150.0)))
+seen("first_step", call(s, "fmi2DoStep", c, 0.0, 1e-3, 1))
+seen("second_step", call(s, "fmi2DoStep", c, 1e-3, 1e-3, 1))
+done(r=r)
+'''
+
+
+def test_starts_refused_or_warned_in_the_pythonfmu_slaves_words(native_fmu_path):
+    r = run_script(RAW_PRELUDE, {"gear": native_fmu_path}, STARTS, TIMEOUT)["r"]
+    OK, WARNING, ERROR = 0, 1, 3
+
+    def status(key, expected, text=None):
+        got, messages = r[key]
+        assert got == expected, (key, got, messages)
+        assert text is None or any(text in m for m in messages), (key, text, messages)
+
+    status("rpm", ERROR, "refused: w_in_start = 3000.0 rad/s is out of range: allowed "
+                         "[-2000, 2000] rad/s (the unit is rad/s; if 3000.0 was meant in rpm, "
+                         "give 314.159 rad/s)")
+    status("no_equilibrium_set", OK)
+    status("provisional", WARNING, "no static start equilibrium under tau_in = -39.0625")
+    status("no_equilibrium", ERROR, "initialization failed: no static start equilibrium "
+                                    "under tau_in = -39.0625, tau_load1 = 50, tau_load2 = 50 "
+                                    "N.m: a gear would be held by no mesh")
+    status("step_refused", ERROR, "fmi2DoStep called in initialization mode")
+    status("after_reset", OK)
+    status("late_torque", OK)
+    status("first_step", WARNING, "tau_in changed between exitInitializationMode and the "
+                                  "first doStep")
+    status("second_step", OK)
