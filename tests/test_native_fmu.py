@@ -2,22 +2,16 @@
 description but for what must differ, no Python inside, the same numbers, and every wrong
 call answered with fmi2Error by the call itself.
 
-The numbers. From a given start (start_state = 2) the native FMU's outputs are the pythonfmu
-FMU's bit for bit: the C core performs the numba core's operations in the same order
-(tests/test_native_core.py, tests/test_native_start.py). From an equilibrium start
-(start_state 0 and 1) the start deflections differ in their last bits (numpy's LAPACK solve
-against the C elimination, tests/test_native_start.py), and the run carries that difference
-on: in these periodic, damped regimes it stays at the level of round-off amplified by the
-integrator's step-size decisions (measured: 1e-13 of an output's size in the deflections,
-3e-11 in the mesh forces after 0.1 s). They are held to the integrator's tolerance: rtol
-relative to the output's size over the run, plus atol (and atol times the first natural
-frequency for a rate) where an output is near zero.
+The numbers are the pythonfmu FMU's bit for bit, from every start: the C core performs the
+numba core's operations in the same order on the same libm (tests/test_native_core.py), and
+the start (constants, equilibria, given state) the Python core's (tests/test_native_start.py).
 
 Runs of the native FMU go in-process (it is plain C); anything that needs a fresh process (no
-numba, raw calls, memory) runs through tests/fmu_scripts.py.
+numba, raw calls) runs through tests/fmu_scripts.py.
 """
 from __future__ import annotations
 
+import json
 import shutil
 import subprocess
 import sys
@@ -38,23 +32,20 @@ pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not 
 
 TIMEOUT = 300
 OUTPUTS = [v.name for v in V.of(V.OUTPUT)]
-RTOL, ATOL = 1e-8, 1e-12         # models/baseline.toml's integrator tolerances
-W_N = 1.0e4                      # rad/s, above the first mesh natural frequency (7.5e3)
 
 GIVEN = {"start_state": 2, "start_mesh[1]": 2.1e-6, "start_mesh[2]": 1.9e-6,
          "start_mesh[3]": 2.0e-6, "start_mesh[4]": 2.2e-6, "start_twist": 1e-7,
          "start_mesh_rate[1]": 1e-3, "start_phase": 1.0}
-BITWISE = {
-    "550 Hz": {**GIVEN, "mesh_phase_source": 0},
-    "1650 Hz separating": {**GIVEN, "mesh_phase_source": 0, "f_mesh": 1650.0,
-                           "start_mesh[1]": 8e-5, "start_mesh[3]": -6e-5},
-    "rotation, unbalanced": {**GIVEN, "tau_in": 300.0, "tau_load1": 20.0},
-    "variational": {**GIVEN, "mesh_phase_source": 0, "f_mesh": 1700.0, "variational": True},
-}
-EQUILIBRIUM = {
-    "static, 550 Hz": {"start_state": 0, "mesh_phase_source": 0},
-    "quasi-static, rotation": {"start_state": 1},
-    "quasi-static, 1200 Hz, reversed": {"start_state": 1, "mesh_phase_source": 0,
+CASES = {
+    "550 Hz, given": {**GIVEN, "mesh_phase_source": 0},
+    "1650 Hz separating, given": {**GIVEN, "mesh_phase_source": 0, "f_mesh": 1650.0,
+                                  "start_mesh[1]": 8e-5, "start_mesh[3]": -6e-5},
+    "rotation, unbalanced, given": {**GIVEN, "tau_in": 300.0, "tau_load1": 20.0},
+    "variational, given": {**GIVEN, "mesh_phase_source": 0, "f_mesh": 1700.0,
+                           "variational": True},
+    "550 Hz, static": {"start_state": 0, "mesh_phase_source": 0},
+    "rotation, quasi-static": {"start_state": 1},
+    "1200 Hz, quasi-static, reversed": {"start_state": 1, "mesh_phase_source": 0,
                                         "f_mesh": 1200.0, "tau_in": -100.0,
                                         "tau_load1": -50.0, "tau_load2": -50.0},
 }
@@ -123,49 +114,21 @@ def test_the_shipped_sources_build_again_warning_free_and_give_the_same_numbers(
     again = tmp_path / "again.fmu"
     shutil.make_archive(str(again.with_suffix("")), "zip", folder)
     shutil.move(str(again.with_suffix(".zip")), again)
-    a = simulate(native_fmu_path, BITWISE["1650 Hz separating"])
-    b = simulate(again, BITWISE["1650 Hz separating"])
+    a = simulate(native_fmu_path, CASES["1650 Hz separating, given"])
+    b = simulate(again, CASES["1650 Hz separating, given"])
     assert all(np.array_equal(a[n], b[n]) for n in a.dtype.names)
 
 
 # ---- the numbers ----------------------------------------------------------------------------
 
-@pytest.mark.parametrize("case", list(BITWISE))
-def test_from_a_given_start_every_output_is_the_pythonfmu_ones_bit_for_bit(native_fmu_path,
-                                                                          fmu_path, case):
-    native, python = simulate(native_fmu_path, BITWISE[case]), simulate(fmu_path,
-                                                                        BITWISE[case])
+@pytest.mark.parametrize("case", list(CASES))
+def test_every_output_is_the_pythonfmu_ones_bit_for_bit(native_fmu_path, fmu_path, case):
+    native = simulate(native_fmu_path, CASES[case], stop=0.1)
+    python = simulate(fmu_path, CASES[case], stop=0.1)
     differ = [n for n in native.dtype.names if not np.array_equal(native[n], python[n])]
     assert differ == [], (case, differ[:8])
     if "separating" in case:
         assert native["impacts[1]"][-1] > 0 or native["sep_frac[1]"][-1] > 0
-
-
-def _floor(name: str) -> float:
-    """An output's absolute floor in the tolerance: atol for a length, atol*w_n for a rate,
-    and for the rest atol through the stiffness (a force: k*atol) or 0."""
-    var = V.BY_NAME.get(name)         # None: time
-    if var is None:
-        return 0.0
-    return {"m": ATOL, "m/s": ATOL * W_N, "N": 5e8 * ATOL, "W": 5e8 * ATOL * 10.0}.get(
-        var.unit, 0.0)
-
-
-@pytest.mark.parametrize("case", list(EQUILIBRIUM))
-def test_from_an_equilibrium_start_the_outputs_agree_to_the_integrators_tolerance(
-        native_fmu_path, fmu_path, case):
-    native, python = simulate(native_fmu_path, EQUILIBRIUM[case], stop=0.1), \
-        simulate(fmu_path, EQUILIBRIUM[case], stop=0.1)
-    for name in native.dtype.names:
-        a, b = native[name], python[name]
-        if V.BY_NAME.get(name) is not None and V.BY_NAME[name].type != "Real":
-            assert np.array_equal(a, b), (case, name)       # contacts, modes, impacts
-            continue
-        gap = np.abs(a - b)
-        if V.BY_NAME.get(name) is not None and V.BY_NAME[name].unit == "rad":
-            gap = np.minimum(gap, 2 * np.pi - gap)      # wrapped to [0, 2 pi): 0 is 2 pi
-        bound = RTOL * np.abs(b).max() + _floor(name)
-        assert gap.max() <= bound, (case, name, gap.max(), bound)
 
 
 def test_it_runs_where_numba_cannot_be_imported_with_todays_550_hz_numbers(native_fmu_path,
@@ -187,12 +150,10 @@ print("RESULT " + json.dumps({{n: r[n].tolist() for n in r.dtype.names}}))
                           timeout=TIMEOUT)
     assert proc.returncode == 0, proc.stderr[-2000:]
     line = [x for x in proc.stdout.splitlines() if x.startswith("RESULT ")][-1]
-    native = {k: np.array(v) for k, v in __import__("json").loads(line[7:]).items()}
+    native = {k: np.array(v) for k, v in json.loads(line[7:]).items()}
     python = fmpy.simulate_fmu(str(fmu_path), stop_time=0.1, output=list(native)[1:])
-    for name in list(native)[1:]:
-        bound = RTOL * np.abs(python[name]).max() + _floor(name)
-        assert np.abs(native[name] - python[name]).max() <= bound, name
-    assert np.array_equal(native["time"], python["time"])
+    for name in native:
+        assert np.array_equal(native[name], python[name]), name
 
 
 # ---- wrong calls: fmi2Error from the call itself, the process goes on ------------------------

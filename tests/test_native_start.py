@@ -1,17 +1,9 @@
 """The C core's start (fmu_src/native/c/constants.c, equilibrium.c) against the Python core's
-(constants.py, equilibrium.py, variational.start_sensitivities).
-
-Bit for bit: the constants derived from the parameters (and each rule's refusal, word for
-word), the given start (start_state = 2) and the start sensitivities: the same operations in
-the same order on the same libm.
-
-Not bit for bit, and why: the two equilibria (start_state 0 and 1) solve the bordered 7 x 7
-system K u = Q by numpy.linalg.solve in Python (OpenBLAS's dgesv: its own blocking and fused
-multiply-adds) and by Gaussian elimination with partial pivoting in C. Both are backward stable,
-so each solution is within a few units of round-off times the condition number of the system of
-the exact one; the bound below is 64 eps * cond(A) relative to the largest deflection, with
-cond(A) computed for each case (1e2..1e4 here). The contact modes, which decide the branch of
-the physics, must be the same.
+(constants.py, equilibrium.py, variational.start_sensitivities), bit for bit: the constants
+derived from the parameters (and each rule's refusal, word for word), the two equilibria
+(start_state 0 and 1: the same assembly of the stiffness matrix, the same pivoted
+elimination, every sum in the same order), the given start (start_state = 2) and the start
+sensitivities, with the contact modes and the refusal where no equilibrium exists.
 """
 from __future__ import annotations
 
@@ -28,7 +20,6 @@ V = core_module("variables")
 constants = core_module("constants")
 equilibrium = core_module("equilibrium")
 variational = core_module("variational")
-EPS = np.finfo(float).eps
 
 PARAMETER_SETS = {
     "baseline": {},
@@ -104,16 +95,9 @@ def test_a_broken_rule_is_refused_in_the_pythons_words(core, values):
     assert C is None and why == str(python.value)
 
 
-def _condition(C, modes, k_mesh) -> float:
-    A = np.zeros((L.N_DOF + 1, L.N_DOF + 1))
-    A[:L.N_DOF, :L.N_DOF] = equilibrium.stiffness_matrix(C, modes != 0, k_mesh)
-    A[L.N_DOF, L.B2] = A[L.B2, L.N_DOF] = 1.0
-    return float(np.linalg.cond(A))
-
-
 @pytest.mark.parametrize("inputs", list(INPUTS))
 @pytest.mark.parametrize("name", list(PARAMETER_SETS))
-def test_equilibria_agree_to_round_off_with_the_same_contacts(core, name, inputs):
+def test_equilibria_are_the_pythons_bit_for_bit(core, name, inputs):
     P, U = _parameters(PARAMETER_SETS[name]), _inputs(INPUTS[inputs])
     C = constants.derive_constants(P)
     w = P[L.P_W_START]
@@ -122,19 +106,12 @@ def test_equilibria_agree_to_round_off_with_the_same_contacts(core, name, inputs
         if start == "static":
             ok = core.static_state(C, U, w, y, modes)
             y_py, modes_py = equilibrium.static_state(C, U, w)
-            k = C[L.C_K:L.C_K + L.N_MESH]
         else:
             ok = core.quasi_static_state(C, U, w, U[L.U_F_MESH], y, modes)
             y_py, modes_py = equilibrium.quasi_static_state(C, U, w, U[L.U_F_MESH])
-            k = None
         assert ok, (name, inputs, start)
         assert np.array_equal(modes, modes_py), (name, inputs, start)
-        bound = 64 * EPS * _condition(C, modes, k if k is not None else C[L.C_K:L.C_K + 4])
-        u, u_py = y[:L.N_DOF], y_py[:L.N_DOF]
-        assert np.abs(u - u_py).max() <= bound * np.abs(u_py).max(), (name, inputs, start)
-        v, v_py = y[L.N_DOF:], y_py[L.N_DOF:]
-        assert np.abs(v - v_py).max() <= bound * max(np.abs(v_py).max(), 1e-300), \
-            (name, inputs, start)
+        assert np.array_equal(y, y_py), (name, inputs, start, np.flatnonzero(y != y_py))
 
 
 def test_no_equilibrium_is_refused_where_the_python_refuses(core):

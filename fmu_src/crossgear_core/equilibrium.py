@@ -4,7 +4,17 @@ start of docs/model.md §4.
 The cross-connection is statically indeterminate (the pinion halves are joined by a
 torsional coupling), so the static mesh forces come from solving K u = Q, not from a torque
 split by hand.
+
+The start (static_state, quasi_static_state) is plain floating-point arithmetic in a fixed
+order: the stiffness matrix assembled mesh by mesh, the bordered 7 x 7 system solved by
+Gaussian elimination with partial pivoting, every sum accumulated left to right. It was
+numpy's (a matrix product and OpenBLAS's dgesv), whose last bits depend on the CPU's kernels
+(fused multiply-adds, blocking) and which aborted processes when two threads solved at once;
+the C core (fmu_src/native/c/equilibrium.c) performs these same operations, so both FMU
+backends start from the same bits.
 """
+import math
+
 import numpy as np
 
 from . import layout as L
@@ -12,6 +22,9 @@ from .constants import MESH_HALVES, TWIST_HALVES
 
 # rigid-body mode: every mesh and coupling undeflected (a and c turn against b)
 RIGID_MODE = np.array([1.0, 1.0, -1.0, -1.0, 1.0, 1.0])
+_RIGID = tuple(float(x) for x in RIGID_MODE)
+_N_SYS = L.N_DOF + 1
+ACTIVE_SET_ITERATIONS = 16
 
 
 def mesh_directions(C: np.ndarray) -> np.ndarray:
@@ -56,7 +69,7 @@ def generalized_loads(C: np.ndarray, U: np.ndarray) -> np.ndarray:
 def static_state(C: np.ndarray, U: np.ndarray, w_in_start: float):
     """y and contact modes of docs/model.md §4: static equilibrium under the start torques with the
     mean stiffness, rigid-body speed from w_in_start, u_b2 = 0 (start_state = 0)."""
-    u, modes = _equilibrium(C, U, C[L.C_K:L.C_K + L.N_MESH])
+    u, modes = _equilibrium(C, U, [float(C[L.C_K + i]) for i in range(L.N_MESH)])
     y = np.zeros(L.N_Y)
     y[:L.N_DOF] = u
     y[L.N_DOF:] = -RIGID_MODE * w_in_start * C[L.C_RB]
@@ -79,28 +92,34 @@ def quasi_static_state(C: np.ndarray, U: np.ndarray, w_in_start: float, f_mesh: 
     modulation. In rotation mode the start phases depend on the deflections they produce
     (phi = z_b u_b / r_b + phi0): a fixed point, contracting by ~1e-4 per pass.
     """
-    phase = _start_phases(C, np.zeros(L.N_DOF))
+    phase = _start_phases(C, [0.0] * L.N_DOF)
     for _ in range(PHASE_ITERATIONS):
-        k, dk_dphi = stiffness_at_phase(C, phase)
+        k, dk_dphi = _stiffness_at_phase(C, phase)
         u, modes = _equilibrium(C, U, k)
         new = _start_phases(C, u)
-        converged = np.abs(new - phase).max() <= PHASE_TOL
+        change = 0.0
+        for i in range(L.N_MESH):
+            change = _py_max(change, abs(new[i] - phase[i]))
         phase = new
-        if converged:
+        if change <= PHASE_TOL:
             break
     else:
         raise np.linalg.LinAlgError("the start phases of the rotation mode do not converge")
-    k, dk_dphi = stiffness_at_phase(C, phase)
-    rate = 2.0 * np.pi * f_mesh if C[L.C_SOURCE] == 0.0 else C[L.C_ZB] * w_in_start
-    N = mesh_directions(C)
-    delta = N @ u
-    b = C[L.C_B:L.C_B + L.N_MESH]
-    f = np.where(modes != 0, delta - modes * b, 0.0)
-    u_rate = _solve_constrained(stiffness_matrix(C, modes != 0, k),
-                                -N.T @ (dk_dphi * rate * (modes != 0) * f))
+    k, dk_dphi = _stiffness_at_phase(C, phase)
+    rate = 2.0 * math.pi * f_mesh if C[L.C_SOURCE] == 0.0 else float(C[L.C_ZB]) * w_in_start
+    cb = float(C[L.C_COSB])
+    delta = _mesh_deltas(C, u)
+    rhs = [0.0] * L.N_DOF
+    for i, (x, z) in enumerate(MESH_HALVES):
+        touching = 1.0 if modes[i] != 0 else 0.0
+        f = delta[i] - float(modes[i]) * float(C[L.C_B + i]) if modes[i] != 0 else 0.0
+        load = -(dk_dphi[i] * rate * touching * f)
+        rhs[x] += cb * load
+        rhs[z] += cb * load
+    u_rate = _solve_constrained(_stiffness(C, modes, k), rhs)
     y = np.zeros(L.N_Y)
     y[:L.N_DOF] = u
-    y[L.N_DOF:] = u_rate - RIGID_MODE * w_in_start * C[L.C_RB]
+    y[L.N_DOF:] = np.array(u_rate) - RIGID_MODE * w_in_start * C[L.C_RB]
     return y, modes
 
 
@@ -134,32 +153,75 @@ def given_state(C: np.ndarray, P: np.ndarray):
         # u_b2 = -s*RIGID[b2] = s: the rigid shift that puts the pinion at the start phase
         y[:L.N_DOF] -= RIGID_MODE * (phase * C[L.C_RB] / C[L.C_ZB])
         phase = 0.0
-    delta = mesh_directions(C) @ y[:L.N_DOF]
-    b = C[L.C_B:L.C_B + L.N_MESH]
-    modes = np.where(delta > b, 1, np.where(delta < -b, -1, 0)).astype(np.int64)
+    delta = _mesh_deltas(C, y[:L.N_DOF])
+    modes = np.array([_flank(delta[i], float(C[L.C_B + i])) for i in range(L.N_MESH)],
+                     dtype=np.int64)
     return y, modes, phase
 
 
-def stiffness_at_phase(C: np.ndarray, phase: np.ndarray):
+def stiffness_at_phase(C: np.ndarray, phase):
     """k_i(phi_i) = k_mean_i (1 + sum_j kappa_j cos(j phi_i + psi_j)) and dk_i/dphi."""
-    j = np.arange(1, L.N_HARM + 1)
-    kappa = C[L.C_KAPPA:L.C_KAPPA + L.N_HARM]
-    arg = np.outer(phase, j) + C[L.C_PSI:L.C_PSI + L.N_HARM]
-    k_mean = C[L.C_K:L.C_K + L.N_MESH]
-    return (k_mean * (1.0 + (kappa * np.cos(arg)).sum(axis=1)),
-            -k_mean * (j * kappa * np.sin(arg)).sum(axis=1))
+    k, dk = _stiffness_at_phase(C, [float(x) for x in phase])
+    return np.array(k), np.array(dk)
 
 
-def _start_phases(C: np.ndarray, u: np.ndarray) -> np.ndarray:
+def _stiffness_at_phase(C, phase):
+    k, dk_dphi = [], []
+    for i in range(L.N_MESH):
+        total, slope = 0.0, 0.0
+        for j in range(L.N_HARM):
+            arg = phase[i] * float(j + 1) + float(C[L.C_PSI + j])
+            total += float(C[L.C_KAPPA + j]) * math.cos(arg)
+            slope += float(j + 1) * float(C[L.C_KAPPA + j]) * math.sin(arg)
+        k.append(float(C[L.C_K + i]) * (1.0 + total))
+        dk_dphi.append(-float(C[L.C_K + i]) * slope)
+    return k, dk_dphi
+
+
+def _start_phases(C: np.ndarray, u) -> list:
     """Mesh phases at the start: phi0 (prescribed, base phase 0) or z_b u_b / r_b + phi0."""
-    phi0 = C[L.C_PHI0:L.C_PHI0 + L.N_MESH]
+    phi0 = [float(C[L.C_PHI0 + i]) for i in range(L.N_MESH)]
     if C[L.C_SOURCE] == 0.0:
-        return phi0.copy()
-    pinion = u[[L.B1, L.B2, L.B1, L.B2]]
-    return C[L.C_ZB] / C[L.C_RB] * pinion + phi0
+        return phi0
+    pinion = (L.B1, L.B2, L.B1, L.B2)
+    return [float(C[L.C_ZB]) / float(C[L.C_RB]) * float(u[pinion[i]]) + phi0[i]
+            for i in range(L.N_MESH)]
 
 
-def _equilibrium(C: np.ndarray, U: np.ndarray, k_mesh: np.ndarray):
+def _py_max(a: float, b: float) -> float:
+    return b if b > a else a
+
+
+def _flank(delta: float, b: float) -> int:
+    return 1 if delta > b else (-1 if delta < -b else 0)
+
+
+def _mesh_deltas(C: np.ndarray, u) -> list:
+    """delta_mesh = N u: cos(beta) times the sum over mesh i's two halves."""
+    cb = float(C[L.C_COSB])
+    return [cb * float(u[x]) + cb * float(u[z]) for x, z in MESH_HALVES]
+
+
+def _stiffness(C: np.ndarray, modes, k_mesh) -> list:
+    """K = N^T diag(k in contact) N + T^T diag(k_u) T, assembled mesh by mesh (rows of lists)."""
+    K = [[0.0] * L.N_DOF for _ in range(L.N_DOF)]
+    cb = float(C[L.C_COSB])
+    for i, (x, z) in enumerate(MESH_HALVES):
+        k = k_mesh[i] * (1.0 if modes[i] != 0 else 0.0)
+        K[x][x] += cb * k * cb
+        K[x][z] += cb * k * cb
+        K[z][x] += cb * k * cb
+        K[z][z] += cb * k * cb
+    for j, (x, z) in enumerate(TWIST_HALVES):
+        k = float(C[L.C_KU + j])
+        K[x][x] += k
+        K[x][z] -= k
+        K[z][x] -= k
+        K[z][z] += k
+    return K
+
+
+def _equilibrium(C: np.ndarray, U: np.ndarray, k_mesh):
     """Static deflections u (u_b2 = 0) and contact modes under the start torques with mesh
     stiffnesses k_mesh.
 
@@ -168,43 +230,73 @@ def _equilibrium(C: np.ndarray, U: np.ndarray, k_mesh: np.ndarray):
     found by an active-set iteration: start on the drive flank (back flank for a negative
     input torque), move a mesh whose deflection contradicts its flank, repeat.
     """
-    M = mass_matrix(C)
-    Q = generalized_loads(C, U)
-    accel = (RIGID_MODE @ Q) / (RIGID_MODE @ M @ RIGID_MODE)
-    Q_rel = Q - accel * (M @ RIGID_MODE)
-    N = mesh_directions(C)
-    b = C[L.C_B:L.C_B + L.N_MESH]
-    modes = np.full(L.N_MESH, -1 if U[L.U_TAU_IN] < 0 else 1, dtype=np.int64)
-    for _ in range(16):
-        u = _solve_with_flanks(C, N, Q_rel, modes, k_mesh)
-        delta = N @ u
-        consistent = np.where(delta > b, 1, np.where(delta < -b, -1, 0))
-        # a mesh exactly at its boundary (zero torque: teeth just touching) keeps its flank
-        touching = (modes != 0) & (np.abs(np.abs(delta) - b) <= 1e-12 * np.maximum(b, 1e-9))
-        consistent = np.where(touching, modes, consistent)
-        if np.array_equal(consistent, modes):
+    Q = [0.0] * L.N_DOF
+    Q[L.A1] = float(U[L.U_TAU_L1]) / float(C[L.C_RA])
+    Q[L.B2] = float(U[L.U_TAU_IN]) / float(C[L.C_RB])
+    Q[L.C1] = float(U[L.U_TAU_L2]) / float(C[L.C_RC])
+    m = [float(C[L.C_MASS + x]) for x in range(L.N_DOF)]
+    n_Q, n_M_n = 0.0, 0.0
+    for x in range(L.N_DOF):
+        n_Q += _RIGID[x] * Q[x]
+        n_M_n += _RIGID[x] * m[x] * _RIGID[x]
+    accel = n_Q / n_M_n
+    Q_rel = [Q[x] - accel * (m[x] * _RIGID[x]) for x in range(L.N_DOF)]
+    cb = float(C[L.C_COSB])
+    b = [float(C[L.C_B + i]) for i in range(L.N_MESH)]
+    modes = [-1 if U[L.U_TAU_IN] < 0 else 1] * L.N_MESH
+    for _ in range(ACTIVE_SET_ITERATIONS):
+        rhs = list(Q_rel)
+        for i, (x, z) in enumerate(MESH_HALVES):
+            f = k_mesh[i] * (1.0 if modes[i] != 0 else 0.0) * float(modes[i]) * b[i]
+            rhs[x] += cb * f
+            rhs[z] += cb * f
+        u = _solve_constrained(_stiffness(C, modes, k_mesh), rhs)
+        delta = _mesh_deltas(C, u)
+        consistent = []
+        for i in range(L.N_MESH):
+            # a mesh exactly at its boundary (zero torque: teeth just touching) keeps its flank
+            touching = modes[i] != 0 and \
+                abs(abs(delta[i]) - b[i]) <= 1e-12 * _py_max(b[i], 1e-9)
+            consistent.append(modes[i] if touching else _flank(delta[i], b[i]))
+        if consistent == modes:
             break
         modes = consistent
-    return u, modes
+    return u, np.array(modes, dtype=np.int64)
 
 
-def _solve_with_flanks(C, N, Q_rel, modes, k_mesh):
-    """K u = Q + sum_i k_i s_i b_i N_i  with u_b2 = 0 (the rigid-body offset)."""
-    in_contact = modes != 0
-    K = stiffness_matrix(C, in_contact, k_mesh)
-    k = k_mesh * in_contact
-    rhs = Q_rel + N.T @ (k * modes * C[L.C_B:L.C_B + L.N_MESH])
-    return _solve_constrained(K, rhs)
-
-
-def _solve_constrained(K: np.ndarray, rhs: np.ndarray) -> np.ndarray:
-    """K u = rhs with u_b2 = 0: one row and column more carry the constraint."""
+def _solve_constrained(K: list, rhs: list) -> list:
+    """K u = rhs with u_b2 = 0 (one row and column more carry the constraint), by Gaussian
+    elimination with partial pivoting (the first of equal pivots); LinAlgError if the system
+    is singular (a gear held by no mesh) or the solution not finite."""
     n = L.N_DOF
-    A = np.zeros((n + 1, n + 1))
-    A[:n, :n] = K
-    A[n, L.B2] = A[L.B2, n] = 1.0
-    sol = np.linalg.solve(A, np.append(rhs, 0.0))
-    return sol[:n]
+    A = [list(row) + [0.0] for row in K] + [[0.0] * _N_SYS]
+    x_rhs = list(rhs) + [0.0]
+    A[n][L.B2] = A[L.B2][n] = 1.0
+    for j in range(_N_SYS):
+        p = j
+        for i in range(j + 1, _N_SYS):
+            if abs(A[i][j]) > abs(A[p][j]):
+                p = i
+        if A[p][j] == 0.0:
+            raise np.linalg.LinAlgError("Singular matrix")
+        if p != j:
+            A[j], A[p] = A[p], A[j]
+            x_rhs[j], x_rhs[p] = x_rhs[p], x_rhs[j]
+        for i in range(j + 1, _N_SYS):
+            f = A[i][j] / A[j][j]
+            row, pivot = A[i], A[j]
+            for k in range(j, _N_SYS):
+                row[k] -= f * pivot[k]
+            x_rhs[i] -= f * x_rhs[j]
+    x = [0.0] * _N_SYS
+    for i in range(_N_SYS - 1, -1, -1):
+        total = x_rhs[i]
+        for k in range(i + 1, _N_SYS):
+            total -= A[i][k] * x[k]
+        x[i] = total / A[i][i]
+    if not all(math.isfinite(v) for v in x[:n]):
+        raise np.linalg.LinAlgError("the start equilibrium is not finite")
+    return x[:n]
 
 
 def static_mesh_forces(C: np.ndarray, U: np.ndarray) -> np.ndarray:

@@ -7,7 +7,6 @@ copy and serializes as versioned JSON data.
 from __future__ import annotations
 
 import math
-import threading
 import time
 from pathlib import Path
 
@@ -23,10 +22,6 @@ from .statistics import reset_statistics
 from .variational import start_sensitivities
 
 STATE_FORMAT = "crossgeartrain-state"
-# The start equilibrium is numpy linear algebra (OpenBLAS). Two threads initializing
-# instances at once used BLAS concurrently, and about one such process in ten aborted at exit
-# ("corrupted double-linked list"; never with OPENBLAS_NUM_THREADS=1): one solve at a time.
-_LINALG = threading.Lock()
 
 
 class ModelError(ValueError):
@@ -115,15 +110,14 @@ class GearTrain:
         self.S = np.zeros(L.N_S)
         self.S[L.S_T] = start_time
         try:
-            with _LINALG:
-                phase = 0.0
-                if self.P[L.P_START_STATE] == 0:
-                    y, modes = static_state(self.C, self.U, self.P[L.P_W_START])
-                elif self.P[L.P_START_STATE] == 1:
-                    y, modes = quasi_static_state(self.C, self.U, self.P[L.P_W_START],
-                                                  self.U[L.U_F_MESH])
-                else:
-                    y, modes, phase = given_state(self.C, self.P)
+            phase = 0.0
+            if self.P[L.P_START_STATE] == 0:
+                y, modes = static_state(self.C, self.U, self.P[L.P_W_START])
+            elif self.P[L.P_START_STATE] == 1:
+                y, modes = quasi_static_state(self.C, self.U, self.P[L.P_W_START],
+                                              self.U[L.U_F_MESH])
+            else:
+                y, modes, phase = given_state(self.C, self.P)
         except np.linalg.LinAlgError:
             raise ModelError(
                 f"no static start equilibrium under tau_in = {self.U[L.U_TAU_IN]:g}, tau_load1 "
