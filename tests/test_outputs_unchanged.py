@@ -1,15 +1,17 @@
 """The numbers of the default sweep, `verify --quick` and `reproduce --quick` are those of the
-reference design, bit for bit.
+reference commit, bit for bit, through both FMU backends.
 
-The reference is commit 44ff030 (the last one checked bit for bit against the design before
-the continuation engine, 36f219e, in every output). tests/data/outputs_before_engine.json holds
-its outputs' SHA-256 fingerprints per CPU: numba compiles the core for the host CPU (znver3 and
-an unrecorded one so far), and the last bits of a result depend on the instructions it may use
-(fused multiply-add, vector width), so fingerprints from one CPU cannot check another. On a CPU
-with no entry the test makes the reference's outputs itself, from `git archive` of the
-reference commit in a temporary folder (about three minutes more), and compares with those; it
-fails, never skips, when it cannot. `python tests/test_outputs_unchanged.py --record` adds this
-CPU's entry from the reference commit.
+The reference is commit 2686f3c, where the start equilibrium became plain arithmetic in the C
+core's order (before it, 44ff030: the last commit checked bit for bit against the design
+before the continuation engine, 36f219e; 2686f3c moved the last bits of every equilibrium
+start, its message says by how much). tests/data/outputs_before_engine.json holds the
+outputs' SHA-256 fingerprints per CPU: numba compiles the core for the host CPU, and the last
+bits of a result depend on the instructions it may use (fused multiply-add, vector width), so
+fingerprints from one CPU cannot check another. On a CPU with no entry the test makes the
+reference's outputs itself, from `git archive` of the reference commit in a temporary folder
+(about three minutes more), and compares with those; it fails, never skips, when it cannot.
+`python tests/test_outputs_unchanged.py --record` adds this CPU's entry from the reference
+commit.
 
 Each file is reduced to what must not move: a CSV as its bytes; a JSON file as its values,
 canonically written (floats by repr, so any change of a bit changes the digest), with the run's
