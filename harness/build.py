@@ -1,6 +1,7 @@
 """Building the FMUs: the one place the harness uses the project's exporters.
 
-    path = build_fmu("models/baseline.toml", "out")     # out/CrossGearTrain.fmu
+    path = build_fmu("models/baseline.toml", "out")     # out/CrossGearTrain.fmu, native C
+    path = build_fmu("models/baseline.toml", "out", backend="pythonfmu")
     path = build_component("fan", "out", {"J": 0.05})   # out/FanLoad.fmu, compiled C
     path = build_component("fan", "out", implementation="python")   # the pythonfmu build
 
@@ -21,20 +22,49 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Optional
 
+import shutil
+import sys
+
 from fmu_src.components.compiled_exporter import export_compiled_component
 from fmu_src.components.exporter import export_component
 from fmu_src.exporter import export
+from fmu_src.native.exporter import export_native
 
 from harness.protocol import DEFAULT_MODEL
 
 IMPLEMENTATIONS = ("compiled", "python")     # of a component FMU: C, or pythonfmu
 DEFAULT_IMPLEMENTATION = "compiled"
+BACKENDS = ("native", "pythonfmu")           # of CrossGearTrain.fmu: C, or pythonfmu
+DEFAULT_BACKEND = "native"
 
 
 def build_fmu(model: str | Path = DEFAULT_MODEL, out_dir: str | Path = "out",
-              extra_requirements: Iterable[str] = ()) -> Path:
-    """DIR/CrossGearTrain.fmu built from a model file (default models/baseline.toml)."""
-    return Path(export(model, out_dir, extra_requirements=list(extra_requirements)))
+              extra_requirements: Iterable[str] = (), backend: Optional[str] = None) -> Path:
+    """DIR/CrossGearTrain.fmu built from a model file (default models/baseline.toml).
+
+    `backend`: "native" (the C core and FMI glue compiled with gcc: no Python inside) or
+    "pythonfmu" (the Python core in a pythonfmu slave: needs Python with numba on the
+    target); None is native, or pythonfmu with one line on stderr saying why when gcc is
+    missing. The two give the same modelDescription and the same numbers bit for bit
+    (tests/test_native_fmu.py). `extra_requirements` go into the pythonfmu FMU's
+    requirements.txt; the native FMU has none."""
+    extra = list(extra_requirements)
+    if backend is None:
+        backend = DEFAULT_BACKEND
+        if shutil.which("gcc") is None:
+            backend = "pythonfmu"
+            print("crossgear: gcc not found, so CrossGearTrain.fmu is the pythonfmu build "
+                  "(it needs Python with numba where it runs); apt-get install gcc for the "
+                  "native one", file=sys.stderr, flush=True)
+    if backend == "native":
+        if extra:
+            raise ValueError(f"extra requirements {extra}: only the pythonfmu FMU has a "
+                             "requirements.txt (backend 'pythonfmu'); the native FMU needs "
+                             "nothing")
+        return Path(export_native(model, out_dir))
+    if backend == "pythonfmu":
+        return Path(export(model, out_dir, extra_requirements=extra))
+    raise ValueError(f"backend {backend!r}: choose one of {', '.join(BACKENDS)}")
 
 
 def build_component(name: str, out_dir: str | Path = "out",

@@ -180,7 +180,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
               fmu_path: Optional[str | Path] = None, progress: Optional[Progress] = None,
               verify_level: Optional[str] = None, model: str | Path = DEFAULT_MODEL,
               studies_file: str | Path = DEFAULT_STUDIES, bars: bool = True,
-              stages: Optional[set] = None) -> dict:
+              stages: Optional[set] = None, backend: Optional[str] = None) -> dict:
     """Run every stage into out_dir; returns the run record written to DIR/reproduce.json
     ({"ok", "stages", "settings", "versions", "seconds", "report"}) after writing
     DIR/report.html.
@@ -188,7 +188,8 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
     `quick` uses QUICK settings; `verify_level` overrides the verification level ("quick" or
     "full"); `stages` restricts the run to some of STAGES (the others are "skipped" and the
     report shows what DIR already holds); `bars` shows a tqdm progress bar on stderr;
-    `progress(text)` receives one line per stage event (default: stderr).
+    `progress(text)` receives one line per stage event (default: stderr); `backend` builds
+    the FMU ("native" or "pythonfmu", harness.build.build_fmu) unless `fmu_path` is given.
 
     Scheduling on `workers` cores (harness/schedule.py): every piece of work of every stage
     is a job on one pool of `workers` processes for the whole run, the longest ready one
@@ -216,7 +217,7 @@ def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
     run = _Run(out, s, level, workers, bars, wanted, Path(model), Path(studies_file),
                progress or _stderr)
     run.record["settings"]["fmu"] = str(fmu_path) if fmu_path else None
-    run.find_fmu(fmu_path)
+    run.find_fmu(fmu_path, backend)
     run.read_protocol()
     with run.extracted():
         run.run_jobs()
@@ -252,7 +253,7 @@ class _Run:
         self.orbit_results: dict = {}            # case key -> OrbitsResult
 
     # ---- setting up ----
-    def find_fmu(self, fmu_path) -> None:
+    def find_fmu(self, fmu_path, backend: Optional[str] = None) -> None:
         """The FMU given, else built into DIR (stage fmu), else one DIR already holds."""
         stage = self.stages["fmu"]
         if fmu_path is not None:
@@ -265,7 +266,7 @@ class _Run:
             self.progress("[reproduce] fmu ...")
             started = time.perf_counter()
             try:
-                self.fmu, stage.summary = jobs.fmu(self.out, self.model)
+                self.fmu, stage.summary = jobs.fmu(self.out, self.model, backend)
                 stage.status = "ok"
             except Exception as exc:
                 stage.status, stage.error = "failed", f"{type(exc).__name__}: {exc}"

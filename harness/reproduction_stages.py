@@ -11,10 +11,10 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Mapping, Sequence
+from typing import Mapping, Optional, Sequence
 
 from harness import claims as cl
-from harness import engine
+from harness import engine, fmi
 from harness.build import build_fmu
 from harness.experiments import bifurcation as bf
 from harness.experiments import orbit_studies
@@ -44,9 +44,11 @@ def _stderr(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
 
 
-def fmu(out: Path, model: Path) -> tuple[Path, str]:
-    path = build_fmu(model, out)
-    return path, f"{path.name} ({path.stat().st_size / 1e6:.2f} MB) from {model.name}"
+def fmu(out: Path, model: Path, backend: Optional[str] = None) -> tuple[Path, str]:
+    path = build_fmu(model, out, backend=backend)
+    kind = fmi.model_description(path).generationTool or "?"
+    return path, (f"{path.name} ({path.stat().st_size / 1e6:.2f} MB, {kind}) from "
+                  f"{model.name}")
 
 
 # ---- studies --------------------------------------------------------------------------------

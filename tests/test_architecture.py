@@ -45,7 +45,7 @@ LAYERS = [
 ALLOWED_UP = {("harness.verification.run", "harness.jsondata")}
 FMU_SRC_ALLOWED = {"fmu_src.model_file", "fmu_src.crossgear_core.variables"}
 EXPORTERS = {"fmu_src.exporter", "fmu_src.components.exporter",      # harness/build.py only
-             "fmu_src.components.compiled_exporter"}
+             "fmu_src.components.compiled_exporter", "fmu_src.native.exporter"}
 
 
 def module_name(path: Path) -> str:

@@ -194,7 +194,7 @@ def test_bit_flipped_and_truncated_states_never_crash(fmu_path):
 
 
 def test_another_builds_state_is_refused(fmu_path, tmp_path):
-    other = build_fmu(ROOT / "models" / "baseline.toml", tmp_path)
+    other = build_fmu(ROOT / "models" / "baseline.toml", tmp_path, backend="pythonfmu")
     out = run_case(fmu_path, f'''
         s = ready(make())
         step(s, 0.0, 1e-3)

@@ -293,3 +293,47 @@ def test_starts_refused_or_warned_in_the_pythonfmu_slaves_words(native_fmu_path)
     status("first_step", WARNING, "tau_in changed between exitInitializationMode and the "
                                   "first doStep")
     status("second_step", OK)
+
+
+# ---- the backend option -----------------------------------------------------------------------
+
+BASELINE = Path(__file__).resolve().parents[1] / "models" / "baseline.toml"
+
+
+def _tool(path: Path) -> str:
+    return model_description_xml(path).get("generationTool")
+
+
+def test_export_builds_native_by_default_and_pythonfmu_when_asked(tmp_path, capsys):
+    from harness import cli
+    assert cli.main(["export", str(BASELINE), "-o", str(tmp_path / "n")]) == 0
+    assert _tool(tmp_path / "n" / "CrossGearTrain.fmu").startswith("CrossGearTrain native")
+    assert cli.main(["export", str(BASELINE), "-o", str(tmp_path / "p"), "--backend",
+                     "pythonfmu", "--require", "tomli"]) == 0
+    assert _tool(tmp_path / "p" / "CrossGearTrain.fmu").startswith("PythonFMU")
+
+
+def test_backend_options_a_careless_user_gives_are_refused_in_one_line(tmp_path, capsys):
+    from harness import cli
+    assert cli.main(["export", str(BASELINE), "-o", str(tmp_path), "--require", "tomli"]) == 2
+    assert "--require tomli: only the pythonfmu FMU has a requirements.txt" in \
+        capsys.readouterr().err
+    fmu = tmp_path / "x.fmu"
+    fmu.write_bytes(b"")
+    assert cli.main(["sweep", "--fmu", str(fmu), "--backend", "native", "-o",
+                     str(tmp_path / "s.csv")]) == 2
+    assert "--backend native: the FMU is given" in capsys.readouterr().err
+    with pytest.raises(SystemExit):
+        cli.main(["export", str(BASELINE), "--backend", "numba"])
+    assert "invalid choice: 'numba'" in capsys.readouterr().err
+
+
+def test_without_gcc_the_default_is_the_pythonfmu_build_with_one_line_why(tmp_path, capsys,
+                                                                         monkeypatch):
+    from harness import build
+    monkeypatch.setattr(build.shutil, "which", lambda name: None)
+    path = build.build_fmu(BASELINE, tmp_path)
+    assert _tool(path).startswith("PythonFMU")
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("crossgear: gcc not found, so CrossGearTrain.fmu "
+                                               "is the pythonfmu build")

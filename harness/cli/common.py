@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Callable, Iterator, Optional, Sequence
 
 from harness import fmi
-from harness.build import build_fmu
+from harness.build import BACKENDS, DEFAULT_BACKEND, build_fmu
 from harness.protocol import (DEFAULT_MODEL, DEFAULT_STUDIES, DF, DRIVEN, F_MAX, F_MIN, Grid,
                               ProtocolError, frequencies, parse_settings, protocol_set)
 
@@ -38,12 +38,22 @@ class Command:
 # ---- options ------------------------------------------------------------------------------
 
 def add_fmu_source(p: argparse.ArgumentParser) -> None:
-    """--fmu PATH | --model TOML (default the baseline): what fmu_from_args reads."""
+    """--fmu PATH | --model TOML (default the baseline), --backend: what fmu_from_args
+    reads."""
     src = p.add_mutually_exclusive_group()
     src.add_argument("--fmu", metavar="PATH", help="the CrossGearTrain.fmu to run")
     src.add_argument("--model", metavar="TOML",
                      help="a model file: the FMU is built from it into a temporary folder "
                           "(default models/baseline.toml)")
+    add_backend(p)
+
+
+def add_backend(p: argparse.ArgumentParser) -> None:
+    """--backend native|pythonfmu: how CrossGearTrain.fmu is built (harness.build)."""
+    p.add_argument("--backend", choices=BACKENDS, default=None,
+                   help=f"how the FMU is built: native (C, gcc; no Python inside) or "
+                        f"pythonfmu (default {DEFAULT_BACKEND}; pythonfmu with a note when "
+                        "gcc is missing)")
 
 
 def add_settings(p: argparse.ArgumentParser, what: str = "an FMU parameter or input start "
@@ -130,13 +140,16 @@ def at_least(option: str, value, low) -> None:
 
 def fmu_from_args(args: argparse.Namespace, folder) -> Path:
     """The FMU a command works on: --fmu as given, else built from --model (default the
-    baseline) into folder."""
+    baseline) into folder with --backend."""
+    backend = getattr(args, "backend", None)
     if getattr(args, "fmu", None) is not None:
         path = Path(args.fmu)
+        if backend is not None:
+            raise UsageError(f"--backend {backend}: the FMU is given (--fmu {path}), not built")
         if not path.is_file():
             raise UsageError(f"{path}: no such FMU file")
         return path
-    return build_fmu(getattr(args, "model", None) or DEFAULT_MODEL, folder)
+    return build_fmu(getattr(args, "model", None) or DEFAULT_MODEL, folder, backend=backend)
 
 
 def settings_from_args(args: argparse.Namespace, fmu_path: Path,

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from harness.build import DEFAULT_IMPLEMENTATION, IMPLEMENTATIONS
-from harness.cli.common import Command, UsageError
+from harness.cli.common import Command, UsageError, add_backend
 from harness.cosim import master_threads
 from harness.cosim.recording import MASTERS
 from harness.cosim.ssp import SspError
@@ -40,6 +40,7 @@ def configure(p: argparse.ArgumentParser) -> None:
                    help="the governor, fan and clock FMUs: compiled C (built with gcc) or "
                         "python (pythonfmu); the same model descriptions and numbers to "
                         f"rounding; default {DEFAULT_IMPLEMENTATION}")
+    add_backend(p)
     p.add_argument("--master-threads", choices=master_threads.CHOICES,
                    default=master_threads.DEFAULT,
                    help="where libcosim and ecos call the FMUs: on the calling thread, or on "
@@ -80,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             prepared = prepare(args.system, scenario, out, args.settings, args.step,
                                args.window, fmus=prepared.fmus if results else None,
-                               implementation=args.components)
+                               implementation=args.components, backend=args.backend)
         except (SystemDescriptionError, SspError, OSError) as exc:
             raise UsageError(str(exc)) from None
         system = prepared.system

@@ -4,7 +4,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from harness.cli.common import Command, UsageError, at_least
+from harness.cli.common import Command, UsageError, add_backend, at_least
 from harness.reproduction import STAGES, reproduce
 
 
@@ -17,6 +17,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmu", metavar="PATH", default=None,
                    help="use this CrossGearTrain.fmu (built from models/baseline.toml) instead "
                         "of exporting DIR/CrossGearTrain.fmu")
+    add_backend(p)
     p.add_argument("--verify", metavar="LEVEL", choices=("quick", "full"), default=None,
                    help="verification level (default: quick; `crossgear verify --full` runs "
                         "the full level apart and its reports appear in the report)")
@@ -32,9 +33,12 @@ def run(args: argparse.Namespace) -> int:
     at_least("--workers", args.workers, 1)
     if args.fmu is not None and not Path(args.fmu).is_file():
         raise UsageError(f"--fmu {args.fmu}: no such FMU file")
+    if args.fmu is not None and args.backend is not None:
+        raise UsageError(f"--backend {args.backend}: the FMU is given (--fmu {args.fmu}), not "
+                         "built")
     record = reproduce(args.out, quick=args.quick, workers=args.workers, fmu_path=args.fmu,
                        verify_level=args.verify, bars=not args.no_progress,
-                       stages=set(args.stage) if args.stage else None)
+                       stages=set(args.stage) if args.stage else None, backend=args.backend)
     print(record["report"])
     return 0 if record["ok"] else 1
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import fmpy
 
 from harness import fmi
-from harness.cli.common import (Command, UsageError, add_settings, fmu_from_args,
+from harness.cli.common import (Command, UsageError, add_backend, add_settings, fmu_from_args,
                                 settings_from_args)
 
 RPM_PER_RAD_S = 60.0 / (2.0 * math.pi)
@@ -27,6 +27,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", metavar="TOML", default=None,
                    help="without FMU: the model file to build it from (default "
                         "models/baseline.toml)")
+    add_backend(p)
     p.add_argument("--stop-time", metavar="S", type=float, default=None,
                    help="stop time in s (default: the FMU's default experiment)")
     p.add_argument("--step", metavar="H", type=float, default=None,

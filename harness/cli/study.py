@@ -15,7 +15,7 @@ import sys
 import tempfile
 from pathlib import Path
 
-from harness.cli.common import (Command, UsageError, add_protocol_grid, add_where,
+from harness.cli.common import (Command, UsageError, add_backend, add_protocol_grid, add_where,
                                 at_least, fmu_from_args, grid_over)
 from harness.experiments.study import run_studies
 from harness.fmi import build_identity
@@ -36,6 +36,7 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--fmu", metavar="PATH", default=None,
                    help="use this prebuilt FMU instead of building --model (it must have been "
                         "exported from --model)")
+    add_backend(p)
     add_protocol_grid(p)
     add_where(p, "worker processes, one (case, direction) sweep each (default 1)")
     p.add_argument("--no-figures", action="store_true", help="write CSV and JSON only")

@@ -446,7 +446,8 @@ def _fixed(key: str, value: Any, where: str) -> FixedInput:
 # ---- building ---------------------------------------------------------------------------------
 
 def build_system(system: System, out_dir: str | Path,
-                 implementation: str = build.DEFAULT_IMPLEMENTATION) -> dict[str, Path]:
+                 implementation: str = build.DEFAULT_IMPLEMENTATION,
+                 backend: Optional[str] = None) -> dict[str, Path]:
     """{component: FMU path}, each distinct FMU built once into OUT_DIR/<first component>/.
 
     CrossGearTrain is built from its model file (harness.build.build_fmu; two gears whose model
@@ -454,7 +455,9 @@ def build_system(system: System, out_dir: str | Path,
     harness.build.build_component with its default start values: the parameters are the
     master's to set (SSP ParameterBindings, OSP InitialValues), so the two fans share one FMU.
     `implementation` is the components' ("compiled" or "python", harness.build): both have the
-    same model description, so the system, its checks and its SSP/OSP files do not change.
+    same model description, so the system, its checks and its SSP/OSP files do not change;
+    `backend` is CrossGearTrain's ("native" or "pythonfmu", harness.build.build_fmu; None:
+    its default), likewise.
     """
     out_dir = Path(out_dir)
     built: dict[tuple, Path] = {}
@@ -463,7 +466,8 @@ def build_system(system: System, out_dir: str | Path,
         key = _build_key(c)
         if key not in built:
             target = out_dir / c.name
-            built[key] = (build.build_fmu(c.fmu_spec, target) if c.kind == CROSSGEARTRAIN
+            built[key] = (build.build_fmu(c.fmu_spec, target, backend=backend)
+                          if c.kind == CROSSGEARTRAIN
                           else build.build_component(c.kind, target,
                                                      implementation=implementation))
         fmus[c.name] = built[key]

@@ -37,13 +37,15 @@ class Prepared:
 def prepare(system_file: str | Path, scenario: Optional[str], out_dir: str | Path,
             overrides: Iterable[str] = (), step: Optional[float] = None,
             window: Optional[float] = None, fmus: Optional[dict] = None,
-            implementation: str = DEFAULT_IMPLEMENTATION) -> Prepared:
+            implementation: str = DEFAULT_IMPLEMENTATION,
+            backend: Optional[str] = None) -> Prepared:
     """`fmus`: those of an earlier prepare of the same system file and overrides (another
     scenario): a scenario sets values the master passes, never what an FMU is built from.
-    `implementation`: the component FMUs' ("compiled" C or "python", harness.build)."""
+    `implementation`: the component FMUs' ("compiled" C or "python", harness.build);
+    `backend`: CrossGearTrain's ("native" or "pythonfmu", harness.build.build_fmu)."""
     system = load_system(system_file, scenario, list(overrides), step=step, window=window)
     out = Path(out_dir) / "system"
-    fmus = fmus or build_system(system, out / "fmus", implementation)
+    fmus = fmus or build_system(system, out / "fmus", implementation, backend)
     system = check_system(system, read_model_descriptions(fmus))
     ssp = write_ssp(system, fmus, out / f"{system.name}-{system.scenario}.ssp")
     osp = write_osp(system, fmus, out / f"osp-{system.scenario}").parent
@@ -72,7 +74,8 @@ def run_cosim(system_file: str | Path = DEFAULT_SYSTEM, master: str = "fmpy",
               window: Optional[float] = None,
               on_window: Optional[Callable[[int, int], None]] = None,
               implementation: str = DEFAULT_IMPLEMENTATION,
-              threads: str = master_threads.DEFAULT) -> CosimResult:
+              threads: str = master_threads.DEFAULT,
+              backend: Optional[str] = None) -> CosimResult:
     prepared = prepare(system_file, scenario, out_dir, overrides, step, window,
-                       implementation=implementation)
+                       implementation=implementation, backend=backend)
     return run_prepared(prepared, master, on_window, threads)
