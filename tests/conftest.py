@@ -35,26 +35,27 @@ def native_fmu_path(tmp_path_factory) -> Path:
 # ---- the expensive runs, once a session, for every test that reads them ----------------------
 
 @pytest.fixture(scope="session")
-def quick_reproduction(fmu_path, tmp_path_factory):
-    """(exit code, DIR) of `crossgear reproduce --quick --workers 2 --fmu FMU -o DIR`: the
-    report's tests, its rendering and the outputs' fingerprint all read this one run."""
+def quick_reproduction(native_fmu_path, tmp_path_factory):
+    """(exit code, DIR) of `crossgear reproduce --quick --workers 2 --fmu FMU -o DIR` on the
+    native FMU (the default build; the pythonfmu one gives the same bits): the report's
+    tests, its rendering and the outputs' fingerprint all read this one run."""
     from harness import cli
     out = tmp_path_factory.mktemp("reproduce-quick")
-    code = cli.main(["reproduce", "--quick", "--workers", "2", "--fmu", str(fmu_path),
+    code = cli.main(["reproduce", "--quick", "--workers", "2", "--fmu", str(native_fmu_path),
                      "--no-progress", "-o", str(out)])
     return code, out
 
 
 @pytest.fixture(scope="session")
-def quick_verification(fmu_path, tmp_path_factory):
-    """(exit code, DIR) of `crossgear verify --quick --fmu FMU -o DIR`."""
+def quick_verification(native_fmu_path, tmp_path_factory):
+    """(exit code, DIR) of `crossgear verify --quick --fmu FMU -o DIR` on the native FMU."""
     import argparse
 
     from harness.cli import verify as verify_cli
     out = tmp_path_factory.mktemp("verify")
     parser = argparse.ArgumentParser()
     verify_cli.configure(parser)
-    return verify_cli.run(parser.parse_args(["--quick", "--fmu", str(fmu_path),
+    return verify_cli.run(parser.parse_args(["--quick", "--fmu", str(native_fmu_path),
                                              "-o", str(out)])), out
 
 
@@ -67,7 +68,7 @@ def short_full_sweep():
 
 
 @pytest.fixture(scope="session")
-def short_full_verification(fmu_path, tmp_path_factory):
+def short_full_verification(native_fmu_path, tmp_path_factory):
     """(run record, lines, DIR) of `reproduce --verify full --stage verify` (the study
     protocol) with the shortened full sweep: the level's run that the reproduction test
     reads and the interrupted run's resume is compared with."""
@@ -77,7 +78,7 @@ def short_full_verification(fmu_path, tmp_path_factory):
     lines: list = []
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(verification, "FULL_SWEEP", short_full_sweep())
-        record = rp.reproduce(out, quick=True, workers=1, fmu_path=fmu_path, bars=False,
+        record = rp.reproduce(out, quick=True, workers=1, fmu_path=native_fmu_path, bars=False,
                               verify_level="full", stages={"verify"}, progress=lines.append)
     return record, lines, out
 

@@ -134,6 +134,21 @@ def test_the_worker_pool_gives_the_calling_threads_numbers(runs, master, tmp_pat
     assert runs["fmpy"]["summary"]["runs"][0]["fmu_calls_on"] == "the calling thread"
 
 
+@pytest.mark.parametrize("master", ("fmpy", "ecos"))
+def test_the_pythonfmu_gear_gives_the_native_gears_numbers_bit_for_bit(runs, master, tmp_path):
+    """The run-up with CrossGearTrain built by pythonfmu instead of natively (the default
+    these runs used): every column of every window the same bits (tests/test_native_fmu.py
+    holds the two builds' outputs equal; here through a master, with the speed-driven mesh
+    phase of rotation mode and the governor's inputs each step)."""
+    proc = cosim(tmp_path, master, "quick", "--backend", "pythonfmu", "--no-figures")
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    python = read_csv(tmp_path / "cosim.csv")["quick"]
+    native = runs[master]["rows"]
+    assert sorted(python) == sorted(native)
+    for column in native:
+        assert np.array_equal(python[column], native[column]), column
+
+
 def test_a_bad_system_value_is_refused_with_its_name(tmp_path):
     proc = cosim(tmp_path, "fmpy", "quick", "--set", "governor.Kp=-3")
     assert proc.returncode == 2

@@ -136,24 +136,34 @@ def reference_fingerprints(tmp: Path) -> dict[str, str]:
 
 @pytest.mark.xdist_group("quick_reproduction")
 @pytest.mark.slow
-def test_outputs_equal_the_reference_design(tmp_path, fmu_path, quick_verification,
-                                            quick_reproduction):
-    """This tree's outputs: the default sweep run here, `verify --quick` and `reproduce
-    --quick` the session's runs (conftest: every test that reads them shares them), all on
-    the session's export of models/baseline.toml."""
+def test_outputs_equal_the_reference_through_both_backends(tmp_path, fmu_path, native_fmu_path,
+                                                           quick_verification,
+                                                           quick_reproduction):
+    """This tree's outputs: `verify --quick` and `reproduce --quick` the session's runs on the
+    native FMU (conftest: every test that reads them shares them), the default sweep and
+    `verify --quick` run here on each backend, all exports of models/baseline.toml."""
     want = reference_fingerprints(tmp_path)
-    now = tmp_path / "now"
-    now.mkdir()
-    assert cli.main(["sweep", "--fmu", str(fmu_path), "--workers", "2", "--no-progress",
-                     "-o", str(now / "sweep.csv")]) == 0
-    for name, (code, folder) in (("verify", quick_verification),
-                                 ("reproduce", quick_reproduction)):
-        assert code == 0, name
-        (now / name).symlink_to(folder, target_is_directory=True)
-    got = fingerprints(now)
-    assert sorted(got) == sorted(want)
-    changed = [name for name in want if got[name] != want[name]]
-    assert not changed, f"outputs changed: {changed}"
+    got = {}
+    for backend, fmu in (("native", native_fmu_path), ("pythonfmu", fmu_path)):
+        now = tmp_path / backend
+        now.mkdir()
+        assert cli.main(["sweep", "--fmu", str(fmu), "--workers", "2", "--no-progress",
+                         "-o", str(now / "sweep.csv")]) == 0
+        if backend == "pythonfmu":
+            assert cli.main(["verify", "--quick", "--fmu", str(fmu),
+                             "-o", str(now / "verify")]) == 0
+        else:
+            code, folder = quick_verification
+            assert code == 0
+            (now / "verify").symlink_to(folder, target_is_directory=True)
+        code, folder = quick_reproduction
+        assert code == 0
+        (now / "reproduce").symlink_to(folder, target_is_directory=True)
+        got[backend] = fingerprints(now)
+    for backend in got:
+        assert sorted(got[backend]) == sorted(want)
+        changed = [name for name in want if got[backend][name] != want[name]]
+        assert not changed, f"outputs changed through the {backend} FMU: {changed}"
 
 
 def test_digest_leaves_out_the_cases_added_since(tmp_path):
