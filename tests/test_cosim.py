@@ -144,6 +144,9 @@ def test_the_pythonfmu_gear_gives_the_native_gears_numbers_bit_for_bit(runs, mas
     assert proc.returncode == 0, proc.stderr[-3000:]
     python = read_csv(tmp_path / "cosim.csv")["quick"]
     native = runs[master]["rows"]
+    assert json.loads((tmp_path / "cosim.json").read_text())["gear"] == "pythonfmu"
+    assert runs[master]["summary"]["gear"] == "native"            # the default build
+    assert "(%s, pythonfmu gear, compiled components)" % master in proc.stdout
     assert sorted(python) == sorted(native)
     for column in native:
         assert np.array_equal(python[column], native[column]), column

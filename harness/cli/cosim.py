@@ -21,6 +21,7 @@ from harness.cosim.recording import MASTERS
 from harness.cosim.ssp import SspError
 from harness.cosim.system import SystemDescriptionError
 from harness.experiments.cosim import DEFAULT_SYSTEM, SCENARIOS, prepare, run_prepared
+from harness import fmi
 from harness.fmi import FMUError
 from harness.output import cosim_files, cosim_plots
 from harness.output.sweep_csv import read_csv as read_sweep_csv
@@ -66,6 +67,16 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("-o", "--out", metavar="DIR", required=True, help="output directory")
 
 
+def gear_build(fmus: dict) -> str:
+    """How the system's CrossGearTrain FMU was built: "native" (no execution tool needed) or
+    "pythonfmu" (harness.build.build_fmu may fall back to it without gcc)."""
+    for path in fmus.values():
+        md = fmi.model_description(path)
+        if md.modelName == "CrossGearTrain":
+            return "pythonfmu" if md.coSimulation.needsExecutionTool else "native"
+    return "no"
+
+
 def run(args: argparse.Namespace) -> int:
     for name in ("step", "window"):
         value = getattr(args, name)
@@ -98,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
         finally:
             bar.close()
         results.append(result)
-        print(f"{scenario} ({args.master}, {args.components} components): "
+        print(f"{scenario} ({args.master}, {gear_build(prepared.fmus)} gear, "
+              f"{args.components} components): "
               f"{system.duration:g} s simulated in "
               f"{result.timing.total:.1f} s wall, {result.wall_per_simulated_second:.3f} s "
               f"per simulated second (step {system.step:g} s, {windows} windows; FMUs called "
@@ -110,6 +122,7 @@ def run(args: argparse.Namespace) -> int:
     cosim_files.write_json(results, out / "cosim.json",
                            {"system_file": args.system, "master": args.master,
                             "components": args.components,
+                            "gear": gear_build(prepared.fmus),
                             "master_threads": args.master_threads, "ssp": str(prepared.ssp),
                             "osp": str(prepared.osp)})
     if not args.no_figures:
