@@ -2,14 +2,16 @@
 
 Prints:
   1. the baseline sweep of docs/model.md §6 (281 points, 200 + 100 mesh periods each, forward and
-     backward) driven through fmpy with two doStep calls per point, one worker;
+     backward) driven through fmpy with two doStep calls per point, one worker, through the
+     native FMU and through the pythonfmu FMU;
   2. the same sweep on the compiled core called directly: the FMI overhead ratio, and the
      harness's own sweep (the continuation engine, harness/engine.py, with its 20 one-period
      Poincaré steps and statistics reads per point) beside the bare loop;
   3. scipy solve_ivp RK45 with a Python right-hand side of the same equations on a few
      points, against the core at the same rtol, each one's error measured against the core
      at rtol 1e-12: the speed-up at (at least) equal accuracy;
-  4. instantiate + initialize of the FMU in a fresh process, warm and cold compile cache.
+  4. instantiate + initialize of each FMU in a fresh process, warm and cold compile cache (the
+     native FMU has no cache: the two are the same for it).
 
 Run: python benchmarks/speed.py [--quick]   (--quick: every 10th sweep point)
 """
@@ -30,7 +32,7 @@ from scipy.integrate import solve_ivp
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from fmu_src.exporter import export          # noqa: E402  (build tooling)
+from harness.build import build_fmu           # noqa: E402  (build tooling)
 from harness import fmi                      # noqa: E402
 from harness.experiments.sweep import sweep_direction   # noqa: E402
 from tests.core_helpers import core_module, new_model   # noqa: E402
@@ -185,27 +187,37 @@ def main(argv=None):
     args = parser.parse_args(argv)
     grid = GRID[::10] if args.quick else GRID
     with tempfile.TemporaryDirectory() as tmp:
-        path = export(ROOT / "models" / "baseline.toml", tmp)
+        model = ROOT / "models" / "baseline.toml"
+        paths = {backend: build_fmu(model, Path(tmp) / backend, backend=backend)
+                 for backend in ("native", "pythonfmu")}
         sweep_core(grid[:3])                              # compile (or load) the core
-        fresh_process(path)                               # warm the cache for the FMU too
+        fresh_process(paths["pythonfmu"])                 # warm the cache for the FMU too
         periods = len(grid) * (SETTLE + RECORD) * 2
-        # fmpy and the core alternate, best of two each, so a busy moment hits both alike
-        t_fmu, t_core, t_engine = math.inf, math.inf, math.inf
+        # the FMUs and the core alternate, best of two each, so a busy moment hits all alike
+        t_fmu = {backend: math.inf for backend in paths}
+        t_core, t_engine = math.inf, math.inf
         for _ in range(2):
-            t_fmu = min(t_fmu, sum(sweep_fmu(path, g) for g in (grid, grid[::-1])))
+            for backend, path in paths.items():
+                t_fmu[backend] = min(t_fmu[backend],
+                                     sum(sweep_fmu(path, g) for g in (grid, grid[::-1])))
             t_core = min(t_core, sum(sweep_core(g) for g in (grid, grid[::-1])))
-            t_engine = min(t_engine, sum(sweep_engine(path, g) for g in (grid, grid[::-1])))
+            t_engine = min(t_engine, sum(sweep_engine(paths["native"], g)
+                                         for g in (grid, grid[::-1])))
         print(f"baseline sweep, {len(grid)} points x {SETTLE}+{RECORD} mesh periods, "
               "forward + backward, one worker (best of 2; the loop in a ready instance, "
               "instantiation in section 4)")
-        t_total = sum(timed(sweep_fmu, path, g)[0] for g in (grid, grid[::-1]))
-        print(f"  through fmpy:        {t_fmu:7.2f} s   ({t_fmu / periods * 1e6:.1f} us per "
-              f"mesh period; {t_total:.2f} s with the two instantiations, target <= 12 s)")
-        print(f"  core called directly:{t_core:7.2f} s   ({t_core / periods * 1e6:.1f} us per "
-              "mesh period)")
-        print(f"  FMI overhead ratio:  {t_fmu / t_core:7.3f}   (target <= 1.3)")
-        print(f"  harness sweep (engine, Poincaré steps, instantiation): {t_engine:7.2f} s, "
-              f"{t_engine / t_fmu:.3f} x the bare loop")
+        for backend, path in paths.items():
+            t_total = sum(timed(sweep_fmu, path, g)[0] for g in (grid, grid[::-1]))
+            print(f"  {backend + ' FMU, fmpy:':22s}{t_fmu[backend]:7.2f} s   "
+                  f"({t_fmu[backend] / periods * 1e6:.1f} us per mesh period; {t_total:.2f} s "
+                  "with the two instantiations)")
+        print(f"  {'numba core directly:':22s}{t_core:7.2f} s   ({t_core / periods * 1e6:.1f} us "
+              "per mesh period)")
+        print(f"  ratios: pythonfmu / native {t_fmu['pythonfmu'] / t_fmu['native']:.3f}, "
+              f"native / bare core {t_fmu['native'] / t_core:.3f}, pythonfmu / bare core "
+              f"{t_fmu['pythonfmu'] / t_core:.3f}")
+        print(f"  harness sweep on the native FMU (engine, Poincaré steps, instantiation): "
+              f"{t_engine:7.2f} s, {t_engine / t_fmu['native']:.3f} x its bare loop")
 
         print("\nscipy solve_ivp RK45, Python right-hand side, against the core at rtol 1e-8;"
               " RK45's rtol tightened until its error is no larger\n(errors: max |delta| "
@@ -219,14 +231,14 @@ def main(argv=None):
                   f"   speed-up {t_r / t_c:5.0f}x")
         print(f"  smallest speed-up: {min(ratios):.0f}x (target >= 100x)")
 
-        warm = fresh_process(path)
-        with tempfile.TemporaryDirectory() as empty:
-            cold = fresh_process(path, empty)
         print("\ninstantiate + initialize in a fresh process (then the first doStep)")
-        print(f"  warm compile cache: {warm[0]:6.2f} s  (+ {warm[1]:.2f} s)   target < 2 s")
-        print(f"  cold compile cache: {cold[0]:6.2f} s  (+ {cold[1]:.2f} s: the first doStep "
-              "compiles the integrator)")
-
+        for backend, path in paths.items():
+            warm = fresh_process(path)
+            with tempfile.TemporaryDirectory() as empty:
+                cold = fresh_process(path, empty)
+            print(f"  {backend}: warm compile cache {warm[0]:6.3f} s (+ {warm[1]:.3f} s), cold "
+                  f"{cold[0]:6.3f} s (+ {cold[1]:.3f} s: the first doStep compiles the "
+                  "pythonfmu core's integrator)")
 
 if __name__ == "__main__":
     main()
