@@ -38,8 +38,11 @@ MODEL_NAME = fmu_header.MODEL_NAME
 FMU_NAME = f"{MODEL_NAME}.fmu"
 GLUE = (compiled.C_DIR / "cosimulation.c", compiled.C_DIR / "model.h")
 # the core's flags beyond the components' (build.CFLAGS): gcc would merge a cos and a sin of
-# one argument into sincos, which the numba core does not
-CORE_FLAGS = ("-fno-builtin-sin", "-fno-builtin-cos", "-fno-fast-math")
+# one argument into sincos, which the numba core does not; -O3 -flto inline across the core's
+# files as numba inlines its kernels (the default sweep through the FMU: 0.41 s at -O2, 0.28 s
+# so, the bare numba core's time; benchmarks/speed.py), with the same bits (no contraction,
+# no reassociation: -ffp-contract=off and no -ffast-math hold at any -O)
+CORE_FLAGS = ("-fno-builtin-sin", "-fno-builtin-cos", "-fno-fast-math", "-O3", "-flto")
 DESCRIPTION = pythonfmu_exporter.DESCRIPTION.replace(", pythonfmu)", ", native C)")
 
 
