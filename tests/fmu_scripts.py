@@ -30,6 +30,12 @@ def run_script(prelude: str, fmus: dict, body: str, timeout: float) -> dict:
     return {**json.loads(line[-1][7:]), "stderr": proc.stderr}
 
 
+def comparable(element: ET.Element, attributes=()) -> tuple:
+    """An XML element as comparable data, leaving out `attributes` of its own."""
+    attrib = {k: v for k, v in element.attrib.items() if k not in attributes}
+    return element.tag, attrib, tuple(comparable(child) for child in element)
+
+
 def model_description_xml(path: Path) -> ET.Element:
     """The modelDescription.xml of an FMU, parsed."""
     with zipfile.ZipFile(path) as z:

@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import shutil
 import sys
-import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
@@ -32,6 +31,7 @@ from fmu_src.components.exporter import ParameterError
 from fmu_src.exporter import ExportError
 from harness.build import build_component
 from tests.fmu_scripts import RAW_PRELUDE as PRELUDE
+from tests.fmu_scripts import comparable as _without
 from tests.fmu_scripts import model_description_xml, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -64,12 +64,6 @@ _xml = model_description_xml
 
 
 # ---- the build ------------------------------------------------------------------------------
-
-def _without(element: ET.Element, attributes=()) -> tuple:
-    """An element as comparable data, leaving out `attributes` of its own."""
-    attrib = {k: v for k, v in element.attrib.items() if k not in attributes}
-    return element.tag, attrib, tuple(_without(child) for child in element)
-
 
 @pytest.mark.parametrize("name", MODELS)
 def test_model_description_is_the_pythonfmu_ones_but_for_what_must_differ(built, name):

@@ -27,6 +27,7 @@ from fmu_src.components import compiled_exporter as CE
 from fmu_src.crossgear_core import variables as V
 from fmu_src.native import exporter as NE
 from tests.fmu_scripts import RAW_PRELUDE, model_description_xml, run_script
+from tests.fmu_scripts import comparable as _without
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
 
@@ -57,11 +58,6 @@ def simulate(path: Path, start: dict, stop: float = 0.05, **kw):
 
 
 # ---- the build ------------------------------------------------------------------------------
-
-def _without(element, attributes=()):
-    attrib = {k: v for k, v in element.attrib.items() if k not in attributes}
-    return element.tag, attrib, tuple(_without(child) for child in element)
-
 
 def test_model_description_is_the_pythonfmu_ones_but_for_what_must_differ(native_fmu_path,
                                                                           fmu_path):
@@ -158,12 +154,24 @@ print("RESULT " + json.dumps({{n: r[n].tolist() for n in r.dtype.names}}))
 
 # ---- wrong calls: fmi2Error from the call itself, the process goes on ------------------------
 
-NINE = '''
+# r[key] = [a call's status, the messages it logged]
+SEEN = '''
 r = {}
 def seen(key, status):
     r[key] = [status, [m for _, m in LOGGED[seen.mark:]]]
     seen.mark = len(LOGGED)
 seen.mark = 0
+'''
+OK, WARNING, ERROR = 0, 1, 3
+
+
+def expect(r: dict, key: str, status, text=None) -> None:
+    """The call `key` of a script returned `status` and logged `text` (if given)."""
+    got, messages = r[key]
+    assert got == status, (key, got, messages)
+    assert text is None or any(text in m for m in messages), (key, text, messages)
+
+NINE = SEEN + '''
 def ready(s):
     call(s, "fmi2SetupExperiment", s.component, 0, 0.0, 0.0, 0, 0.0)
     call(s, "fmi2EnterInitializationMode", s.component)
@@ -217,36 +225,24 @@ def test_nine_wrong_calls_return_fmi2Error_and_a_new_instance_works(native_fmu_p
                              tmp_path)
     r = run_script(RAW_PRELUDE, {"gear": native_fmu_path, "other": other}, NINE,
                    TIMEOUT)["r"]
-    OK, ERROR = 0, 3
-
-    def status(key, expected, text=None):
-        got, messages = r[key]
-        assert got == expected, (key, got, messages)
-        assert text is None or any(text in m for m in messages), (key, text, messages)
-
-    status("exit", OK)
-    status("get_unknown_vr", ERROR, "value reference 99999 is no variable (this FMU's value "
+    expect(r, "exit", OK)
+    expect(r, "get_unknown_vr", ERROR, "value reference 99999 is no variable (this FMU's value "
                                     f"references are 0..{len(V.VARIABLES) - 1})")
-    status("set_unknown_vr", ERROR, "value reference 99999 is no variable")
-    status("get_integer_of_real", ERROR, "is tau_in, not a Integer")
-    status("garbage_state", ERROR, "bytes are not a CrossGearTrain FMU state")
-    status("state_of_another_build", ERROR, "the state was taken from another FMU or build")
-    status("exit_again", ERROR, "fmi2ExitInitializationMode called in step mode")
-    status("wrong_point", ERROR, "the step starts at t = 0.5 s but the model is at t = 0.0 s")
-    status("negative_step", ERROR, "communication step size must be positive and finite")
-    status("steps", [OK] * 3)
-    status("step_after_terminate", ERROR, "fmi2DoStep called in terminated")
-    status("fresh_exit", OK)
-    status("fresh_steps", [OK] * 3)
+    expect(r, "set_unknown_vr", ERROR, "value reference 99999 is no variable")
+    expect(r, "get_integer_of_real", ERROR, "is tau_in, not a Integer")
+    expect(r, "garbage_state", ERROR, "bytes are not a CrossGearTrain FMU state")
+    expect(r, "state_of_another_build", ERROR, "the state was taken from another FMU or build")
+    expect(r, "exit_again", ERROR, "fmi2ExitInitializationMode called in step mode")
+    expect(r, "wrong_point", ERROR, "the step starts at t = 0.5 s but the model is at t = 0.0 s")
+    expect(r, "negative_step", ERROR, "communication step size must be positive and finite")
+    expect(r, "steps", [OK] * 3)
+    expect(r, "step_after_terminate", ERROR, "fmi2DoStep called in terminated")
+    expect(r, "fresh_exit", OK)
+    expect(r, "fresh_steps", [OK] * 3)
     assert r["F1"] == r["fresh_F1"] and r["F1"] > 100.0
 
 
-STARTS = '''
-r = {}
-def seen(key, status):
-    r[key] = [status, [m for _, m in LOGGED[seen.mark:]]]
-    seen.mark = len(LOGGED)
-seen.mark = 0
+STARTS = SEEN + '''
 s = raw(FMU["gear"], "gear")
 c = s.component
 seen("rpm", call(s, "fmi2SetReal", c, vrs(s.vr["w_in_start"]), 1, reals(3000.0)))
@@ -272,27 +268,20 @@ done(r=r)
 
 def test_starts_refused_or_warned_in_the_pythonfmu_slaves_words(native_fmu_path):
     r = run_script(RAW_PRELUDE, {"gear": native_fmu_path}, STARTS, TIMEOUT)["r"]
-    OK, WARNING, ERROR = 0, 1, 3
-
-    def status(key, expected, text=None):
-        got, messages = r[key]
-        assert got == expected, (key, got, messages)
-        assert text is None or any(text in m for m in messages), (key, text, messages)
-
-    status("rpm", ERROR, "refused: w_in_start = 3000.0 rad/s is out of range: allowed "
+    expect(r, "rpm", ERROR, "refused: w_in_start = 3000.0 rad/s is out of range: allowed "
                          "[-2000, 2000] rad/s (the unit is rad/s; if 3000.0 was meant in rpm, "
                          "give 314.159 rad/s)")
-    status("no_equilibrium_set", OK)
-    status("provisional", WARNING, "no static start equilibrium under tau_in = -39.0625")
-    status("no_equilibrium", ERROR, "initialization failed: no static start equilibrium "
+    expect(r, "no_equilibrium_set", OK)
+    expect(r, "provisional", WARNING, "no static start equilibrium under tau_in = -39.0625")
+    expect(r, "no_equilibrium", ERROR, "initialization failed: no static start equilibrium "
                                     "under tau_in = -39.0625, tau_load1 = 50, tau_load2 = 50 "
                                     "N.m: a gear would be held by no mesh")
-    status("step_refused", ERROR, "fmi2DoStep called in initialization mode")
-    status("after_reset", OK)
-    status("late_torque", OK)
-    status("first_step", WARNING, "tau_in changed between exitInitializationMode and the "
+    expect(r, "step_refused", ERROR, "fmi2DoStep called in initialization mode")
+    expect(r, "after_reset", OK)
+    expect(r, "late_torque", OK)
+    expect(r, "first_step", WARNING, "tau_in changed between exitInitializationMode and the "
                                   "first doStep")
-    status("second_step", OK)
+    expect(r, "second_step", OK)
 
 
 # ---- the backend option -----------------------------------------------------------------------
