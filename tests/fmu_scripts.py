@@ -36,6 +36,27 @@ def comparable(element: ET.Element, attributes=()) -> tuple:
     return element.tag, attrib, tuple(comparable(child) for child in element)
 
 
+def assert_like_the_pythonfmu_build(built: ET.Element, python: ET.Element, tool: str,
+                                    kind: str) -> ET.Element:
+    """A compiled build's modelDescription is its pythonfmu build's but for what must differ:
+    guid, date, generationTool (starting with `tool`), the description's last words
+    (", pythonfmu)" -> `kind`), needsExecutionTool (false) and SourceFiles. Returns the
+    compiled build's CoSimulation element."""
+    for part in ("ModelVariables", "UnitDefinitions", "ModelStructure", "DefaultExperiment",
+                 "LogCategories"):
+        assert comparable(built.find(part)) == comparable(python.find(part)), part
+    differ = ("guid", "generationTool", "generationDateAndTime", "description")
+    assert comparable(built, differ)[1] == comparable(python, differ)[1]
+    assert built.get("generationTool").startswith(tool)
+    assert built.get("description") == python.get("description").replace(", pythonfmu)",
+                                                                          kind)
+    cosim, python_cosim = built.find("CoSimulation"), python.find("CoSimulation")
+    assert cosim.get("needsExecutionTool") == "false"
+    assert comparable(cosim, ["needsExecutionTool"])[1] == \
+        comparable(python_cosim, ["needsExecutionTool"])[1]
+    return cosim
+
+
 def model_description_xml(path: Path) -> ET.Element:
     """The modelDescription.xml of an FMU, parsed."""
     with zipfile.ZipFile(path) as z:

@@ -31,7 +31,7 @@ from fmu_src.components.exporter import ParameterError
 from fmu_src.exporter import ExportError
 from harness.build import build_component
 from tests.fmu_scripts import RAW_PRELUDE as PRELUDE
-from tests.fmu_scripts import comparable as _without
+from tests.fmu_scripts import assert_like_the_pythonfmu_build
 from tests.fmu_scripts import model_description_xml, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -67,19 +67,10 @@ _xml = model_description_xml
 
 @pytest.mark.parametrize("name", MODELS)
 def test_model_description_is_the_pythonfmu_ones_but_for_what_must_differ(built, name):
-    c, py = _xml(built["compiled"][name]), _xml(built["python"][name])
-    for part in ("ModelVariables", "UnitDefinitions", "ModelStructure", "DefaultExperiment",
-                 "LogCategories"):
-        assert _without(c.find(part)) == _without(py.find(part)), part
-    differ = ("guid", "generationTool", "generationDateAndTime", "description")
-    assert _without(c, differ)[1] == _without(py, differ)[1]
-    assert c.get("generationTool").startswith("CrossGearTrain compiled components (gcc")
-    assert c.get("description") == py.get("description").replace(", pythonfmu)",
-                                                                  ", compiled C)")
-    c_cosim, py_cosim = c.find("CoSimulation"), py.find("CoSimulation")
-    assert c_cosim.get("needsExecutionTool") == "false"
-    assert _without(c_cosim, ["needsExecutionTool"])[1] == \
-        _without(py_cosim, ["needsExecutionTool"])[1]
+    c_cosim = assert_like_the_pythonfmu_build(_xml(built["compiled"][name]),
+                                              _xml(built["python"][name]),
+                                              "CrossGearTrain compiled components (gcc",
+                                              ", compiled C)")
     for flag in ("canGetAndSetFMUstate", "canSerializeFMUstate",
                  "canHandleVariableCommunicationStepSize"):
         assert c_cosim.get(flag) == "true", flag

@@ -27,7 +27,7 @@ from fmu_src.components import compiled_exporter as CE
 from fmu_src.crossgear_core import variables as V
 from fmu_src.native import exporter as NE
 from tests.fmu_scripts import RAW_PRELUDE, model_description_xml, run_script
-from tests.fmu_scripts import comparable as _without
+from tests.fmu_scripts import assert_like_the_pythonfmu_build
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
 
@@ -61,19 +61,9 @@ def simulate(path: Path, start: dict, stop: float = 0.05, **kw):
 
 def test_model_description_is_the_pythonfmu_ones_but_for_what_must_differ(native_fmu_path,
                                                                           fmu_path):
-    native, python = model_description_xml(native_fmu_path), model_description_xml(fmu_path)
-    for part in ("ModelVariables", "UnitDefinitions", "ModelStructure", "DefaultExperiment",
-                 "LogCategories"):
-        assert _without(native.find(part)) == _without(python.find(part)), part
-    differ = ("guid", "generationTool", "generationDateAndTime", "description")
-    assert _without(native, differ)[1] == _without(python, differ)[1]
-    assert native.get("generationTool").startswith("CrossGearTrain native build (gcc")
-    assert native.get("description") == python.get("description").replace(", pythonfmu)",
-                                                                           ", native C)")
-    cosim, python_cosim = native.find("CoSimulation"), python.find("CoSimulation")
-    assert cosim.get("needsExecutionTool") == "false"
-    assert _without(cosim, ["needsExecutionTool"])[1] == \
-        _without(python_cosim, ["needsExecutionTool"])[1]
+    cosim = assert_like_the_pythonfmu_build(model_description_xml(native_fmu_path),
+                                            model_description_xml(fmu_path),
+                                            "CrossGearTrain native build (gcc", ", native C)")
     assert cosim.get("canBeInstantiatedOnlyOncePerProcess") == "false"
     files = [f.get("name") for f in cosim.find("SourceFiles")]
     assert "cosimulation.c" in files and "gear.c" in files and "integrator.c" in files
