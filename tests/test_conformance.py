@@ -1,14 +1,18 @@
-"""Misuse of the FMU through raw FMI 2.0 calls, as a compliance tester makes it: each case in a
-process of its own under a timeout, so a crash or a hang fails the case instead of the suite.
+"""Misuse of the FMU through raw FMI 2.0 calls, as a compliance tester makes it, on both builds
+(the native FMU and the pythonfmu one): each case in a process of its own under a timeout, so
+a crash or a hang fails the case instead of the suite.
 
 A case is a script run against the FMU with fmpy's FMU2Slave (logging on, every message kept);
 it prints one JSON line of what it saw. The process must end by itself (no signal, no hang),
 and the misuse must be answered with a message naming it, the instance going on where it
-can.
+can. What each wrong call returns is checked against ANSWERS: for the native build the
+standard's status (fmi2Error from the call itself); for the pythonfmu build what pythonfmu 0.7
+lets a slave return (fmi2OK or fmi2Discard, the error logged; README, "FMI calls").
 """
 from __future__ import annotations
 
 import json
+import struct
 import subprocess
 import sys
 import textwrap
@@ -16,30 +20,70 @@ from pathlib import Path
 
 import pytest
 
-from fmu_src.crossgear_core.layout import N_S     # the state's length (pure Python)
+from fmu_src.crossgear_core import layout as L      # the state's layout (pure Python)
+from fmu_src.crossgear_core import variables as V
+from fmu_src.native import fmu_header
 from harness.build import build_fmu
 from tests.example_worker import ExampleWorker
 
 ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT = 120            # s: a case takes 1-3 s; far longer is a hang
+BACKENDS = ("native", "pythonfmu")
+
+# What each build answers to each wrong call: "ok", "discard" or "error" (fmpy raises for the
+# last two). The native build answers as FMI 2.0 asks; pythonfmu 0.7 frees the slave on any
+# exception, so its slave logs the error and answers the nearest safe status. README's table
+# "FMI calls: what the FMU answers when a call is wrong" has these two columns.
+ANSWERS = {
+    "getReal of an unknown value reference": {"native": "error", "pythonfmu": "ok"},
+    "getReal of an Integer": {"native": "error", "pythonfmu": "ok"},
+    "setReal of an unknown value reference": {"native": "error", "pythonfmu": "ok"},
+    "setReal out of range": {"native": "error", "pythonfmu": "ok"},
+    # after fmi2Error the standard lets an instance go on only from fmi2Reset or a restored
+    # state: the native build holds a refused value's error until then
+    "exitInitializationMode after a refused value": {"native": "error", "pythonfmu": "ok"},
+    "doStep after a refused value": {"native": "error", "pythonfmu": "discard"},
+    "exitInitializationMode without a start equilibrium": {"native": "error",
+                                                           "pythonfmu": "ok"},
+    "doStep without a start equilibrium": {"native": "error", "pythonfmu": "discard"},
+    "restoring unreadable state bytes": {"native": "error", "pythonfmu": "ok"},
+    "restoring a corrupt state": {"native": "error", "pythonfmu": "ok"},
+    "restoring a state of another build": {"native": "error", "pythonfmu": "ok"},
+    "exitInitializationMode a second time": {"native": "error", "pythonfmu": "ok"},
+    "doStep after terminate": {"native": "error", "pythonfmu": "discard"},
+    "doStep past the stopTime": {"native": "error", "pythonfmu": "discard"},
+}
+
+# The native FMU state's bytes (fmu_src/components/c/cosimulation.c, Snapshot): a 24-byte
+# header (magic, version, component id, size), the mode (int32, padded to 8), then Model: the
+# values v by value reference, the model's own numbers x (gear.c: S, then C, ...), t and the
+# start time, all doubles.
+NATIVE_STATE = {
+    "v": 32, "x": 32 + 8 * len(V.VARIABLES), "n_x": fmu_header.STATE_SIZE,
+    "size": 32 + 8 * (len(V.VARIABLES) + fmu_header.STATE_SIZE + 2),
+    "N_S": L.N_S, "N_C": L.N_C,
+    "parameter_vr": [V.VARIABLES.index(v) for v in sorted(V.of(V.PARAMETER),
+                                                           key=lambda v: v.slot)],
+}
 
 PRELUDE = '''
-import json, os, sys, threading
+import json, os, struct, sys, threading
 from ctypes import byref
 sys.path.insert(0, {root!r})
 from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from harness import fmi
-FMU = {fmu!r}
+FMU, BACKEND, NATIVE_STATE = {fmu!r}, {backend!r}, {native_state!r}
 md = read_model_description(FMU)
 folder = extract(FMU)
 vr = {{v.name: v.valueReference for v in md.modelVariables}}
 logged = []
 def logger(component, name, status, category, message):
     logged.append((int(status), message.decode("utf-8", "replace")))
-def make(name="case"):
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+def make(name="case", fmu=None):
+    m, f = (md, folder) if fmu is None else (read_model_description(fmu), extract(fmu))
+    slave = FMU2Slave(guid=m.guid, unzipDirectory=f,
+                      modelIdentifier=m.coSimulation.modelIdentifier, instanceName=name)
     callbacks = fmi._callbacks([], None)
     callbacks.logger = fmi.fmi2CallbackLoggerTYPE(logger)
     slave.instantiate(callbacks=callbacks, loggingOn=True)
@@ -51,12 +95,45 @@ def ready(slave, stop=None):
     slave.enterInitializationMode()
     slave.exitInitializationMode()
     return slave
-def step(slave, t, h):
+def answer(exc):
+    status = getattr(exc, "status", None)
+    if status in (2, 3, 4):
+        return ["discard", "error", "fatal"][status - 2]
+    return type(exc).__name__ + ": " + str(exc)
+def attempt(function, *args):
+    """[the status, what the call gave]: "ok" or the status fmpy raised for."""
     try:
-        slave.doStep(currentCommunicationPoint=t, communicationStepSize=h)
-        return "OK"
+        return ["ok", function(*args)]
     except Exception as exc:
-        return type(exc).__name__ + ": " + str(exc)
+        return [answer(exc), None]
+def step(slave, t, h):
+    return attempt(slave.doStep, t, h)[0]
+def restore(slave, data):
+    """Deserialize and set a state: "ok", or the status of the call that refused it."""
+    got = attempt(slave.deSerializeFMUstate, bytes(data))
+    return got[0] if got[0] != "ok" else attempt(slave.setFMUstate, got[1])[0]
+def unpack(data):
+    """(P, C, S) of a state's bytes, as lists."""
+    if BACKEND == "pythonfmu":
+        model = json.loads(bytes(data).decode())["model"]
+        return model["P"], model["C"], model["S"]
+    k, n = NATIVE_STATE, NATIVE_STATE["N_S"]
+    assert len(data) == k["size"], ("the native state's layout changed", len(data), k["size"])
+    v = struct.unpack_from("<%dd" % len(md.modelVariables), data, k["v"])
+    x = struct.unpack_from("<%dd" % k["n_x"], data, k["x"])
+    return [v[i] for i in k["parameter_vr"]], list(x[n:n + k["N_C"]]), list(x[:n])
+def pack(data, P, C, S):
+    """The state's bytes with P, C and S replaced (S may be cut short: so are the bytes)."""
+    if BACKEND == "pythonfmu":
+        doc = json.loads(bytes(data).decode())
+        doc["model"].update(P=P, C=C, S=S)
+        return json.dumps(doc).encode()
+    k, data = NATIVE_STATE, bytearray(data)
+    for p, i in zip(P, k["parameter_vr"]):
+        struct.pack_into("<d", data, k["v"] + 8 * i, p)
+    x = k["x"]
+    tail = data[x + 8 * (k["N_S"] + len(C)):]
+    return bytes(data[:x]) + struct.pack("<%dd" % (len(S) + len(C)), *S, *C) + bytes(tail)
 def done(**result):
     result["errors"] = [m for s, m in logged if s >= 3]
     print("RESULT " + json.dumps(result), flush=True)
@@ -64,8 +141,21 @@ def done(**result):
 '''
 
 
-def run_case(fmu: Path, body: str, logging_on: bool = True) -> dict:
-    script = PRELUDE.format(root=str(ROOT), fmu=str(fmu)) + textwrap.dedent(body)
+@pytest.fixture(scope="module", params=BACKENDS)
+def gear(request) -> tuple[str, Path]:
+    """(backend, the baseline FMU of that build): every case runs on both."""
+    fixture = "native_fmu_path" if request.param == "native" else "fmu_path"
+    return request.param, request.getfixturevalue(fixture)
+
+
+def prelude(gear) -> str:
+    backend, fmu = gear
+    return PRELUDE.format(root=str(ROOT), fmu=str(fmu), backend=backend,
+                          native_state=NATIVE_STATE)
+
+
+def run_case(gear, body: str, logging_on: bool = True) -> dict:
+    script = prelude(gear) + textwrap.dedent(body)
     if not logging_on:
         script = script.replace("loggingOn=True", "loggingOn=False")
     proc = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
@@ -76,102 +166,131 @@ def run_case(fmu: Path, body: str, logging_on: bool = True) -> dict:
     return {**json.loads(line[-1][7:]), "stderr": proc.stderr}
 
 
-def test_unknown_and_wrong_type_value_references_are_refused_by_name(fmu_path):
-    out = run_case(fmu_path, '''
+def answers(gear, call: str) -> str:
+    return ANSWERS[call][gear[0]]
+
+
+def test_unknown_and_wrong_type_value_references_are_refused_by_name(gear):
+    out = run_case(gear, '''
         s = ready(make())
-        a = s.getReal([9999]); b = s.getReal([9999]); c = s.getReal([vr["mesh_phase_source"]])
-        s.setReal([9999], [1.0])
-        r = step(s, 0.0, 1e-3)
-        done(a=a, b=b, c=c, step=r, w=s.getReal([vr["w_in"]]))
+        a = attempt(s.getReal, [9999]); b = attempt(s.getReal, [9999])
+        c = attempt(s.getReal, [vr["mesh_phase_source"]])
+        d = attempt(s.setReal, [9999], [1.0])[0]
+        done(a=a, b=b, c=c, d=d, step=step(s, 0.0, 1e-3), w=s.getReal([vr["w_in"]]))
     ''')
-    assert out["a"] == out["b"] == [0.0] and out["c"] == [0.0] and out["step"] == "OK"
-    assert out["w"][0] > 0
-    assert any("value reference 9999 is no variable" in m for m in out["errors"])
+    unknown = answers(gear, "getReal of an unknown value reference")
+    assert out["a"][0] == out["b"][0] == unknown
+    assert out["c"][0] == answers(gear, "getReal of an Integer")
+    assert out["d"] == answers(gear, "setReal of an unknown value reference")
+    if unknown == "ok":                                    # what the slave gives instead
+        assert out["a"][1] == out["b"][1] == out["c"][1] == [0.0]
+    assert out["step"] == "ok" and out["w"][0] > 0         # the instance goes on
+    assert sum("value reference 9999 is no variable" in m for m in out["errors"]) == 3
     assert any("mesh_phase_source, not a Real" in m for m in out["errors"])
 
 
-def test_a_refusal_reaches_the_user_with_logging_off(fmu_path):
-    # fmpy's default loggingOn=False: pythonfmu forwards no message; the reason is on stderr
-    out = run_case(fmu_path, '''
+def test_a_refused_value_reaches_the_user_with_logging_off(gear):
+    # fmpy's default loggingOn=False. pythonfmu forwards no message then, so the slave writes
+    # the reason to stderr and repeats it with every doStep's fmi2Discard; the native build
+    # refuses the set itself, always logs what explains a status (cosimulation.c) and repeats
+    # the refusal at exitInitializationMode
+    out = run_case(gear, '''
         s = make()
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
-        s.setReal([vr["zeta_mesh"]], [5.0])
-        s.exitInitializationMode()
-        done(step=step(s, 0.0, 1e-3))
+        set_ = attempt(s.setReal, [vr["zeta_mesh"]], [5.0])[0]
+        exit_ = attempt(s.exitInitializationMode)[0]
+        done(set=set_, exit=exit_, step=step(s, 0.0, 1e-3), zeta=s.getReal([vr["zeta_mesh"]]))
     ''', logging_on=False)
-    assert out["errors"] == [] and "discard" in out["step"]
-    assert "error: refused: zeta_mesh = 5.0 is out of range: allowed [0, 1]" in out["stderr"]
+    refusal = "refused: zeta_mesh = 5.0 is out of range: allowed [0, 1]"
+    assert out["set"] == answers(gear, "setReal out of range")
+    assert out["exit"] == answers(gear, "exitInitializationMode after a refused value")
+    assert out["step"] == answers(gear, "doStep after a refused value")
+    if gear[0] == "native":
+        assert refusal in out["errors"][0] and f"not initialized: {refusal}" in out["errors"][1]
+        assert out["zeta"] == [0.02]                       # not set: the model file's value
+    else:
+        assert out["errors"] == [] and f"error: {refusal}" in out["stderr"]
 
 
-def test_torques_without_a_static_equilibrium_are_refused_not_fatal(fmu_path):
+def test_torques_without_a_static_equilibrium_are_refused_not_fatal(gear):
     # found by the call-sequence fuzzing: a small negative tau_in against the loads leaves a
     # gear held by no mesh; its start equilibrium does not exist (a singular system)
-    out = run_case(fmu_path, '''
+    out = run_case(gear, '''
         s = make()
         s.setReal([vr["tau_in"]], [-39.0625])
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
-        s.exitInitializationMode()
-        done(step=step(s, 0.0, 1e-3))
+        done(exit=attempt(s.exitInitializationMode)[0], step=step(s, 0.0, 1e-3))
     ''')
-    assert "discard" in out["step"]
+    assert out["exit"] == answers(gear, "exitInitializationMode without a start equilibrium")
+    assert out["step"] == answers(gear, "doStep without a start equilibrium")
     assert any("no static start equilibrium under tau_in = -39.0625" in m
                for m in out["errors"])
 
 
-def test_unreadable_state_bytes_are_refused_and_the_instance_goes_on(fmu_path):
-    out = run_case(fmu_path, '''
+def test_unreadable_state_bytes_are_refused_and_the_instance_goes_on(gear):
+    out = run_case(gear, '''
         s = ready(make())
         step(s, 0.0, 1e-3)
-        results = []
+        results, steps = [], []
         for data in (b"", b"\\x00\\xff garbage", b"[1, 2, 3]", b'{"format": 1}'):
-            state = s.deSerializeFMUstate(data)
-            s.setFMUstate(state)
-            results.append(step(s, 1e-3 * (len(results) + 1), 1e-3))
-        done(results=results)
+            results.append(restore(s, data))
+            steps.append(step(s, 1e-3 * (len(steps) + 1), 1e-3))
+        done(results=results, steps=steps)
     ''')
-    assert out["results"] == ["OK"] * 4
+    assert out["results"] == [answers(gear, "restoring unreadable state bytes")] * 4
+    assert out["steps"] == ["ok"] * 4
     assert sum("not a CrossGearTrain FMU state" in m for m in out["errors"]) == 4
 
 
 @pytest.mark.parametrize("damage, message", [
     ("S[17] = 1e300", "mesh phase 1e+300 rad is outside [0, 2 pi)"),
-    ("S[1:13] = [float('nan')] * 12", "are not finite"),
+    ("S[1:13] = [float('nan')] * 12", {"pythonfmu": "S: 12 values are not finite",
+                                       "native": "state field S[1] = nan is not a finite"}),
     ("S[4] = 1e9", "more than a pitch"),
     ("S[13] = 7.0", "contact modes"),
-    ("P[0] = -5.0", None),                       # a parameter outside its range
-    ("C[:] = [1e9] * len(C)", "RESTORED"),       # constants are derived, never trusted
-    ("S = S[:10]", f"expected a list of {N_S} numbers"),
+    ("P[0] = -5.0", "out of range"),               # a parameter outside its range
+    # constants are derived, never trusted: pythonfmu derives them again from the
+    # parameters, the native build refuses a state whose constants are not its parameters'
+    ("C[:] = [1e9] * len(C)", {"pythonfmu": "RESTORED",
+                               "native": "its derived constants are not those of its"}),
+    ("S = S[:10]", {"pythonfmu": f"expected a list of {L.N_S} numbers",
+                    "native": "are not a CrossGearTrain FMU state"}),
 ])
-def test_a_corrupt_state_is_refused_or_repaired_never_crashes(fmu_path, damage, message):
-    out = run_case(fmu_path, f'''
+def test_a_corrupt_state_is_refused_or_repaired_never_crashes(gear, damage, message):
+    out = run_case(gear, f'''
         s = ready(make())
         step(s, 0.0, 2e-3)
         good = s.getFMUstate()
-        doc = json.loads(bytes(s.serializeFMUstate(good)).decode())
-        P, C, S = doc["model"]["P"], doc["model"]["C"], doc["model"]["S"]
+        data = bytes(s.serializeFMUstate(good))
+        P, C, S = unpack(data)
         {damage}
-        doc["model"].update(P=P, C=C, S=S)
-        bad = s.deSerializeFMUstate(json.dumps(doc).encode())
-        s.setFMUstate(bad)
+        after_restore = restore(s, pack(data, P, C, S))
         after = step(s, 2e-3, 1e-3)
+        F_after = s.getReal([vr["F_mesh[1]"]])
         s.setFMUstate(good)
         again = step(s, 2e-3, 1e-3)
-        done(after=after, again=again, F=s.getReal([vr["F_mesh[1]"]]))
+        done(restored=after_restore, after=after, again=again, F_after=F_after,
+             F=s.getReal([vr["F_mesh[1]"]]))
     ''')
-    assert out["after"] == "OK" and out["again"] == "OK" and out["F"][0] > 0
+    assert out["after"] == "ok" and out["again"] == "ok" and out["F"][0] > 0
+    message = message.get(gear[0]) if isinstance(message, dict) else message
     if message == "RESTORED":
-        assert not out["errors"]                 # restored, with the constants rebuilt
+        assert out["restored"] == "ok" and not out["errors"]
+        assert out["F_after"] == out["F"]        # restored, with the constants rebuilt
     else:
-        assert len(out["errors"]) == 1 and "cannot restore the FMU state" in out["errors"][0]
-        assert message is None or message in out["errors"][0]
+        assert out["restored"] == answers(gear, "restoring a corrupt state")
+        assert len(out["errors"]) == 1, out["errors"]
+        assert message in out["errors"][0], out["errors"]
+        if gear[0] == "pythonfmu":
+            assert "cannot restore the FMU state" in out["errors"][0]
 
 
-def test_bit_flipped_and_truncated_states_never_crash(fmu_path):
+def test_bit_flipped_and_truncated_states_never_crash(gear):
     # 200 damaged copies of a real state (bits flipped, or cut short), each restored; then
     # the good state again: the instance must still step
-    out = run_case(fmu_path, '''
+    out = run_case(gear, '''
         import random
         rng = random.Random(20261215)
         s = ready(make())
@@ -186,39 +305,35 @@ def test_bit_flipped_and_truncated_states_never_crash(fmu_path):
                     bad[i] ^= 1 << rng.randrange(8)
             else:
                 bad = bad[:rng.randrange(len(bad))]
-            s.setFMUstate(s.deSerializeFMUstate(bytes(bad)))
+            restore(s, bad)
             s.setFMUstate(good)
         done(ok=step(s, 1e-3, 1e-3))
     ''')
-    assert out["ok"] == "OK"
+    assert out["ok"] == "ok"
 
 
-def test_another_builds_state_is_refused(fmu_path, tmp_path):
-    other = build_fmu(ROOT / "models" / "baseline.toml", tmp_path, backend="pythonfmu")
-    out = run_case(fmu_path, f'''
+def test_another_builds_state_is_refused(gear, tmp_path):
+    other = build_fmu(ROOT / "models" / "baseline.toml", tmp_path, backend=gear[0])
+    out = run_case(gear, f'''
         s = ready(make())
         step(s, 0.0, 1e-3)
-        md_other = read_model_description({str(other)!r})
-        o = FMU2Slave(guid=md_other.guid, unzipDirectory=extract({str(other)!r}),
-                      modelIdentifier=md_other.coSimulation.modelIdentifier, instanceName="o")
-        cb = fmi._callbacks([], None); cb.logger = fmi.fmi2CallbackLoggerTYPE(logger)
-        o.instantiate(callbacks=cb, loggingOn=True)
-        ready(o)
+        o = ready(make("other", {str(other)!r}))
         data = bytes(o.serializeFMUstate(o.getFMUstate()))
-        s.setFMUstate(s.deSerializeFMUstate(data))
-        done(step=step(s, 1e-3, 1e-3))
+        done(restored=restore(s, data), step=step(s, 1e-3, 1e-3))
     ''')
-    assert out["step"] == "OK"
-    assert any("another build of the FMU" in m for m in out["errors"])
+    assert out["restored"] == answers(gear, "restoring a state of another build")
+    assert out["step"] == "ok"
+    assert any("another FMU or build" in m if gear[0] == "native" else
+               "another build of the FMU" in m for m in out["errors"])
 
 
-def test_calls_out_of_sequence_are_refused_with_a_message(fmu_path):
-    out = run_case(fmu_path, '''
+def test_calls_out_of_sequence_are_refused_with_a_message(gear):
+    out = run_case(gear, '''
         s = ready(make())
         for k in range(20):
             step(s, k * 1e-3, 1e-3)
         t_before = s.getReal([vr["phi_in"]])[0]
-        s.exitInitializationMode()                  # a second time: refused, state kept
+        second = attempt(s.exitInitializationMode)[0]   # refused, state kept
         after_second = step(s, 20e-3, 1e-3)
         t_after = s.getReal([vr["phi_in"]])[0]
         s.terminate()
@@ -227,19 +342,26 @@ def test_calls_out_of_sequence_are_refused_with_a_message(fmu_path):
         ready(t, stop=2e-3)
         within = step(t, 0.0, 2e-3)
         beyond = step(t, 2e-3, 1e-3)
-        done(after_second=after_second, moved=t_after > t_before,
+        done(second=second, after_second=after_second, moved=t_after > t_before,
              after_terminate=after_terminate, within=within, beyond=beyond)
     ''')
-    assert out["after_second"] == "OK" and out["moved"]
-    assert out["after_terminate"].startswith("FMICallException") and out["within"] == "OK"
-    assert out["beyond"].startswith("FMICallException")
+    assert out["second"] == answers(gear, "exitInitializationMode a second time")
+    assert out["after_second"] == "ok" and out["moved"]
+    assert out["after_terminate"] == answers(gear, "doStep after terminate")
+    assert out["within"] == "ok"
+    assert out["beyond"] == answers(gear, "doStep past the stopTime")
     text = " | ".join(out["errors"])
-    assert "exitInitializationMode called again" in text
-    assert "doStep after fmi2Terminate" in text and "passes the stopTime" in text
+    if gear[0] == "native":
+        assert "fmi2ExitInitializationMode called in step mode" in text
+        assert "fmi2DoStep called in terminated" in text
+    else:
+        assert "exitInitializationMode called again" in text
+        assert "doStep after fmi2Terminate" in text
+    assert "stopTime" in text
 
 
-def test_two_threads_instantiate_and_step_at_once(fmu_path):
-    out = run_case(fmu_path, '''
+def test_two_threads_instantiate_and_step_at_once(gear):
+    out = run_case(gear, '''
         results = {}
         def work(name):
             try:
@@ -272,10 +394,10 @@ NASTY = st.one_of(st.sampled_from([float("nan"), float("inf"), -float("inf"), 0.
 
 
 @pytest.fixture(scope="module")
-def examples(fmu_path):
-    """One interpreter for every hypothesis example of this module (tests/example_worker.py):
-    a crash or a hang still fails the example that caused it."""
-    worker = ExampleWorker(PRELUDE.format(root=str(ROOT), fmu=str(fmu_path)))
+def examples(gear):
+    """One interpreter for every hypothesis example of this module, a build (tests/
+    example_worker.py): a crash or a hang still fails the example that caused it."""
+    worker = ExampleWorker(prelude(gear))
     yield worker
     worker.close()
 
@@ -293,7 +415,8 @@ def run_example(worker: ExampleWorker, body: str) -> dict:
 def test_any_values_before_and_after_initialization_never_crash(examples, settings_):
     # each setting is (variable, value, before initialization?); Integers and Booleans get
     # the value's nearest int / its truth; the instance must end by itself, and whatever it
-    # refused must be named in an error message
+    # refused (a set, exitInitializationMode, a step: any status but ok) must be named in an
+    # error message
     cases = [(SETTABLE[i].name, SETTABLE[i].type, value, early)
              for i, value, early in settings_]
     out = run_example(examples, f'''
@@ -301,39 +424,39 @@ def test_any_values_before_and_after_initialization_never_crash(examples, settin
         def put(s, name, kind, value):
             ref = [vr[name]]
             if kind == "Real":
-                s.setReal(ref, [value])
+                return attempt(s.setReal, ref, [value])[0]
             elif kind == "Integer":
-                s.setInteger(ref, [int(max(min(value, 2**31 - 1), -2**31)) if value == value
-                                   else 0])
-            else:
-                s.setBoolean(ref, [bool(value)])
+                return attempt(s.setInteger, ref,
+                               [int(max(min(value, 2**31 - 1), -2**31)) if value == value
+                                else 0])[0]
+            return attempt(s.setBoolean, ref, [bool(value)])[0]
         s = make()
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
-        for name, kind, value, early in cases:
-            if early:
-                put(s, name, kind, value)
-        s.exitInitializationMode()
-        for name, kind, value, early in cases:
-            if not early:
-                put(s, name, kind, value)
+        calls = [put(s, name, kind, value) for name, kind, value, early in cases if early]
+        calls.append(attempt(s.exitInitializationMode)[0])
+        calls += [put(s, name, kind, value) for name, kind, value, early in cases
+                  if not early]
         steps = [step(s, k * 1e-4, 1e-4) for k in range(3)]
-        outputs = s.getReal([v.valueReference for v in md.modelVariables
-                             if v.causality == "output" and v.type == "Real"])
-        done(steps=steps, finite=all(x == x and abs(x) != float("inf") for x in outputs))
+        outputs = attempt(s.getReal, [v.valueReference for v in md.modelVariables
+                                      if v.causality == "output" and v.type == "Real"])
+        done(calls=calls, steps=steps, outputs=outputs[0],
+             finite=all(x == x and abs(x) != float("inf") for x in outputs[1] or []))
     ''')
-    if all(r == "OK" for r in out["steps"]):
-        assert out["finite"] or out["errors"]
+    refused = [r for r in out["calls"] + out["steps"] if r != "ok"]
+    assert set(refused) <= {"discard", "error"}, out          # never fatal, never a crash
+    if not refused:
+        assert out["outputs"] == "ok" and (out["finite"] or out["errors"])
     else:
-        assert out["errors"], out          # a refused step always says why
+        assert out["errors"], out          # a refusal always says why
 
 
-def test_results_do_not_depend_on_the_process_or_its_hash_seed(fmu_path, tmp_path):
+def test_results_do_not_depend_on_the_process_or_its_hash_seed(gear, tmp_path):
     import os
     outs = []
     for seed in ("0", "4242"):
         out = tmp_path / f"sweep-{seed}.csv"
-        subprocess.run([sys.executable, "-m", "harness.cli", "sweep", "--fmu", str(fmu_path),
+        subprocess.run([sys.executable, "-m", "harness.cli", "sweep", "--fmu", str(gear[1]),
                         "--fmin", "1600", "--fmax", "1800", "--df", "100", "--settle", "30",
                         "--record", "20", "--no-progress", "-o", str(out)], cwd=ROOT,
                        env={**os.environ, "PYTHONHASHSEED": seed}, check=True,

@@ -184,8 +184,13 @@ bool model_check_state(const Model *m, char why[MESSAGE_SIZE]) {
     const double *S = m->x + X_S, *C = m->x + X_C;
     for (int k = 0; k < X_END; k++) {
         if (!isfinite(m->x[k])) {
-            explain(why, "state field x[%d] (of S, C and the start inputs) = %s is not a "
-                    "finite number", k, repr(m->x[k]).text);
+            /* named by what x holds: S (the integrator state), C, the start inputs, a flag */
+            const char *field = k < X_C ? "S" : k < X_START_U ? "C"
+                                : k < X_CHECK_START ? "start_U" : "check_start";
+            int first = k < X_C ? X_S : k < X_START_U ? X_C
+                        : k < X_CHECK_START ? X_START_U : X_CHECK_START;
+            explain(why, "state field %s[%d] = %s is not a finite number", field, k - first,
+                    repr(m->x[k]).text);
             return false;
         }
     }
