@@ -38,6 +38,7 @@ ANSWERS = {
     "getReal of an unknown value reference": {"native": "error", "pythonfmu": "ok"},
     "getReal of an Integer": {"native": "error", "pythonfmu": "ok"},
     "setReal of an unknown value reference": {"native": "error", "pythonfmu": "ok"},
+    "getString / setString": {"native": "error", "pythonfmu": "ok"},
     "setReal out of range": {"native": "error", "pythonfmu": "ok"},
     # after fmi2Error the standard lets an instance go on only from fmi2Reset or a restored
     # state: the native build holds a refused value's error until then
@@ -52,6 +53,7 @@ ANSWERS = {
     "exitInitializationMode a second time": {"native": "error", "pythonfmu": "ok"},
     "doStep after terminate": {"native": "error", "pythonfmu": "discard"},
     "doStep past the stopTime": {"native": "error", "pythonfmu": "discard"},
+    "doStep at a wrong communication point": {"native": "error", "pythonfmu": "discard"},
 }
 
 # The native FMU state's bytes (fmu_src/components/c/cosimulation.c, Snapshot): a 24-byte
@@ -358,6 +360,23 @@ def test_calls_out_of_sequence_are_refused_with_a_message(gear):
         assert "exitInitializationMode called again" in text
         assert "doStep after fmi2Terminate" in text
     assert "stopTime" in text
+
+
+def test_strings_and_the_last_successful_time_after_a_refused_step(gear):
+    # the FMU has no String variables; after a step at the wrong communication point the
+    # native build says where the model is, pythonfmu 0.7 repeats the master's wrong time
+    out = run_case(gear, '''
+        s = ready(make())
+        get, set_ = attempt(s.getString, [0])[0], attempt(s.setString, [0], ["x"])[0]
+        first, wrong = step(s, 0.0, 1e-3), step(s, 0.7, 1e-3)
+        last = attempt(s.getRealStatus, 2)           # fmi2LastSuccessfulTime
+        done(get=get, set=set_, first=first, wrong=wrong, last=last, then=step(s, 1e-3, 1e-3))
+    ''')
+    assert out["get"] == out["set"] == answers(gear, "getString / setString")
+    assert out["first"] == "ok" and out["then"] == "ok"       # the instance goes on
+    assert out["wrong"] == answers(gear, "doStep at a wrong communication point")
+    assert out["last"] == ["ok", 1e-3 if gear[0] == "native" else 0.7]
+    assert sum("no String variables" in m for m in out["errors"]) == 2
 
 
 def test_two_threads_instantiate_and_step_at_once(gear):
