@@ -267,6 +267,23 @@ def load_model(path: str | Path) -> dict[str, Value]:
     return {**variables.default_parameters(), **variables.default_inputs(), **given}
 
 
+def dump_model(values: Mapping[str, Value], comment: str = "") -> str:
+    """A model file that load_model reads back as `values` ({FMU name: SI value}, as load_model
+    gives them): one quoted key per name, no suffix, the value's own type; `comment` first."""
+    lines = [f"# {line}".rstrip() for line in comment.splitlines()]
+    for name, value in values.items():
+        if name not in _SETTABLE:
+            raise ModelFileError(f"dump_model: {name!r} is no parameter or input")
+        if isinstance(value, bool):
+            text = "true" if value else "false"
+        elif isinstance(value, int):
+            text = str(value)
+        else:
+            text = repr(float(value))           # the shortest repr reads back as the same bits
+        lines.append(f'"{name}" = {text}')
+    return "\n".join(lines) + "\n"
+
+
 # ---------------------------------------------------------------------------------------------
 # Studies (docs/model.md §6)
 

@@ -33,6 +33,7 @@ LAYERS = [
     ("reference", ("harness.reference",)),
     ("experiments", ("harness.experiments",)),
     ("verification", ("harness.verification",)),
+    ("crosscheck", ("harness.crosscheck",)),    # the FMI Cross-Check kit and its masters
     ("output", ("harness.output",)),
     ("claims", ("harness.claims",)),
     ("report", ("harness.report",)),

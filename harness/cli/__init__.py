@@ -45,6 +45,9 @@ COMMANDS = {
     "orbits": ("harness.cli.orbits", "periodic orbits by shooting through the FMU: Floquet "
                                      "multipliers, stability and bifurcations along "
                                      "arclength branches"),
+    "crosscheck": ("harness.cli.crosscheck", "the FMI Cross-Check kit: test FMUs with "
+                                             "references, run under fmpy, libcosim and ecos, "
+                                             "validated"),
     "atlas": ("harness.cli.atlas", "maps over mesh frequency and design parameters: the sweep "
                                    "both ways per combination, into a resumable Zarr store "
                                    "(Dask for clusters)"),
