@@ -142,6 +142,36 @@ print("RESULT " + json.dumps({{n: r[n].tolist() for n in r.dtype.names}}))
         assert np.array_equal(native[name], python[name]), name
 
 
+def test_ecos_simulate_runs_it_with_fmpys_numbers(native_fmu_path, tmp_path):
+    # the C++ master inside the ecospy wheel, as a user runs it (`ecos simulate --path FMU
+    # --stepSize 1e-4`): it crashed on the pythonfmu build. The wheel ships the program
+    # without its execute bit, so a copy is made executable. Its CSV (", " between columns,
+    # a comma inside "transition[i,j]") has a row at the start of each step, values printed
+    # with 6 decimals: so the forces agree with fmpy's to half of 1e-6 N, plus what ecos's
+    # t += h (communication points k*h only to rounding) moves them: |dF/dt| * |t - k*h|,
+    # about 1e6 N/s * 1e-16 s, held by 1e-9 of the force
+    import ecospy
+    program = tmp_path / "ecos"
+    shutil.copy(Path(ecospy.__file__).parent / "binaries" / "ecos", program)
+    program.chmod(0o755)
+    done = subprocess.run([str(program), "simulate", "--path", str(native_fmu_path),
+                           "--stepSize", "1e-4", "--stopTime", "0.05", "--noParallel"],
+                          capture_output=True, text=True, timeout=TIMEOUT, cwd=tmp_path)
+    assert done.returncode == 0, done.stdout[-2000:] + done.stderr[-2000:]
+    lines = (tmp_path / "CrossGearTrain.csv").read_text().splitlines()
+    header = lines[0].split(", ")
+    rows = np.array([[float(x) for x in line.split(", ")] for line in lines[1:]])
+    assert rows.shape == (500, len(header))
+    ecos_force = rows[:, header.index("instance::F_mesh[1][REAL]")]
+    fmpy_run = fmpy.simulate_fmu(str(native_fmu_path), stop_time=0.05, step_size=1e-4,
+                                 output_interval=1e-4, output=["F_mesh[1]"])
+    assert np.allclose(rows[:, header.index("time")], fmpy_run["time"][:500], rtol=0,
+                       atol=1e-12)
+    scale = np.abs(fmpy_run["F_mesh[1]"]).max()
+    assert scale > 100.0
+    assert np.abs(ecos_force - fmpy_run["F_mesh[1]"][:500]).max() <= 5e-7 + 1e-9 * scale
+
+
 # ---- wrong calls: fmi2Error from the call itself, the process goes on ------------------------
 
 # r[key] = [a call's status, the messages it logged]
