@@ -73,7 +73,9 @@ def test_the_fmu_holds_no_python_binds_no_python_and_validates(native_fmu_path):
     with zipfile.ZipFile(native_fmu_path) as z:
         names = set(z.namelist())
     sources = {n[len("sources/"):] for n in names if n.startswith("sources/")}
-    assert names == {"modelDescription.xml", "binaries/linux64/CrossGearTrain.so",
+    # binaries/win64 where mingw-w64 is installed (tests/test_native_win64.py)
+    win64 = {"binaries/win64/CrossGearTrain.dll"} if shutil.which(NE.MINGW) else set()
+    assert names == {"modelDescription.xml", "binaries/linux64/CrossGearTrain.so", *win64,
                      *(f"sources/{s}" for s in sources)}
     assert {"core_tables.h", "component_build.h", "model.h", "core.h"} <= sources
     assert not [n for n in names if n.endswith((".py", ".pyc", ".txt", ".json"))]

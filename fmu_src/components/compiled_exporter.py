@@ -70,29 +70,34 @@ def fmi_headers() -> Path:
 
 
 def gcc_command(sources: Path, binary: Path, c_files: Sequence[str],
-                extra: Sequence[str] = ()) -> list[str]:
-    return [GCC, *CFLAGS, *extra, f"-I{sources}", f"-I{fmi_headers()}", "-o", str(binary),
-            *(str(sources / f) for f in c_files), *LDFLAGS]
+                extra: Sequence[str] = (), compiler: str = GCC,
+                flags: Sequence[str] = CFLAGS, ldflags: Sequence[str] = LDFLAGS) -> list[str]:
+    return [compiler, *flags, *extra, f"-I{sources}", f"-I{fmi_headers()}", "-o", str(binary),
+            *(str(sources / f) for f in c_files), *ldflags]
 
 
 def compile_binary(sources: Path, binary: Path, c_files: Sequence[str],
-                   extra: Sequence[str] = ()) -> str:
-    """Compile `c_files` of `sources` into the shared library `binary`; gcc's warnings (empty
-    when clean). ExportError with gcc's message when it fails or is missing."""
-    command = gcc_command(sources, binary, c_files, extra)
+                   extra: Sequence[str] = (), compiler: str = GCC,
+                   flags: Sequence[str] = CFLAGS, ldflags: Sequence[str] = LDFLAGS) -> str:
+    """Compile `c_files` of `sources` into the shared library `binary` (gcc for linux64 by
+    default; another platform's compiler and flags when given); the compiler's warnings (empty
+    when clean). ExportError with its message when it fails or is missing."""
+    command = gcc_command(sources, binary, c_files, extra, compiler, flags, ldflags)
     try:
         done = subprocess.run(command, capture_output=True, text=True, timeout=BUILD_TIMEOUT)
     except FileNotFoundError:
+        if compiler != GCC:
+            raise ExportError(f"{binary.name}: {compiler} not found") from None
         raise ExportError(f"{GCC} not found: the compiled component FMUs need gcc and the C "
                           "library headers (Debian: apt-get install gcc libc6-dev; .ci/run "
                           "installs them), or take the pythonfmu builds "
                           "(implementation=\"python\"; crossgear cosim --components python)") \
             from None
     except subprocess.TimeoutExpired:
-        raise ExportError(f"{binary.name}: gcc did not finish within {BUILD_TIMEOUT:g} s") \
-            from None
+        raise ExportError(f"{binary.name}: {compiler} did not finish within "
+                          f"{BUILD_TIMEOUT:g} s") from None
     if done.returncode != 0 or not binary.is_file():
-        raise ExportError(f"{binary.name}: gcc failed (exit {done.returncode}): "
+        raise ExportError(f"{binary.name}: {compiler} failed (exit {done.returncode}): "
                           f"{' '.join(command)}\n{done.stderr.strip()}")
     return done.stderr.strip()
 
@@ -122,7 +127,7 @@ def export_compiled_component(name: str, out_dir: str | Path,
         compile_binary(sources, binary, c_files)
         xml = compiled_model_description(module, values, guid, c_files)
         target = out_dir / f"{module.NAME}.fmu"
-        _write_fmu(target, module.NAME, xml, binary, sources)
+        _write_fmu(target, module.NAME, xml, [(PLATFORM, binary)], sources)
     return target
 
 
@@ -197,8 +202,10 @@ def _gcc_version() -> str:
 
 # ---- the zip ----------------------------------------------------------------------------
 
-def _write_fmu(target: Path, model_name: str, xml: bytes, binary: Path, sources: Path) -> None:
-    """Write the FMU to a temp file beside `target`, then replace `target`."""
+def _write_fmu(target: Path, model_name: str, xml: bytes,
+               binaries: Sequence[tuple[str, Path]], sources: Path) -> None:
+    """Write the FMU to a temp file beside `target`, then replace `target`. `binaries`:
+    (platform, file) pairs, each stored as binaries/<platform>/<model_name><its suffix>."""
     fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{model_name}-",
                                     suffix=".fmu.tmp")
     os.close(fd)
@@ -206,7 +213,8 @@ def _write_fmu(target: Path, model_name: str, xml: bytes, binary: Path, sources:
     try:
         with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
             z.writestr("modelDescription.xml", xml)
-            z.write(binary, f"binaries/{PLATFORM}/{model_name}.so")
+            for platform_name, binary in binaries:
+                z.write(binary, f"binaries/{platform_name}/{model_name}{binary.suffix}")
             for file in sorted(sources.iterdir()):
                 z.write(file, f"sources/{file.name}")
         os.replace(tmp, target)

@@ -1,6 +1,6 @@
 """Build the native CrossGearTrain.fmu: the C core (fmu_src/native/c) and the drivetrain
 components' FMI glue (fmu_src/components/c/cosimulation.c) compiled with gcc into one shared
-library, no Python inside.
+library, no Python inside; with mingw-w64 installed, also into a Windows DLL.
 
 export_native(model_toml, out_dir) writes out_dir/CrossGearTrain.fmu with
 
@@ -10,6 +10,17 @@ export_native(model_toml, out_dir) writes out_dir/CrossGearTrain.fmu with
                                      guid, generationTool, the description's "pythonfmu",
                                      needsExecutionTool="false", and SourceFiles
     binaries/linux64/CrossGearTrain.so
+    binaries/win64/CrossGearTrain.dll
+                                     where x86_64-w64-mingw32-gcc is on PATH (MINGW; Debian:
+                                     gcc-mingw-w64-x86-64, .ci/run installs it), else the FMU
+                                     is linux64's alone: the same sources and numeric flags,
+                                     linked -static, so it imports KERNEL32.dll and msvcrt.dll
+                                     only, and exports the fmi2 functions (FMI2_Export). Its
+                                     numbers are linux64's to the integrator's tolerance, not
+                                     bit for bit: mingw-w64's sin, cos and pow are its own
+                                     x87 code, not glibc's (core.h pins pow's x87 precision so
+                                     that no thread steps differently; tests/test_native_win64.py
+                                     runs it under wine against the linux64 build)
     sources/                         every C file and the two generated headers
                                      (core_tables.h, component_build.h): a source FMU that
                                      builds again as it is, on another platform too
@@ -24,6 +35,7 @@ import tempfile
 import types
 import uuid
 import xml.etree.ElementTree as ET
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from fmu_src import exporter as pythonfmu_exporter
@@ -44,6 +56,15 @@ GLUE = (compiled.C_DIR / "cosimulation.c", compiled.C_DIR / "model.h")
 # no reassociation: -ffp-contract=off and no -ffast-math hold at any -O)
 CORE_FLAGS = ("-fno-builtin-sin", "-fno-builtin-cos", "-fno-fast-math", "-O3", "-flto")
 DESCRIPTION = pythonfmu_exporter.DESCRIPTION.replace(", pythonfmu)", ", native C)")
+WIN64 = "win64"
+MINGW = "x86_64-w64-mingw32-gcc"
+# the Windows build's flags: the linux ones but -fPIC (PE code needs none) and
+# -fvisibility=hidden (a DLL exports only what is __declspec(dllexport): FMI2_Export, the fmi2
+# functions); -static links libgcc and mingw's runtime in, so the DLL needs no DLL that
+# Windows does not ship (libgcc_s_seh-1.dll, libwinpthread-1.dll). CORE_FLAGS as they are:
+# mingw-w64's gcc (12) links -flto as gcc does
+WIN64_FLAGS = tuple(f for f in compiled.CFLAGS if f not in ("-fPIC", "-fvisibility=hidden"))
+WIN64_LDFLAGS = (*compiled.LDFLAGS, "-static")
 
 
 def stage_sources(folder: Path, values: dict, guid: str, uid: str) -> list[str]:
@@ -59,7 +80,7 @@ def stage_sources(folder: Path, values: dict, guid: str, uid: str) -> list[str]:
 def export_native(model_toml: str | Path, out_dir: str | Path) -> Path:
     """Build out_dir/CrossGearTrain.fmu, native, with the start values of `model_toml`; return
     its path. Raises ModelFileError for a bad model file and ExportError for a failed build
-    (gcc's message included)."""
+    (the compiler's message included)."""
     values = load_model(Path(model_toml))
     compiled._check_platform()
     out_dir = Path(out_dir)
@@ -69,12 +90,27 @@ def export_native(model_toml: str | Path, out_dir: str | Path) -> Path:
         sources = Path(tmp) / "sources"
         sources.mkdir()
         c_files = stage_sources(sources, values, guid, uid)
-        binary = Path(tmp) / f"{MODEL_NAME}.so"
-        compiled.compile_binary(sources, binary, c_files, CORE_FLAGS)
+        binaries = compile_binaries(sources, Path(tmp), c_files)
         xml = model_description(values, guid, c_files)
         target = out_dir / FMU_NAME
-        compiled._write_fmu(target, MODEL_NAME, xml, binary, sources)
+        compiled._write_fmu(target, MODEL_NAME, xml, binaries, sources)
     return target
+
+
+def compile_binaries(sources: Path, folder: Path, c_files) -> list[tuple[str, Path]]:
+    """(platform, binary) in `folder` for linux64 and, where mingw-w64 is installed, win64:
+    the two compilers run side by side (one after the other, the DLL would double the
+    export's time). ExportError with the compiler's message, linux64's first, if one fails."""
+    builds = [(compiled.PLATFORM, folder / f"{MODEL_NAME}.so", {})]
+    if shutil.which(MINGW):
+        builds.append((WIN64, folder / f"{MODEL_NAME}.dll",
+                       {"compiler": MINGW, "flags": WIN64_FLAGS, "ldflags": WIN64_LDFLAGS}))
+    with ThreadPoolExecutor(len(builds)) as pool:
+        runs = [pool.submit(compiled.compile_binary, sources, binary, c_files, CORE_FLAGS, **how)
+                for _, binary, how in builds]
+        for run in runs:
+            run.result()
+    return [(platform, binary) for platform, binary, _ in builds]
 
 
 def model_description(values: dict, guid: str, c_files) -> bytes:

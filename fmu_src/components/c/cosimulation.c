@@ -170,7 +170,7 @@ static void escape_percent(const char *text, char *out, size_t size) {
 }
 
 static void say(const Instance *s, fmi2Status status, const char *format, ...)
-    __attribute__((format(printf, 3, 4)));
+    PRINTF_LIKE(3, 4);
 
 static void say(const Instance *s, fmi2Status status, const char *format, ...) {
     if (!s->logger) return;
@@ -190,7 +190,7 @@ static void say(const Instance *s, fmi2Status status, const char *format, ...) {
 
 /* A refused value: fmi2Error logged, and the instance will not initialize or step. */
 static fmi2Status refuse(Instance *s, const char *format, ...)
-    __attribute__((format(printf, 2, 3)));
+    PRINTF_LIKE(2, 3);
 
 static fmi2Status refuse(Instance *s, const char *format, ...) {
     char text[MESSAGE_SIZE];

@@ -14,6 +14,16 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdio.h>
+
+/* printf-style arguments checked by the compiler. On mingw-w64 "printf" means msvcrt's
+ * format (no %zu) while -std=c11 gives its C99 stdio, whose archetype stdio.h names
+ * __MINGW_PRINTF_FORMAT (gnu_printf); elsewhere printf. */
+#ifdef __MINGW_PRINTF_FORMAT
+#define PRINTF_LIKE(fmt, first) __attribute__((format(__MINGW_PRINTF_FORMAT, fmt, first)))
+#else
+#define PRINTF_LIKE(fmt, first) __attribute__((format(printf, fmt, first)))
+#endif
 
 typedef enum { TYPE_REAL, TYPE_INTEGER, TYPE_BOOLEAN } VariableType;
 typedef enum { CAUSALITY_PARAMETER, CAUSALITY_INPUT, CAUSALITY_OUTPUT } Causality;
@@ -74,7 +84,7 @@ typedef struct { char text[48]; } Repr;
 Repr repr(double x);
 /* printf into why[MESSAGE_SIZE]. */
 void explain(char why[MESSAGE_SIZE], const char *format, ...)
-    __attribute__((format(printf, 2, 3)));
+    PRINTF_LIKE(2, 3);
 /* false with "state field NAME = VALUE is not a finite number" unless x is finite. */
 bool finite_field(double x, const char *name, char why[MESSAGE_SIZE]);
 

@@ -29,6 +29,28 @@ static inline double py_max(double a, double b) { return b > a ? b : a; }
 static inline double py_min(double a, double b) { return b < a ? b : a; }
 #endif
 
+/* The Windows build (mingw-w64, binaries/win64): its pow is libmingwex's, computed on the x87
+ * unit, whose precision control rounds the intermediate products: to 64 bits in a mingw
+ * program's main thread (its CRT's _fpreset), to 53 in every other thread Windows starts and
+ * in an MSVC-built host. The step-size control calls pow, so an instance stepped in another
+ * thread took other steps. Each pow runs at 64-bit precision (0.1 % of err^-0.2 a last bit
+ * from glibc's, against 3.7 % at 53) and gives the caller back its control word. sin and cos
+ * need nothing: fsin and fcos ignore precision control (tests/test_native_win64.py). */
+#if defined(__MINGW32__) && defined(__x86_64__)
+#include <math.h>
+
+static inline double x87_extended_pow(double x, double y) {
+    unsigned short caller, extended;
+    __asm__ volatile("fnstcw %0" : "=m"(caller) : : "memory");
+    extended = (unsigned short)(caller | 0x0300);        /* precision control 11: 64 bits */
+    __asm__ volatile("fldcw %0" : : "m"(extended) : "memory");
+    double z = pow(x, y);
+    __asm__ volatile("fldcw %0" : : "m"(caller) : "memory");
+    return z;
+}
+#define pow(x, y) x87_extended_pow(x, y)
+#endif
+
 /* physics.c */
 void relative(const double *y, const double *C, double *R);
 void mesh_forces(const double *y, const int64_t *s, const double *C, double base_phase,
