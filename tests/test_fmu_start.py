@@ -159,7 +159,7 @@ def test_a_speed_in_rpm_typed_as_rad_per_s_is_refused_with_the_conversion():
 def test_torques_set_after_initialization_are_reported(fmu_path):
     """A plain loop that sets the torques only at its first step starts from the equilibrium
     of the start values: the FMU says so once, naming the inputs (with logging off too)."""
-    out = run_case(fmu_path, '''
+    out = run_case(("pythonfmu", fmu_path), '''
         s = make()
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
@@ -169,14 +169,14 @@ def test_torques_set_after_initialization_are_reported(fmu_path):
         b = step(s, 1e-4, 1e-4)
         done(a=a, b=b, warnings=[m for st, m in logged if st == 1])
     ''', logging_on=False)
-    assert out["a"] == out["b"] == "OK"
+    assert out["a"] == out["b"] == "ok"
     assert out["stderr"].count("tau_in, tau_load1 changed between exitInitializationMode and "
                                "the first doStep") == 1
     assert "set these inputs before exitInitializationMode" in out["stderr"]
 
 
 def test_the_core_is_compiled_at_instantiation_not_in_the_first_step(fmu_path):
-    out = run_case(fmu_path, '''
+    out = run_case(("pythonfmu", fmu_path), '''
         import time
         t0 = time.perf_counter(); s = make(); t1 = time.perf_counter()
         ready(s); t2 = time.perf_counter()
