@@ -11,9 +11,13 @@ Prints:
      points, against the core at the same rtol, each one's error measured against the core
      at rtol 1e-12: the speed-up at (at least) equal accuracy;
   4. instantiate + initialize of each FMU in a fresh process, warm and cold compile cache (the
-     native FMU has no cache: the two are the same for it).
+     native FMU has no cache: the two are the same for it);
+  5. the drivetrain co-simulation run-up under each master (fmpy, libcosim, ecos) with each
+     gear build, compiled components, FMUs called on the calling thread
+     (benchmarks/cosim_masters.py's runs; that script has the other combinations).
 
-Run: python benchmarks/speed.py [--quick]   (--quick: every 10th sweep point)
+Run: python benchmarks/speed.py [--quick] [--no-cosim]
+     (--quick: every 10th sweep point, and the 0.4 s "quick" scenario for section 5)
 """
 from __future__ import annotations
 
@@ -36,6 +40,8 @@ from harness.build import build_fmu           # noqa: E402  (build tooling)
 from harness import fmi                      # noqa: E402
 from harness.experiments.sweep import sweep_direction   # noqa: E402
 from tests.core_helpers import core_module, new_model   # noqa: E402
+sys.path.insert(0, str(ROOT / "benchmarks"))
+import cosim_masters                          # noqa: E402  (section 5's runs and tables)
 
 SETTLE, RECORD = 200, 100
 REPEAT = 5
@@ -184,6 +190,7 @@ def fresh_process(path, cache_dir=None):
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="every 10th sweep point only")
+    parser.add_argument("--no-cosim", action="store_true", help="leave section 5 out")
     args = parser.parse_args(argv)
     grid = GRID[::10] if args.quick else GRID
     with tempfile.TemporaryDirectory() as tmp:
@@ -239,6 +246,23 @@ def main(argv=None):
             print(f"  {backend}: warm compile cache {warm[0]:6.3f} s (+ {warm[1]:.3f} s), cold "
                   f"{cold[0]:6.3f} s (+ {cold[1]:.3f} s: the first doStep compiles the "
                   "pythonfmu core's integrator)")
+        if not args.no_cosim:
+            cosim_section("quick" if args.quick else "runup", Path(tmp))
+
+
+def cosim_section(scenario: str, tmp: Path) -> None:
+    combos = [(gear, "compiled", "calling") for gear in cosim_masters.GEARS]
+    runs = {}
+    for master in cosim_masters.MASTERS:
+        for combo in combos:
+            runs[master, combo] = cosim_masters.run(master, combo, scenario, None,
+                                                    tmp / f"cosim-{master}-{combo[0]}")
+    first = next(iter(runs.values()))
+    print(f"\nthe drivetrain co-simulation, scenario {scenario} ({first['duration']:g} s "
+          f"simulated, step {first['step']:g} s), each run in a fresh process: wall seconds "
+          "per simulated second (gear/components/threads)")
+    print("\n".join("  " + line for line in cosim_masters.speed_table(runs, combos)))
+    print("\n".join("  " + line for line in cosim_masters.ratio_lines(runs, combos)))
 
 if __name__ == "__main__":
     main()
