@@ -55,7 +55,7 @@ from scipy.integrate import solve_ivp
 
 from .parameters import B_C, N_MESH, resolve_inputs, resolve_params
 from .reduced import INDEPENDENT, ReducedModel, reduce
-from .segment import Segment, make_forcing, position_contact
+from .segment import ALL_MESHES, Segment, make_forcing, position_contact
 from .simulate import ATOL, RTOL, ContactEvent, IntegrationError, State, simulate
 from .statics import static_state
 from .window import WindowStats
@@ -268,7 +268,7 @@ def _evaluate(prob: _Problem, x: np.ndarray, want_m: bool, rtol, atol) -> MapRes
     image = np.concatenate([np.asarray(final.delta)[list(INDEPENDENT)],
                             np.asarray(final.delta_rate)[list(INDEPENDENT)]])
     b = prob.train.backlash
-    absmin, absmax = _hermite_extremes(run.t, run.delta[:, :N_MESH], run.delta_rate[:, :N_MESH])
+    absmin, absmax = _hermite_extremes(run.t, run.deflection, run.deflection_rate)
     mono = _monodromy(prob, x, run.events) if want_m else None
     return MapResult(x=x, image=image, monodromy=mono, stats=run.stats, events=run.events,
                      min_gap=absmin - b, max_gap=absmax - b, n_steps=run.n_steps)
@@ -281,7 +281,8 @@ def _monodromy(prob: _Problem, x: np.ndarray, events) -> np.ndarray:
     simulate() derives it) and every ContactEvent it recorded, in order.
     """
     w = prob.model.omega_n
-    delta = prob.model.E[:N_MESH] @ (x[:5] / B_C)
+    # d_i = delta_i - e_i at phase 0 (docs/model.md §2.9), as simulate() derives the set
+    delta = prob.model.E[:N_MESH] @ (x[:5] / B_C) - prob.forcing.error(0.0, ALL_MESHES)
     b = prob.model.backlash_norm
     contact = [position_contact(delta[i], b[i]) for i in range(N_MESH)]
     tau_end = prob.period * w

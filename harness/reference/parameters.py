@@ -7,7 +7,7 @@ baseline value (docs/model.md §3), unknown keys raise. `resolve_params` turns t
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,6 +34,12 @@ BASELINE_INPUTS: dict[str, float] = {"tau_in": 100.0, "tau_load1": 50.0, "tau_lo
 # FMU parameters the reference accepts so a caller can pass the FMU's own dict: the rigid-body
 # speed and the FMU's solver tolerances do not enter the reduced (relative) equations.
 FMU_ONLY = ("w_in_start", "rtol", "atol")
+# The static transmission error (docs/model.md §2.9): e_i = sum_j ste[j] cos(j phi_i +
+# ste_phase[j]). Optional keys, 0 when left out (an FMU that does not declare them has none).
+STE_AMPLITUDES = tuple(f"ste[{j}]" for j in range(1, N_HARMONIC + 1))
+STE_PHASES = tuple(f"ste_phase[{j}]" for j in range(1, N_HARMONIC + 1))
+STE_DEFAULTS = {**{k: 0.0 for k in STE_AMPLITUDES}, **{k: 0.0 for k in STE_PHASES}}
+STE_MAX = 1e-4          # m, docs/model.md §2.9: five times the largest measured gear STE
 PRESCRIBED_PHASE = 0  # mesh_phase_source = 0; rotation (1) needs the absolute angle: out of scope
 
 HALVES = ("a1", "a2", "b1", "b2", "c1", "c2")
@@ -54,6 +60,8 @@ class GearTrain:
     backlash: np.ndarray    # (4,) half backlash b_i
     zeta_mesh: float
     zeta_twist: float
+    ste: np.ndarray = field(default_factory=lambda: np.zeros(N_HARMONIC))        # (5,) [m]
+    ste_phase: np.ndarray = field(default_factory=lambda: np.zeros(N_HARMONIC))  # (5,) [rad]
 
 
 @dataclass(frozen=True)
@@ -114,7 +122,8 @@ def _check_phase_source(p: dict) -> None:
 
 def resolve_params(params: dict | None = None) -> GearTrain:
     """Check `params` (FMU names, missing keys = BASELINE) and return a GearTrain."""
-    p = _merge(params or {}, BASELINE, "parameter", extra=FMU_ONLY + ("mesh_phase_source",))
+    p = _merge(params or {}, {**BASELINE, **STE_DEFAULTS}, "parameter",
+               extra=FMU_ONLY + ("mesh_phase_source",))
     _check_phase_source(p)
     beta = _finite("beta", p["beta"])
     if not 0.0 <= beta < 0.5 * math.pi:
@@ -140,7 +149,18 @@ def resolve_params(params: dict | None = None) -> GearTrain:
         backlash=_array(p, "b", N_MESH, 0.0, strict=False),
         zeta_mesh=_at_least("zeta_mesh", p["zeta_mesh"], 0.0, strict=False),
         zeta_twist=_at_least("zeta_twist", p["zeta_twist"], 0.0, strict=False),
+        ste=np.array([_within(k, p[k], 0.0, STE_MAX, "m") for k in STE_AMPLITUDES]),
+        ste_phase=np.array([_within(k, p[k], -2.0 * math.pi, 2.0 * math.pi, "rad")
+                            for k in STE_PHASES]),
     )
+
+
+def _within(name: str, value, low: float, high: float, unit: str) -> float:
+    x = _finite(name, value)
+    if not low <= x <= high:
+        raise ValueError(f"{name} = {x!r} {unit} is out of range: allowed [{low:g}, {high:g}] "
+                         f"{unit} (docs/model.md §2.9)")
+    return x
 
 
 def _array(p: dict, name: str, n: int, low: float, strict: bool) -> np.ndarray:

@@ -122,7 +122,12 @@ def resolve(params: dict | None):
     w = float(p.get("w_in_start", W_IN_START))
     if not math.isfinite(w):
         raise ValueError(f"w_in_start must be finite, got {w!r}")
-    return resolve_params(p), Options(options["mesh_phase_source"], options["start_state"], w)
+    train = resolve_params(p)
+    if train.ste.any():
+        raise ValueError("ste: the static transmission error (docs/model.md §2.9) is in the "
+                         "reference's reduced solver (simulate, sweep, periodic_orbit) but not "
+                         "yet in its 6-DOF run (simulate_schedule); give ste = 0 here")
+    return train, Options(options["mesh_phase_source"], options["start_state"], w)
 
 
 # ---- results ------------------------------------------------------------------------------
@@ -251,7 +256,17 @@ class _Segment:
         self.watch_rows = np.array([self.model.E[i] * d for i, _, d, _ in watched])
         self.watch_bounds = np.array([d * bound for _, _, d, bound in watched])
 
-    def boundary(self, y):
+    def deflections(self, tau, y):
+        """delta_1..7 / b_c (no transmission error in the 6-DOF run)."""
+        return self.model.E @ y[:5]
+
+    def watched_value(self, k: int, tau, y):
+        return self.watch_rows[k] @ y[:5] - self.watch_bounds[k]
+
+    def watched_rate(self, k: int, tau, y):
+        return self.watch_rows[k] @ y[5:10]
+
+    def boundary(self, tau, y):
         """Watched functions and their tau-derivatives at the first 10 components of y."""
         return (self.watch_rows @ y[:5] - (self.watch_bounds if y.ndim == 1 else
                                             self.watch_bounds[:, None]),

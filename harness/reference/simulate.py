@@ -15,7 +15,8 @@ from scipy.optimize import brentq
 
 from .parameters import B_C, N_MESH, resolve_inputs, resolve_params
 from .reduced import INDEPENDENT, reduce
-from .segment import Segment, consistent, make_forcing, position_contact, transition
+from .segment import (ALL_MESHES, Segment, consistent, make_forcing, position_contact,
+                      transition)
 from .statics import static_state
 from .window import Window, WindowStats
 
@@ -64,10 +65,24 @@ class RunResult:
     delta: np.ndarray           # (n, 7) [m]
     delta_rate: np.ndarray      # (n, 7) [m/s]
     force: np.ndarray           # (n, 4) normal mesh forces F_1..4 [N], damping included
-    stats: WindowStats
+    stats: WindowStats          # of the FMU's u: d_i = delta_i - e_i for the meshes
     final: State
     events: tuple[ContactEvent, ...]
     n_steps: int                # accepted DOP853 steps
+    ste: np.ndarray | None = None       # (n, 4) static transmission error e_i [m] (§2.9)
+    ste_rate: np.ndarray | None = None  # (n, 4) its rate [m/s]
+
+    @property
+    def deflection(self) -> np.ndarray:
+        """(n, 4) the FMU's u[1..4]: d_i = delta_i - e_i (delta_i without an error)."""
+        d = self.delta[:, :N_MESH]
+        return d if self.ste is None else d - self.ste
+
+    @property
+    def deflection_rate(self) -> np.ndarray:
+        """(n, 4) the FMU's v[1..4]: d_i'."""
+        v = self.delta_rate[:, :N_MESH]
+        return v if self.ste_rate is None else v - self.ste_rate
 
 
 def _state_to_y(model, state: State) -> np.ndarray:
@@ -84,12 +99,15 @@ def _state_to_y(model, state: State) -> np.ndarray:
                            rate[list(INDEPENDENT)] / (B_C * model.omega_n)])
 
 
-def _initial(model, state0: State | None):
+def _initial(model, forcing, state0: State | None):
+    """(t0, y0, contact) of a run: the static equilibrium at t = 0 (with the error there,
+    docs/model.md §2.9), or state0 (its contact set checked against d = delta - e)."""
     if state0 is None:
-        x, contact = static_state(model)
-        return 0.0, 0.0, np.concatenate([x, np.zeros(5)]), tuple(int(c) for c in contact)
+        error0 = forcing.error(0.0, ALL_MESHES) * B_C
+        x, contact = static_state(model, error0)
+        return 0.0, np.concatenate([x, np.zeros(5)]), tuple(int(c) for c in contact)
     y = _state_to_y(model, state0)
-    delta = model.E[:N_MESH] @ y[:5]
+    delta = model.E[:N_MESH] @ y[:5] - forcing.error(0.0, ALL_MESHES)
     b = model.backlash_norm
     if state0.contact is None:
         contact = tuple(position_contact(delta[i], b[i]) for i in range(N_MESH))
@@ -101,7 +119,7 @@ def _initial(model, state0: State | None):
             raise ValueError(f"state0.contact[{bad[0]}] = {contact[bad[0] - 1]} does not match"
                              f" delta[{bad[0]}]; allowed: +1 if delta >= b, 0 if |delta| <= b,"
                              " -1 if delta <= -b")
-    return float(state0.t), float(state0.mesh_phase), y, contact
+    return float(state0.t), y, contact
 
 
 def _check_times(t0, t_end, record_from, t_eval):
@@ -132,10 +150,11 @@ def simulate(params: dict | None = None, inputs: dict | None = None, f_mesh: flo
     if not 100 * np.finfo(float).eps <= rtol <= 1e-3 or not 0.0 < atol:
         raise ValueError(f"rtol must be in [2.2e-14, 1e-3] and atol > 0; got {rtol!r}, {atol!r}")
     model = reduce(train, torques)
-    t0, phase0, y0, contact = _initial(model, state0)
-    rec, te = _check_times(t0, float(t_end), record_from, t_eval)
     w = model.omega_n
+    phase0 = 0.0 if state0 is None else float(state0.mesh_phase)
     forcing = make_forcing(train, 2.0 * np.pi * f_mesh / w, phase0)
+    t0, y0, contact = _initial(model, forcing, state0)
+    rec, te = _check_times(t0, float(t_end), record_from, t_eval)
     run = _Run(model, forcing, (rec - t0) * w, (te - t0) * w, rtol, atol, max_events, t0)
     y, contact = run.integrate(y0, contact, (float(t_end) - t0) * w)
     stats = run.window.result(torques.tau_in, train.radius[2], train.beta, w)
@@ -147,7 +166,11 @@ def simulate(params: dict | None = None, inputs: dict | None = None, f_mesh: flo
                      delta_rate=(B_C * w * (model.E @ ys[5:])).T,
                      force=np.concatenate(run.forces or [np.zeros((0, N_MESH))]),
                      stats=stats, final=final,
-                     events=tuple(run.events), n_steps=run.n_steps)
+                     events=tuple(run.events), n_steps=run.n_steps,
+                     ste=(B_C * forcing.error((te - t0) * w, ALL_MESHES)).T
+                     if forcing.has_error else None,
+                     ste_rate=(B_C * w * forcing.error_rate((te - t0) * w, ALL_MESHES)).T
+                     if forcing.has_error else None)
 
 
 class _Run:
@@ -235,7 +258,7 @@ class _Run:
             mesh, boundary, _, _ = seg.watched[k]
             new[mesh] = transition(contact[mesh], boundary, self.model.backlash_norm[mesh] == 0.0)
             crossed.add(mesh)
-        delta = self.model.E[:N_MESH] @ y[:5]
+        delta = seg.deflections(tau, y)[:N_MESH]            # d_i = delta_i - e_i
         b = self.model.backlash_norm
         for i in set(range(N_MESH)) - crossed:
             if not consistent(new[i], delta[i], b[i]):
@@ -269,8 +292,8 @@ class _LazyDense:
 
 def _crossings(seg, dense, t_old, y_old, t_new, y_new) -> list[tuple[float, int]]:
     """(root, watched index) of every watched function crossing from <= 0 to > 0 in the step."""
-    g_old, dg_old = seg.boundary(y_old)
-    g_new, dg_new = seg.boundary(y_new)
+    g_old, dg_old = seg.boundary(t_old, y_old)
+    g_new, dg_new = seg.boundary(t_new, y_new)
     hits = []
     for k in range(len(g_old)):
         bracket = _bracket(seg, dense, k, t_old, t_new, g_old[k], g_new[k], dg_old[k], dg_new[k])
@@ -313,17 +336,17 @@ SCAN_POINTS = 33
 def _scan(seg, dense, k, t_old, t_new):
     """First rise through zero on a grid over the step (shapes the cases above do not cover)."""
     taus = np.linspace(t_old, t_new, SCAN_POINTS)
-    g = seg.watch_rows[k] @ dense(taus)[:5] - seg.watch_bounds[k]
+    g = seg.watched_value(k, taus, dense(taus))
     rise = np.flatnonzero((g[:-1] <= 0.0) & (g[1:] > 0.0))
     return (taus[rise[0]], taus[rise[0] + 1]) if len(rise) else None
 
 
 def _g(seg, dense, k, tau) -> float:
-    return float(seg.watch_rows[k] @ dense(tau)[:5] - seg.watch_bounds[k])
+    return float(seg.watched_value(k, tau, dense(tau)))
 
 
 def _extremum(seg, dense, k, t_old, t_new) -> float:
-    return brentq(lambda t: float(seg.watch_rows[k] @ dense(t)[5:]), t_old, t_new,
+    return brentq(lambda t: float(seg.watched_rate(k, t, dense(t))), t_old, t_new,
                   xtol=EVENT_XTOL, rtol=4 * np.finfo(float).eps)
 
 

@@ -43,26 +43,29 @@ def static_contact(model: ReducedModel) -> np.ndarray:
 MAX_CONTACT_ITERATIONS = 16
 
 
-def static_state(model: ReducedModel) -> tuple[np.ndarray, np.ndarray]:
+def static_state(model: ReducedModel, error=None) -> tuple[np.ndarray, np.ndarray]:
     """(x, contact): normalised static equilibrium coordinates and its contact set.
 
     E^T diag(k a) (E q - s) = Q_red, a_i = 1 for the meshes in contact (and the twists),
-    s_i = sigma_i b_i. With unequal backlashes s is not a compatible displacement, so pressing
-    all meshes on their flanks twists the halves: the shift is solved, not added, and a mesh
-    whose solution lands inside its backlash is taken out of contact and the set solved again.
+    s_i = sigma_i b_i + e_i, e_i the static transmission error at the start [m] (`error`,
+    default none; docs/model.md §2.9). With unequal backlashes s is not a compatible
+    displacement, so pressing all meshes on their flanks twists the halves: the shift is
+    solved, not added, and a mesh whose deflection d_i = delta_i - e_i lands inside its
+    backlash is taken out of contact and the set solved again.
     """
     contact = static_contact(model)
     b = model.backlash_norm * B_C
+    e = np.zeros(N_MESH) if error is None else np.asarray(error, dtype=float)
     for _ in range(MAX_CONTACT_ITERATIONS):
         active = np.concatenate([contact != 0, np.ones(3, bool)])
         k = model.stiffness * active
-        shift = np.concatenate([contact * b, np.zeros(3)])
+        shift = np.concatenate([contact * b + e, np.zeros(3)])
         try:
             q = np.linalg.solve(model.E.T @ (k[:, None] * model.E),
                                 model.load + model.E.T @ (k * shift))
         except np.linalg.LinAlgError:
             break
-        delta = (model.E @ q)[:N_MESH]
+        delta = (model.E @ q)[:N_MESH] - e
         new = np.array([position_contact(d, bi) for d, bi in zip(delta, b)])
         if np.array_equal(new, contact):
             return q / B_C, contact

@@ -69,7 +69,7 @@ class Window:
         h = tb - ta
         taus = np.concatenate([[ta], ta + 0.5 * h * (GAUSS_NODES + 1.0), [tb]])
         y = dense(taus)
-        delta = B_C * (self.E @ y[:5, 1:-1])
+        delta = B_C * segment.deflections(taus[1:-1], y[:, 1:-1])     # the FMU's u (§2.9)
         if self.shift is None:
             self.shift = delta[:, 0].copy()
         d = delta - self.shift[:, None]
