@@ -33,6 +33,13 @@ communication interval:
         (1 rotation, default; 0 prescribed by sched.f_mesh), start_state (1 default, 0) and
         w_in_start [rad/s] besides the train's parameters.
 
+The static transmission error (docs/model.md §2.9): keys ste[1..5] [m], ste_phase[1..5] [rad]
+(0 when left out) in simulate, sweep and the orbits; RunResult.ste, .deflection (d = delta - e,
+the FMU's u) and the statistics of d. Its exact steady response for the linear train
+(kappa = 0, in contact throughout), from the reduced matrices apart from the event solver:
+
+    linear_response(params, inputs, f_mesh) -> LinearResponse   (linear.py)
+
 Periodic orbits of the prescribed-phase model by shooting on the stroboscopic map over n mesh
 periods (orbits.py; monodromy from the variational equations, saltation = identity):
 
@@ -51,11 +58,13 @@ from .rotation import Schedule, ScheduleResult, WindowResult, schedule, simulate
 from .start import StartError
 from .simulate import ATOL, RTOL, ContactEvent, IntegrationError, RunResult, State, simulate
 from .statics import modal_frequencies, static_mesh_forces
+from .linear import LinearResponse, LinearResponseError, linear_response
 from .sweep import SweepPoint, sweep
 from .window import WindowStats
 
 __all__ = [
     "ATOL", "B_C", "BASELINE", "BASELINE_INPUTS", "ContactEvent", "GearTrain",
+    "LinearResponse", "LinearResponseError", "linear_response",
     "IntegrationError", "ReducedModel", "RTOL", "RunResult", "Schedule", "ScheduleResult",
     "StartError", "State", "SweepPoint", "WindowResult", "WindowStats", "modal_frequencies",
     "reduce", "resolve_inputs", "resolve_params", "schedule", "simulate",

@@ -6,7 +6,11 @@ Between two contact events every mesh keeps its state sigma_i (+1 drive flank, 0
     x'' = load - K_sigma x - C x' - sum_(i in contact) kappa_i(tau) (E_i x - sigma_i b_i) k_i,
 
 K_sigma the mean stiffness of the twists and the meshes in contact, C all damping (it acts
-also when separated), kappa_i(tau) = k_i(t)/k_mean_i - 1 the stiffness variation.
+also when separated), kappa_i(tau) = k_i(t)/k_mean_i - 1 the stiffness variation. With a static
+transmission error e_i(tau) (docs/model.md §2.9) each mesh's spring acts on d_i = E_i x - e_i
+and its damper on d_i': the right-hand side gains k-columns times e (meshes in contact,
+varying with kappa too) and c-columns times e', and the watched functions become
+d*(E_i x - e_i -+ b_i), so the boundaries move with the mesh phase.
 """
 from __future__ import annotations
 
