@@ -107,3 +107,45 @@ def test_ecospy_matches_fmpy(fmu_path, fmpy_reference):
         sim.terminate()
     assert got == _fmpy(fmu_path, ecospy_points())        # bit for bit, same points
     _compare(got, fmpy_reference)
+
+
+# ---- a master that is not installed: named with its install command, before any work -------
+
+def test_a_missing_master_is_named_with_its_install_command_before_any_work(
+        tmp_path, monkeypatch, capsys):
+    import importlib.util
+
+    from harness.cli import main
+    from harness.cosim import availability
+
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(availability.importlib.util, "find_spec",
+                        lambda name, *a: None if name == "libcosimpy" else
+                        real_find_spec(name, *a))
+    out = tmp_path / "cosim"
+    assert main(["cosim", "--master", "libcosim", "--scenario", "quick", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "the libcosim master needs the Python package libcosimpy" in err
+    assert "pip install -e '.[cosim]'" in err
+    assert not out.exists()                          # refused before anything was built
+    kit = tmp_path / "kit"
+    assert main(["crosscheck", "-o", str(kit)]) == 2
+    assert "libcosimpy" in capsys.readouterr().err and not kit.exists()
+
+
+def test_ecos_without_libtbb_is_named_with_the_debian_package(tmp_path, monkeypatch, capsys):
+    from harness.cli import main
+    from harness.cosim import availability
+
+    real_cdll = availability.ctypes.CDLL
+
+    def no_tbb(name, *args, **kwargs):
+        if name == availability.TBB:
+            raise OSError(f"{name}: cannot open shared object file")
+        return real_cdll(name, *args, **kwargs)
+    monkeypatch.setattr(availability.ctypes, "CDLL", no_tbb)
+    out = tmp_path / "cosim"
+    assert main(["cosim", "--master", "ecos", "--scenario", "quick", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "apt-get install libtbb12" in err and not out.exists()
+    assert availability.master_problem("fmpy") is None

@@ -17,6 +17,7 @@ import numpy as np
 from harness.build import DEFAULT_IMPLEMENTATION, IMPLEMENTATIONS
 from harness.cli.common import Command, UsageError, add_backend
 from harness.cosim import master_threads
+from harness.cosim.availability import master_problem
 from harness.cosim.recording import MASTERS
 from harness.cosim.ssp import SspError
 from harness.cosim.system import SystemDescriptionError
@@ -86,6 +87,9 @@ def run(args: argparse.Namespace) -> int:
         master_threads.check_choice(args.master_threads, args.master)
     except ValueError as exc:
         raise UsageError(f"--master-threads: {exc}") from None
+    problem = master_problem(args.master)
+    if problem:
+        raise UsageError(f"--master {args.master}: {problem}")
     out = Path(args.out)
     results, failed = [], None
     for scenario in args.scenario or DEFAULT_SCENARIOS:

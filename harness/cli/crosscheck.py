@@ -22,6 +22,7 @@ from fmpy.cross_check.validate_vendor_repo import validate_repo
 from fmpy.util import read_csv
 
 from harness.cli.common import Command, UsageError, add_backend
+from harness.cosim.availability import missing
 from harness.crosscheck import masters
 from harness.crosscheck.kit import DEFAULT_KIT, KitError, load_kit, write_kit
 
@@ -42,6 +43,11 @@ def configure(p: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     if args.no_masters and args.master:
         raise UsageError("--no-masters with --master: give one or the other")
+    chosen = [] if args.no_masters else (args.master or list(masters.MASTERS))
+    problems = missing(chosen)
+    if problems:
+        raise UsageError("; ".join(problems) + " (or leave the master out: --master M, "
+                         "--no-masters)")
     try:
         kit = load_kit(args.kit)
     except KitError as exc:
@@ -52,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
     folders = write_kit(kit, out, backend=args.backend, say=say)
     failures = 0
     for folder in folders:
-        for master in [] if args.no_masters else (args.master or masters.MASTERS):
+        for master in chosen:
             failures += not _run_one(out, master, folder, say)
     fmu_count, result_count, problems = validate_repo(str(out))
     print(f"fmpy.cross_check.validate_vendor_repo {out}: {fmu_count} FMUs, {result_count} "
@@ -69,9 +75,7 @@ def _run_one(out: Path, master: str, folder: Path, say) -> bool:
         with _quiet_fmpy_input():
             result = masters.run_model(master, folder)
     except Exception as exc:            # the master's own errors: any type
-        hint = (f" (the masters come with the test install: pip install -e '.[dev]')"
-                if isinstance(exc, ImportError) else "")
-        say(f"{folder.name} under {master}: FAILED: {' '.join(str(exc).split())}{hint}")
+        say(f"{folder.name} under {master}: FAILED: {' '.join(str(exc).split())}")
         return False
     problem = masters.write_result(out, master, folder, result)
     deviation = _deviation(folder, result)
