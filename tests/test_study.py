@@ -117,11 +117,27 @@ def test_an_interrupted_study_resumes_to_the_same_files(fmu_path, serial_dir, tm
                         lambda *a, **k: ran.append(a[1]) or sw.sweep_direction(*a, **k))
     assert cli.main(["study", "kappa", "--fmu", str(fmu_path), *COARSE,
                      "-o", str(tmp_path)]) == 0
-    assert len(ran) == 4 and "2 sweeps taken from an interrupted run" in capsys.readouterr().err
+    seen = capsys.readouterr()
+    assert len(ran) == 4 and "2 sweeps taken from an interrupted run" in seen.err
+    # the timing counts this run's work only: the 2 read back took no time here
+    line = next(x for x in seen.out.splitlines() if x.startswith("wall time"))
+    assert "in the 4 sweeps run now (2 read back from an interrupted run)" in line, line
+    assert int(line.rsplit(" ", 1)[1].rstrip("%")) <= 100, line
     for n in (1, 2, 3):
         assert (tmp_path / "kappa" / f"case{n}.csv").read_bytes() == \
             (serial_dir / f"case{n}.csv").read_bytes()
     assert not (tmp_path / "kappa" / sf.JOBS_DIR).exists()      # removed once written whole
+
+
+def test_a_study_all_read_back_says_so_instead_of_a_utilization():
+    from harness.cli.study import timing_line
+    from harness.experiments.study import CaseResult, RESUMED, StudyResult
+    plan = StudyPlan("kappa", "κ", (0.1,), ({"kappa[1]": 0.1},))
+    case = CaseResult(0, 0.1, {}, rows={"forward": [], "backward": []},
+                      seconds={"forward": 3.0, "backward": 3.0},
+                      origin={"forward": RESUMED, "backward": RESUMED})
+    line = timing_line([StudyResult(plan, None, [case], 1e-6, 2)], 2)
+    assert line == "no sweep run now: all 2 (2 read back from an interrupted run)"
 
 
 def test_kept_sweeps_of_other_arguments_are_not_used(fmu_path, tmp_path):

@@ -17,7 +17,7 @@ from pathlib import Path
 
 from harness.cli.common import (Command, UsageError, add_backend, add_protocol_grid, add_where,
                                 at_least, fmu_from_args, grid_over)
-from harness.experiments.study import run_studies
+from harness.experiments.study import COPIED, RESUMED, RUN, run_studies
 from harness.fmi import build_identity
 from harness.output.study_files import JobCache, write_study
 from harness.progress import counter_bar
@@ -86,19 +86,38 @@ def run(args: argparse.Namespace) -> int:
     for res in results:
         folder = write_study(res, Path(args.out), figures=not args.no_figures)
         cache.clear(res)
-        seconds = [s for c in res.cases for s in c.seconds.values()]
+        seconds = [c.seconds[d] for c in res.cases for d in c.rows if c.origin.get(d) == RUN]
         print(f"{folder}: {len(res.cases)} cases, {sum(len(c.rows) for c in res.cases)} "
-              f"curves, {sum(seconds):.1f} s of sweeps ({sum(seconds) / max(len(seconds), 1):.1f}"
-              f" s per curve)")
+              f"curves, {len(seconds)} swept now in {sum(seconds):.1f} s "
+              f"({sum(seconds) / max(len(seconds), 1):.1f} s per curve)")
         failures += res.errors
     if results:
-        wall = results[0].wall_seconds
-        busy = sum(s for r in results for c in r.cases for s in c.seconds.values())
-        print(f"wall time {wall:.1f} s, {busy:.1f} s in sweeps, workers {args.workers}, "
-              f"worker utilization {busy / (wall * args.workers):.0%}")
+        print(timing_line(results, args.workers))
     for text in failures:
         print(f"crossgear study: error: {' '.join(text.split())}", file=sys.stderr)
     return 1 if failures else 0
+
+
+def timing_line(results, workers: int) -> str:
+    """This run's wall time and its workers' use: only the sweeps run now count as work (a
+    sweep read back from an interrupted run, or copied from an identical case, took no time
+    here)."""
+    origins = [(c.origin.get(d), c.seconds.get(d, 0.0)) for r in results for c in r.cases
+               for d in c.rows]
+    run = [seconds for origin, seconds in origins if origin == RUN]
+    resumed = sum(origin == RESUMED for origin, _ in origins)
+    copied = sum(origin == COPIED for origin, _ in origins)
+    wall = results[0].wall_seconds
+    others = ", ".join(text for n, text in ((resumed, f"{resumed} read back from an interrupted "
+                                                     "run"),
+                                            (copied, f"{copied} copied from an identical case"))
+                       if n)
+    others = f" ({others})" if others else ""
+    if not run:
+        return f"no sweep run now: all {len(origins)}{others}"
+    busy = sum(run)
+    return (f"wall time {wall:.1f} s, {busy:.1f} s in the {len(run)} sweeps run now{others}, "
+            f"workers {workers}, worker utilization {busy / (wall * workers):.0%}")
 
 
 COMMAND = Command("study", "run the paper's parameter studies (sweeps both ways per case), "

@@ -29,6 +29,9 @@ from harness.parallel import check_workers, manager, process_pool
 from harness.protocol import DIRECTIONS, Grid, StudyPlan
 
 
+RUN, COPIED, RESUMED = "run", "copied", "resumed"
+
+
 @dataclass
 class CaseResult:
     index: int                                  # 0-based case index
@@ -37,6 +40,9 @@ class CaseResult:
     rows: dict = field(default_factory=dict)    # direction -> rows (sweep order)
     seconds: dict = field(default_factory=dict)  # direction -> wall time of the job [s]
     errors: dict = field(default_factory=dict)  # direction -> message
+    # direction -> where its rows come from: RUN (swept now), COPIED (the rows of an
+    # identical case swept now) or RESUMED (read back from an interrupted run)
+    origin: dict = field(default_factory=dict)
 
     def all_rows(self) -> list[dict]:
         return [r for d in DIRECTIONS for r in self.rows.get(d, [])]
@@ -181,6 +187,7 @@ class _Jobs:
             rows, seconds, error = outcome
             case = self.results[s].cases[c]
             case.rows[d], case.seconds[d] = list(rows), seconds
+            case.origin[d] = RESUMED if not keep else (RUN if target is job else COPIED)
             if error is not None:
                 case.errors[d] = error
             elif keep and self.on_job is not None:
