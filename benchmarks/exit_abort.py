@@ -1,4 +1,4 @@
-"""Does a plain fmpy co-simulation loop end with exit status 0? (issue 12, item 4)
+"""Does a plain fmpy co-simulation loop end with exit status 0?
 
 The loop of the report: CrossGearTrain (models/baseline.toml: rotation mode,
 mesh_phase_source = 1) coupled to a PI governor and two instances of a fan load, getReal/setReal

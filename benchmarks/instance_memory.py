@@ -31,7 +31,7 @@ def rss_mib() -> float:
 
 
 def cycle(folder, md):
-    """What a scripted fmpy run does per sample (issue 20): instantiate, initialize, one 1 ms
+    """What a scripted fmpy run does per sample: instantiate, initialize, one 1 ms
     step, terminate, free; fmpy's FMU2Slave loads the binary for each instance."""
     slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName="cycle")

@@ -29,7 +29,7 @@ from fmu_src.exporter import export          # noqa: E402  (build tooling)
 import harness                               # noqa: E402
 from harness.experiments import orbits as ob  # noqa: E402
 
-TARGET = 30.0        # s, the period-1 branch 200-3000 Hz (issue 13)
+TARGET = 30.0        # s, the period-1 branch 200-3000 Hz: the orbits stage's aim
 
 
 def rss_mib() -> float:

@@ -61,8 +61,9 @@ RUN_NAME = "reproduce.json"
 
 @dataclass(frozen=True)
 class Settings:
-    """What each stage runs. FULL is the paper's protocol; QUICK a coarse one for a check in
-    under a minute (the jump region is still resolved: onset and band edges to 50 Hz)."""
+    """What each stage runs. FULL is the paper's protocol; QUICK a coarse one for a check of
+    the pipeline in about 30 s (the jump region is still resolved: onset and band edges to
+    50 Hz)."""
 
     quick: bool
     study_df: Optional[float]          # Hz; None = the studies file's protocol

@@ -83,13 +83,14 @@ def short_full_verification(native_fmu_path, tmp_path_factory):
     return record, lines, out
 
 
-# pythonfmu 0.7.0 leaves the host's heap damaged once FMU instances have run the compiled core
-# (see fmu_src/slave_template.py, _ALIVE). Keeping every slave alive removed the crash at
-# fmi2FreeInstance, but about one test process in ten still aborts at exit, inside
-# libgfortran's close_units during _dl_fini ("corrupted double-linked list"), after every
-# test has passed and pytest has reported. The test process therefore ends with os._exit and
-# pytest's own exit status once pytest is done (README: "Known problem: pythonfmu 0.7 teardown").
-# CROSSGEAR_NORMAL_EXIT=1 lets the process exit normally (to study the fault).
+# pythonfmu 0.7.0 leaves the host's heap damaged once its FMU instances have run the compiled
+# core (see fmu_src/slave_template.py, _ALIVE): the slaves are kept alive, and the double
+# release of pythonfmu's PyState at exit is undone by fmu_src/pythonfmu_fixes.py (0 aborts in
+# 50 processes, benchmarks/exit_abort.py). The test process runs hundreds of pythonfmu
+# instances beside the native ones, so it still ends with os._exit and pytest's own exit
+# status once pytest has reported: no teardown of a damaged heap can turn a passed run into a
+# crash (README: "Known problem: pythonfmu 0.7 teardown"). CROSSGEAR_NORMAL_EXIT=1 lets the
+# process exit normally (to study the fault).
 def pytest_sessionfinish(session, exitstatus):
     session.config._crossgear_exitstatus = int(exitstatus)
 

@@ -41,9 +41,6 @@ LAYERS = [
     ("cli", ("harness.cli",)),
     ("api", ("harness",)),          # harness/__init__.py: the public API, loaded lazily
 ]
-# The one exception to "imports only what is below": the verification's JSON helper is the
-# output layer's jsonable (one conversion for every file the harness writes).
-ALLOWED_UP = {("harness.verification.run", "harness.jsondata")}
 FMU_SRC_ALLOWED = {"fmu_src.model_file", "fmu_src.crossgear_core.variables"}
 EXPORTERS = {"fmu_src.exporter", "fmu_src.components.exporter",      # harness/build.py only
              "fmu_src.components.compiled_exporter", "fmu_src.native.exporter"}

@@ -1,4 +1,4 @@
-"""The drivetrain co-simulation under the three masters (issue 11): they agree, the energy
+"""The drivetrain co-simulation under the three masters: they agree, the energy
 balances, the mesh frequency follows the speed, and a process that runs one exits with 0.
 
 Each master runs in a process of its own (`crossgear cosim`), as a user runs it, on the

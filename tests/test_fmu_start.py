@@ -1,6 +1,6 @@
 """The FMU as a drivetrain component: its start state, its mesh frequency and phase outputs,
 truthful output dependencies, tooth counts that agree with the radii, and the advice a master
-gets when it sets the torques too late (issue 11, item 4)."""
+gets when it sets the torques too late."""
 from __future__ import annotations
 
 import math

@@ -1,4 +1,4 @@
-"""The FMU's periodic orbits against the reference solver's, found independently (issue 13).
+"""The FMU's periodic orbits against the reference solver's, found independently.
 
 The FMU's side shoots through FMI with finite-difference monodromies (harness/experiments/
 orbits.py); the reference shoots with its own integrator and variational equations

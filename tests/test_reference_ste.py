@@ -1,4 +1,4 @@
-"""The static transmission error in the reference solver (docs/model.md §2.9, issue 22): the
+"""The static transmission error in the reference solver (docs/model.md §2.9): the
 event-driven solver against its own exact linear response, the periodic orbit against the
 same, the start with the error, the load that now moves separation, and bad values refused.
 

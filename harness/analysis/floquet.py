@@ -139,10 +139,6 @@ def neimark_sacker_pair(mu: Sequence[complex]) -> bool:
     return bool(abs(a.imag) > REAL_TOL * abs(a) and abs(a - np.conj(b)) <= 1e-6 + 1e-3 * abs(a))
 
 
-def is_real_crossing(mu_c: complex) -> bool:
-    return abs(mu_c.imag) <= REAL_TOL * max(abs(mu_c), 1e-300)
-
-
 # ---- grazing ------------------------------------------------------------------------------
 
 def hermite_extrema(t, y, dy) -> tuple[np.ndarray, np.ndarray]:

@@ -11,7 +11,7 @@ from harness.reproduction import STAGES, reproduce
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quick", action="store_true",
                    help="coarse grid (50 Hz, settle 100, record 50), short windows, quick "
-                        "verification: a check in under a minute")
+                        "verification: a check of the whole pipeline in about 30 s")
     p.add_argument("--workers", metavar="N", type=int, default=2,
                    help="worker processes for the studies and the bifurcation (default 2)")
     p.add_argument("--fmu", metavar="PATH", default=None,

@@ -1,4 +1,4 @@
-"""Periodic orbits and Floquet multipliers by the reference solver's own shooting (issue 13).
+"""Periodic orbits and Floquet multipliers by the reference solver's own shooting.
 
 Prescribed mesh phase (mesh_phase_source = 0): the equations of the relative motion are
 periodic in t with the mesh period 1/f_mesh, so the **stroboscopic map** P over n mesh periods,
