@@ -14,7 +14,7 @@ hold the 6-DOF equations against the reduced solver of simulate.py.
 The torques are piecewise constant, held over each communication interval [t_k, t_k+1) as an
 FMI master holds its inputs over a doStep; the right-hand side jumps at every t_k, so DOP853
 is restarted there (with the step size it had reached). Between the t_k, contact events
-|delta_i| = b_i are located on the dense output exactly as simulate.py does (its _crossings:
+|delta_i| = b_i are located on the dense output exactly as simulate.py does (stepping.py:
 brentq on the watched functions, grazing touches through their extremum) and DOP853 restarts
 at each. Windows of statistics (their boundaries are communication times) are integrated over
 every accepted step by window.py's Window: moments by Gauss-Legendre, F_max on the dense
@@ -45,8 +45,8 @@ from .absolute import (A1, B1, B2, C1, PINION_HALF, PRESCRIBED, ROTATION, Absolu
 from .parameters import B_C, N_MESH, Torques, resolve_params
 from .segment import (LOWER, UPPER, consistent, position_contact, power_flow_mode,
                       transition)
-from .simulate import (MERGE_SHARE, STALL_EVENTS, ContactEvent, IntegrationError,
-                       _crossings)
+from .simulate import ContactEvent
+from .stepping import STALL_EVENTS, IntegrationError, step_to_event
 from .start import Start, start
 from .window import GAUSS_NODES, GAUSS_WEIGHTS, Window, WindowStats
 
@@ -385,16 +385,6 @@ class _Ledger:
         self.stiffness_work += float((0.5 * (k_rate * f * f).sum(axis=0)) @ w)
 
 
-class _LazyDense:
-    def __init__(self, solver):
-        self.solver, self.sol = solver, None
-
-    def __call__(self, tau):
-        if self.sol is None:
-            self.sol = self.solver.dense_output()
-        return self.sol(tau)
-
-
 class _Run:
     def __init__(self, model: AbsoluteModel, sched: Schedule, options: Options,
                  window_index: Sequence[int], rtol: float, atol: float, energy: bool):
@@ -480,21 +470,12 @@ class _Run:
 
     def advance(self, solver, seg):
         while True:
-            y_old = solver.y.copy()
             proposal = solver.h_abs
-            message = solver.step()
-            if solver.status == "failed":
-                raise IntegrationError(f"reference integration failed at "
-                                       f"{self.where(solver.t)}: {message}")
+            # the watched functions read the relative coordinates, the first 10 components
+            taken = step_to_event(solver, seg, self.where, watched=10)
             self.n_steps += 1
-            dense = _LazyDense(solver)
-            t_old, t_new = solver.t_old, solver.t
-            hits = _crossings(seg, lambda t: dense(t)[:10], t_old, y_old[:10], t_new,
-                              solver.y[:10])
-            t_stop = min(hits)[0] if hits else t_new
-            if hits:
-                hits = [hit for hit in hits if hit[0] <= t_stop + MERGE_SHARE * (t_new - t_old)]
-            y_stop = solver.y if t_stop == t_new else dense(t_stop)
+            t_old, t_stop, hits, dense = taken.t_old, taken.t_stop, taken.hits, taken.dense
+            y_stop = taken.y_stop
             if t_stop > t_old:
                 if self.window is not None:
                     self.window.add(seg, dense, t_old, t_stop)

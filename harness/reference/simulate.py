@@ -1,9 +1,8 @@
 """One run of the reference solver: DOP853 between contact events, restarted at each event.
 
-Contact events are located on the dense output (never stepped over): a watched function
-g = d*(delta_i -+ b_i) that goes from <= 0 to > 0 over a step, or whose extremum inside the step
-does (a grazing touch), is solved for its root with brentq; the step is cut at the earliest
-root, the contact set changes and DOP853 restarts there with the last step size.
+Each step's contact events are located on its dense output (stepping.py: never stepped over);
+the step is cut at the earliest, the contact set changes and DOP853 restarts there with the
+last step size.
 """
 from __future__ import annotations
 
@@ -11,13 +10,13 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.integrate import DOP853
-from scipy.optimize import brentq
 
 from .parameters import B_C, N_MESH, resolve_inputs, resolve_params
 from .reduced import INDEPENDENT, reduce
 from .segment import (ALL_MESHES, Segment, consistent, make_forcing, position_contact,
                       transition)
 from .statics import static_state
+from .stepping import STALL_EVENTS, IntegrationError, step_to_event
 from .window import Window, WindowStats
 
 RTOL = 1e-10
@@ -26,14 +25,6 @@ RTOL = 1e-10
 # atol = 1e-12 is rtol = 1e-10 of the smallest quantities of interest (5e-20 m), and the rtol
 # term (1e-10 of x ~ 1, i.e. 5e-18 m) governs the mesh coordinates.
 ATOL = 1e-12
-EVENT_XTOL = 1e-14          # brentq tolerance on tau (normalised); roots land within ~1e-14
-MERGE_SHARE = 1e-9          # roots within this share of the step of the earliest act together
-STALL_EVENTS = 64           # this many events in a row without time advancing -> failure
-
-
-class IntegrationError(RuntimeError):
-    """The reference integration failed; the message says at what time and why."""
-
 
 @dataclass(frozen=True)
 class State:
@@ -219,25 +210,14 @@ class _Run:
     def _advance(self, solver, seg):
         """Step until the first contact event or the end: (tau, y, step size, hits)."""
         while True:
-            y_old = solver.y.copy()
-            message = solver.step()
-            if solver.status == "failed":
-                raise IntegrationError(f"reference integration failed at "
-                                       f"{self._where(solver.t)}: {message}")
+            taken = step_to_event(solver, seg, self._where)
             self.n_steps += 1
-            dense = _LazyDense(solver)
-            t_old, t_new = solver.t_old, solver.t
-            hits = _crossings(seg, dense, t_old, y_old, t_new, solver.y)
-            t_stop = min(hits)[0] if hits else t_new
-            if hits:
-                hits = [hit for hit in hits if hit[0] <= t_stop + MERGE_SHARE * (t_new - t_old)]
-            y_stop = solver.y if t_stop == t_new else dense(t_stop)
-            lo = max(t_old, self.tau_rec)
-            if t_stop > lo:
-                self.window.add(seg, dense, lo, t_stop)
-            self._sample_upto(t_stop, dense, seg)
-            if hits or solver.status == "finished":
-                return t_stop, np.array(y_stop), solver.step_size, hits
+            lo = max(taken.t_old, self.tau_rec)
+            if taken.t_stop > lo:
+                self.window.add(seg, taken.dense, lo, taken.t_stop)
+            self._sample_upto(taken.t_stop, taken.dense, seg)
+            if taken.hits or solver.status == "finished":
+                return taken.t_stop, np.array(taken.y_stop), solver.step_size, taken.hits
 
     def _sample_upto(self, tau, dense, seg) -> None:
         """Trajectory at the requested times up to tau (inclusive), from this step's output."""
@@ -276,83 +256,3 @@ class _Run:
                                         before, after))
         if after != 0 and before != after and tau >= self.tau_rec:
             self.window.count_onset(mesh)
-
-
-class _LazyDense:
-    """The step's dense output, computed on first use (DOP853 needs 3 extra stages for it)."""
-
-    def __init__(self, solver):
-        self.solver, self.sol = solver, None
-
-    def __call__(self, tau):
-        if self.sol is None:
-            self.sol = self.solver.dense_output()
-        return self.sol(tau)
-
-
-def _crossings(seg, dense, t_old, y_old, t_new, y_new) -> list[tuple[float, int]]:
-    """(root, watched index) of every watched function crossing from <= 0 to > 0 in the step."""
-    g_old, dg_old = seg.boundary(t_old, y_old)
-    g_new, dg_new = seg.boundary(t_new, y_new)
-    hits = []
-    for k in range(len(g_old)):
-        bracket = _bracket(seg, dense, k, t_old, t_new, g_old[k], g_new[k], dg_old[k], dg_new[k])
-        if bracket is not None:
-            hits.append((_root(seg, dense, k, *bracket), k))
-    return hits
-
-
-def _bracket(seg, dense, k, t_old, t_new, a, b, da, db):
-    """Interval on which watched function k first goes from <= 0 to > 0, or None.
-
-    a, b: the function at the step ends, da, db: its tau-derivatives there.
-    """
-    if a >= 0.0:
-        # on the boundary at the step start (just crossed into this set, or touching at rest)
-        if da > 0.0:
-            return t_old, t_old                 # leaving at once
-        if b <= 0.0:
-            return None
-        if da < 0.0 < db:                       # went back inside, then out within the step
-            t_ext = _extremum(seg, dense, k, t_old, t_new)
-            return (t_ext, t_new) if _g(seg, dense, k, t_ext) <= 0.0 else (t_old, t_old)
-        return _scan(seg, dense, k, t_old, t_new)
-    if b > 0.0:
-        return t_old, t_new
-    if da > 0.0 > db:
-        # a maximum inside: skip when the tangents at both ends already stay below zero
-        h = t_new - t_old
-        s = (b - a - db * h) / (da - db)
-        if a + da * s <= 0.0:
-            return None
-        t_ext = _extremum(seg, dense, k, t_old, t_new)
-        return (t_old, t_ext) if _g(seg, dense, k, t_ext) > 0.0 else None
-    return None
-
-
-SCAN_POINTS = 33
-
-
-def _scan(seg, dense, k, t_old, t_new):
-    """First rise through zero on a grid over the step (shapes the cases above do not cover)."""
-    taus = np.linspace(t_old, t_new, SCAN_POINTS)
-    g = seg.watched_value(k, taus, dense(taus))
-    rise = np.flatnonzero((g[:-1] <= 0.0) & (g[1:] > 0.0))
-    return (taus[rise[0]], taus[rise[0] + 1]) if len(rise) else None
-
-
-def _g(seg, dense, k, tau) -> float:
-    return float(seg.watched_value(k, tau, dense(tau)))
-
-
-def _extremum(seg, dense, k, t_old, t_new) -> float:
-    return brentq(lambda t: float(seg.watched_rate(k, t, dense(t))), t_old, t_new,
-                  xtol=EVENT_XTOL, rtol=4 * np.finfo(float).eps)
-
-
-def _root(seg, dense, k, lo, hi) -> float:
-    if hi == lo or _g(seg, dense, k, lo) >= 0.0:
-        return lo
-    return brentq(lambda t: _g(seg, dense, k, t), lo, hi, xtol=EVENT_XTOL,
-                  rtol=4 * np.finfo(float).eps)
-
