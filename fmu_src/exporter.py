@@ -26,11 +26,10 @@ import sys
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 from typing import Iterable
 
-from fmu_src import core_loader
+from fmu_src import core_loader, fmu_zip
 from fmu_src.crossgear_core import variables as V
 from fmu_src.model_file import load_model
 
@@ -183,13 +182,13 @@ def model_description(xml: bytes, values: dict, source: str = "modelDescription.
     for capability in CAPABILITIES:
         cosim.set(capability, "true")
 
-    _replace(root, unit_definitions(V.UNITS))
-    _replace(root, ET.Element("DefaultExperiment", DEFAULT_EXPERIMENT))
+    put_in_order(root, unit_definitions(V.UNITS))
+    put_in_order(root, ET.Element("DefaultExperiment", DEFAULT_EXPERIMENT))
 
     index = {v.name: i + 1 for i, v in enumerate(V.VARIABLES)}   # 1-based, FMI ModelStructure
     for sv, var in zip(scalars, V.VARIABLES):
         complete_variable(sv, var, values, source)
-    _replace(root, _model_structure(index))
+    put_in_order(root, _model_structure(index))
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
@@ -251,7 +250,7 @@ def _model_structure(index: dict) -> ET.Element:
     return structure
 
 
-def _replace(root: ET.Element, element: ET.Element) -> None:
+def put_in_order(root: ET.Element, element: ET.Element) -> None:
     """Put `element` in place of root's child of the same tag, in schema order."""
     old = root.find(element.tag)
     if old is not None:
@@ -265,27 +264,12 @@ def _replace(root: ET.Element, element: ET.Element) -> None:
 
 
 def _rewrite(built: Path, target: Path, values: dict) -> None:
-    """Copy the zip with a new modelDescription.xml to a temp file, then replace `target`."""
-    fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=".CrossGearTrain-",
-                                    suffix=".fmu.tmp")
-    os.close(fd)
-    tmp = Path(tmp_name)
+    """`target`: the pythonfmu build with the modelDescription.xml of `values`."""
     try:
-        with zipfile.ZipFile(built) as src, \
-                zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as dst:
-            try:
-                xml = src.read("modelDescription.xml")
-            except KeyError:
-                raise ExportError(f"{built}: no modelDescription.xml in the built FMU") from None
-            for info in src.infolist():
-                if info.filename == "modelDescription.xml":
-                    continue
-                dst.writestr(info, src.read(info), compress_type=zipfile.ZIP_DEFLATED)
-            dst.writestr("modelDescription.xml",
-                         model_description(xml, values, f"{built.name}:modelDescription.xml"),
-                         compress_type=zipfile.ZIP_DEFLATED)
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise ExportError(f"{target}: cannot write the FMU: {exc}") from None
-    finally:
-        tmp.unlink(missing_ok=True)
+        fmu_zip.with_model_description(
+            built, target,
+            lambda xml: model_description(xml, values, f"{built.name}:modelDescription.xml"))
+    except KeyError:
+        raise ExportError(f"{built}: no modelDescription.xml in the built FMU") from None
+    except fmu_zip.FmuZipError as exc:
+        raise ExportError(str(exc)) from None

@@ -22,7 +22,6 @@ exported, so the three libraries in one process never bind to each other's model
 """
 from __future__ import annotations
 
-import os
 import platform
 import shutil
 import subprocess
@@ -30,11 +29,11 @@ import sys
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
-import zipfile
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Mapping, Optional, Sequence
 
+from fmu_src import fmu_zip
 from fmu_src.components import c_header
 from fmu_src.components import table as T
 from fmu_src.components.exporter import component, model_description, start_values
@@ -111,7 +110,7 @@ def export_compiled_component(name: str, out_dir: str | Path,
     module = component(name)
     params, inputs = start_values(name, parameters)
     values = {**params, **inputs}
-    _check_platform()
+    check_platform()
     out_dir = Path(out_dir)
     uid, guid = uuid.uuid4().hex[:12], "{" + str(uuid.uuid4()) + "}"
     make_output_dir(out_dir)
@@ -127,11 +126,11 @@ def export_compiled_component(name: str, out_dir: str | Path,
         compile_binary(sources, binary, c_files)
         xml = compiled_model_description(module, values, guid, c_files)
         target = out_dir / f"{module.NAME}.fmu"
-        _write_fmu(target, module.NAME, xml, [(PLATFORM, binary)], sources)
+        write_fmu(target, module.NAME, xml, [(PLATFORM, binary)], sources)
     return target
 
 
-def _check_platform() -> None:
+def check_platform() -> None:
     if not (sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")):
         raise ExportError(f"the compiled component FMUs are built for {PLATFORM} only (this is "
                           f"{sys.platform} {platform.machine()}); build them with "
@@ -202,23 +201,15 @@ def _gcc_version() -> str:
 
 # ---- the zip ----------------------------------------------------------------------------
 
-def _write_fmu(target: Path, model_name: str, xml: bytes,
-               binaries: Sequence[tuple[str, Path]], sources: Path) -> None:
-    """Write the FMU to a temp file beside `target`, then replace `target`. `binaries`:
-    (platform, file) pairs, each stored as binaries/<platform>/<model_name><its suffix>."""
-    fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{model_name}-",
-                                    suffix=".fmu.tmp")
-    os.close(fd)
-    tmp = Path(tmp_name)
+def write_fmu(target: Path, model_name: str, xml: bytes,
+              binaries: Sequence[tuple[str, Path]], sources: Path) -> None:
+    """The FMU `target` (fmu_zip.write_fmu). `binaries`: (platform, file) pairs, each stored
+    as binaries/<platform>/<model_name><its suffix>; every file of `sources` under sources/."""
+    entries = [("modelDescription.xml", xml),
+               *((f"binaries/{platform_name}/{model_name}{binary.suffix}", binary)
+                 for platform_name, binary in binaries),
+               *((f"sources/{file.name}", file) for file in sorted(sources.iterdir()))]
     try:
-        with zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as z:
-            z.writestr("modelDescription.xml", xml)
-            for platform_name, binary in binaries:
-                z.write(binary, f"binaries/{platform_name}/{model_name}{binary.suffix}")
-            for file in sorted(sources.iterdir()):
-                z.write(file, f"sources/{file.name}")
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise ExportError(f"{target}: cannot write the FMU: {exc}") from None
-    finally:
-        tmp.unlink(missing_ok=True)
+        fmu_zip.write_fmu(target, entries)
+    except fmu_zip.FmuZipError as exc:
+        raise ExportError(str(exc)) from None

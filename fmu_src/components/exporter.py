@@ -31,13 +31,12 @@ import sys
 import tempfile
 import uuid
 import xml.etree.ElementTree as ET
-import zipfile
 from pathlib import Path
 from typing import Any, Mapping, Optional
 
-from fmu_src import components
+from fmu_src import components, fmu_zip
 from fmu_src.components import table as T
-from fmu_src.exporter import BUILD_TIMEOUT, ExportError, _replace, complete_variable
+from fmu_src.exporter import BUILD_TIMEOUT, ExportError, complete_variable, put_in_order
 from fmu_src.exporter import make_output_dir
 from fmu_src.exporter import unit_definitions as shared_unit_definitions
 
@@ -187,11 +186,11 @@ def model_description(xml: bytes, module, values: dict,
                           f"expected {module.NAME!r}")
     for capability in CAPABILITIES:
         cosim.set(capability, "true")
-    _replace(root, unit_definitions(table))
-    _replace(root, ET.Element("DefaultExperiment", module.DEFAULT_EXPERIMENT))
+    put_in_order(root, unit_definitions(table))
+    put_in_order(root, ET.Element("DefaultExperiment", module.DEFAULT_EXPERIMENT))
     for sv, var in zip(scalars, table):
         complete_variable(sv, var, values, source, BOUNDED)
-    _replace(root, model_structure(table))
+    put_in_order(root, model_structure(table))
     ET.indent(root, space="  ")
     return ET.tostring(root, encoding="UTF-8", xml_declaration=True) + b"\n"
 
@@ -223,28 +222,12 @@ def model_structure(table) -> ET.Element:
 
 
 def _rewrite(built: Path, target: Path, module, values: dict) -> None:
-    """Copy the zip with a new modelDescription.xml to a temp file, then replace `target`."""
-    fd, tmp_name = tempfile.mkstemp(dir=target.parent, prefix=f".{module.NAME}-",
-                                    suffix=".fmu.tmp")
-    os.close(fd)
-    tmp = Path(tmp_name)
+    """`target`: the pythonfmu build with the modelDescription.xml of `values`."""
     try:
-        with zipfile.ZipFile(built) as src, \
-                zipfile.ZipFile(tmp, "w", compression=zipfile.ZIP_DEFLATED) as dst:
-            try:
-                xml = src.read("modelDescription.xml")
-            except KeyError:
-                raise ExportError(f"{built}: no modelDescription.xml in the built FMU") from None
-            for info in src.infolist():
-                if info.filename == "modelDescription.xml":
-                    continue
-                dst.writestr(info, src.read(info), compress_type=zipfile.ZIP_DEFLATED)
-            dst.writestr("modelDescription.xml",
-                         model_description(xml, module, values,
-                                           f"{built.name}:modelDescription.xml"),
-                         compress_type=zipfile.ZIP_DEFLATED)
-        os.replace(tmp, target)
-    except OSError as exc:
-        raise ExportError(f"{target}: cannot write the FMU: {exc}") from None
-    finally:
-        tmp.unlink(missing_ok=True)
+        fmu_zip.with_model_description(
+            built, target, lambda xml: model_description(
+                xml, module, values, f"{built.name}:modelDescription.xml"))
+    except KeyError:
+        raise ExportError(f"{built}: no modelDescription.xml in the built FMU") from None
+    except fmu_zip.FmuZipError as exc:
+        raise ExportError(str(exc)) from None

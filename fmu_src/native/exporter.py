@@ -82,7 +82,7 @@ def export_native(model_toml: str | Path, out_dir: str | Path) -> Path:
     its path. Raises ModelFileError for a bad model file and ExportError for a failed build
     (the compiler's message included)."""
     values = load_model(Path(model_toml))
-    compiled._check_platform()
+    compiled.check_platform()
     out_dir = Path(out_dir)
     uid, guid = uuid.uuid4().hex[:12], "{" + str(uuid.uuid4()) + "}"
     make_output_dir(out_dir)
@@ -93,7 +93,7 @@ def export_native(model_toml: str | Path, out_dir: str | Path) -> Path:
         binaries = compile_binaries(sources, Path(tmp), c_files)
         xml = model_description(values, guid, c_files)
         target = out_dir / FMU_NAME
-        compiled._write_fmu(target, MODEL_NAME, xml, binaries, sources)
+        compiled.write_fmu(target, MODEL_NAME, xml, binaries, sources)
     return target
 
 
