@@ -81,4 +81,4 @@ def main(argv=None) -> None:
 
 if __name__ == "__main__":
     main()
-    os._exit(0)     # pythonfmu leaves the heap damaged at exit (README: known problem)
+    os._exit(0)     # pythonfmu leaves the heap damaged at exit (docs/fmi.md: known problem)

@@ -16,7 +16,7 @@ FMUs (the same FMUs doing the same steps), so their split is an estimate and say
                                        [--components compiled,python]
                                        [--master-threads calling,pool] [--repeat N]
 
-The default is the run-up at the step the README recommends, both gear builds, the compiled
+The default is the run-up at the step docs/cosim.md recommends, both gear builds, the compiled
 components on the calling thread (the `crossgear cosim` defaults; the other components and
 threads by option). The runs go round-robin over the combinations, and with --repeat each
 figure is the fastest of N runs: on a shared machine the load then weighs on every

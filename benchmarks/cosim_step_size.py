@@ -1,4 +1,4 @@
-"""Step-size study of the drivetrain co-simulation (README "Choosing the communication step").
+"""Step-size study of the drivetrain co-simulation (docs/cosim.md, "Choosing the communication step").
 
 Runs the run-up scenario under the fmpy master at communication steps from 1e-5 to 1e-2 s
 (statistics window 10 ms for all, so every step divides it) and prints, against the finest

@@ -89,7 +89,7 @@ def main() -> None:
             name = "fmi2SetFMUstate" if restart == "state" else "fmi2Reset"
             print(f"one evaluation with {name}: {ms:.2f} ms, {kib:.0f} KiB kept each")
     sys.stdout.flush()
-    os._exit(0)        # pythonfmu 0.7 teardown (README, "Known problem")
+    os._exit(0)        # pythonfmu 0.7 teardown (docs/fmi.md, "Known problem")
 
 
 if __name__ == "__main__":

@@ -89,7 +89,7 @@ def short_full_verification(native_fmu_path, tmp_path_factory):
 # 50 processes, benchmarks/exit_abort.py). The test process runs hundreds of pythonfmu
 # instances beside the native ones, so it still ends with os._exit and pytest's own exit
 # status once pytest has reported: no teardown of a damaged heap can turn a passed run into a
-# crash (README: "Known problem: pythonfmu 0.7 teardown"). CROSSGEAR_NORMAL_EXIT=1 lets the
+# crash (docs/fmi.md: "Known problem: pythonfmu 0.7 teardown"). CROSSGEAR_NORMAL_EXIT=1 lets the
 # process exit normally (to study the fault).
 def pytest_sessionfinish(session, exitstatus):
     session.config._crossgear_exitstatus = int(exitstatus)

@@ -1,4 +1,4 @@
-"""The harness's import graph: the layers of the README's "Layout" section, enforced.
+"""The harness's import graph: the layers of docs/architecture.md, enforced.
 
 Read from the source with ast (nothing is imported), every `import harness...` and
 `from harness... import ...` at any depth of a module is an edge. The rules:

@@ -7,7 +7,7 @@ it prints one JSON line of what it saw. The process must end by itself (no signa
 and the misuse must be answered with a message naming it, the instance going on where it
 can. What each wrong call returns is checked against ANSWERS: for the native build the
 standard's status (fmi2Error from the call itself); for the pythonfmu build what pythonfmu 0.7
-lets a slave return (fmi2OK or fmi2Discard, the error logged; README, "FMI calls").
+lets a slave return (fmi2OK or fmi2Discard, the error logged; docs/fmi.md, "FMI calls").
 """
 from __future__ import annotations
 
@@ -32,7 +32,7 @@ BACKENDS = ("native", "pythonfmu")
 
 # What each build answers to each wrong call: "ok", "discard" or "error" (fmpy raises for the
 # last two). The native build answers as FMI 2.0 asks; pythonfmu 0.7 frees the slave on any
-# exception, so its slave logs the error and answers the nearest safe status. README's table
+# exception, so its slave logs the error and answers the nearest safe status. docs/fmi.md's table
 # "FMI calls: what the FMU answers when a call is wrong" has these two columns.
 ANSWERS = {
     "getReal of an unknown value reference": {"native": "error", "pythonfmu": "ok"},

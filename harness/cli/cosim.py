@@ -47,7 +47,7 @@ def configure(p: argparse.ArgumentParser) -> None:
                    default=master_threads.DEFAULT,
                    help="where libcosim and ecos call the FMUs: on the calling thread, or on "
                         "their worker pools (their own default; slower for FMUs this small, "
-                        "see the README); default calling")
+                        "see docs/cosim.md); default calling")
     p.add_argument("--scenario", action="append", metavar="NAME",
                    help=f"a scenario of the system file ({', '.join(SCENARIOS)} in the "
                         "drivetrain); repeatable; default: runup and coastdown")

@@ -19,7 +19,7 @@ of delta_1..4 (u_min, u_max: the grazing tests). Scaled for Newton: x = (delta /
 Restarting the instance: the FMU state taken once in initialization mode is restored
 (fmi2SetFMUstate), the start values are set and initialization is left again: bitwise the same
 start as a new instance (tested). fmi2Reset (restart="reset") works too, but under pythonfmu
-0.7 it builds a new Python slave each time and keeps every one alive (README). The FMI 2.0
+0.7 it builds a new Python slave each time and keeps every one alive (docs/fmi.md). The FMI 2.0
 standard does not say whether a state restores the mode; for another FMU use "reset".
 
 The monodromy matrix M = DP_n and p = dP_n/d(lam/scale) come from the FMU's variational
