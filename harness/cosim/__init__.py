@@ -8,16 +8,16 @@
     cosim.write_osp(system, fmus, "out/osp")                    # OspSystemStructure.xml
     cosim.read_ssp("out/drivetrain.ssp") == system              # the round trip
 
-system.py holds the description and its checks, ssp.py and osp.py the two writers; both write
+system.py holds the description, checks.py its checks against the FMUs, ssp.py and osp.py the two writers; both write
 from the same System, each checking it against the FMUs first.
 """
 from harness.cosim.osp import OSP_FILE, write_osp
 from harness.cosim.ssp import SSD_FILE, SspError, read_ssp, validate_ssd, write_ssp
 from harness.cosim.system import (
     CROSSGEARTRAIN, KINDS, Component, Connection, FixedInput, Parameter, System,
-    SystemDescriptionError, build_system, check_system, fmu_file_names, load_system,
-    read_model_descriptions,
+    SystemDescriptionError, build_system, fmu_file_names, load_system, read_model_descriptions,
 )
+from harness.cosim.checks import check_system
 
 __all__ = [
     "CROSSGEARTRAIN", "KINDS", "OSP_FILE", "SSD_FILE", "Component", "Connection", "FixedInput",

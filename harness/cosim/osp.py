@@ -18,8 +18,9 @@ from typing import Mapping
 
 from lxml import etree
 
+from harness.cosim.checks import check_system
 from harness.cosim.system import (
-    System, check_system, fmu_file_names, format_value, read_model_descriptions,
+    System, fmu_file_names, format_value, read_model_descriptions,
 )
 
 OSP_FILE = "OspSystemStructure.xml"

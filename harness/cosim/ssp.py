@@ -31,8 +31,9 @@ from lxml import etree
 
 from fmu_src.crossgear_core import variables
 
+from harness.cosim.checks import check_system
 from harness.cosim.system import (
-    Component, Connection, FixedInput, Parameter, System, check_system,
+    Component, Connection, FixedInput, Parameter, System,
     fmu_file_names, format_value, parse_value, read_model_descriptions,
 )
 

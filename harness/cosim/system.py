@@ -3,7 +3,7 @@
     system = load_system("models/drivetrain/system.toml", scenario="runup",
                          overrides=["gear.beta_deg=20"], step=1e-4, window=5e-3)
     fmus = build_system(system, "out/fmus")                  # {component: FMU path}
-    system = check_system(system, read_model_descriptions(fmus))
+    system = check_system(system, read_model_descriptions(fmus))   # harness/cosim/checks.py
     for c in system.connections: ...                         # file order, typed, with units
 
 A system file (models/drivetrain/system.toml) has `name`, `step` [s], `window` [s], an optional
@@ -22,10 +22,8 @@ A system file (models/drivetrain/system.toml) has `name`, `step` [s], `window` [
   of values per component, applied over the components' `set`.
 
 Parameters are set by the master (SSP ParameterBindings, OSP InitialValues), so one FMU serves
-every component of a kind: build_system builds each distinct FMU once. check_system refuses a
-system whose description does not fit its FMUs, naming the connection or variable; it returns
-the system with every value typed as the FMU declares it (an integer written for a Real becomes
-a float) and every connection's type.
+every component of a kind: build_system builds each distinct FMU once. check_system
+(checks.py) refuses a system whose description does not fit its FMUs.
 """
 from __future__ import annotations
 
@@ -34,7 +32,7 @@ import hashlib
 import math
 import re
 import tomllib
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Optional, Sequence
 
@@ -198,7 +196,7 @@ def load_system(path: str | Path, scenario: Optional[str] = None,
         for c_name, mapping in _table(s_table, "set", s_where).items():
             if c_name not in components_raw:
                 raise SystemDescriptionError(f"{s_where}.set.{c_name}: no component "
-                                             f"{c_name!r}{_hint(c_name, components_raw)}")
+                                             f"{c_name!r}{name_hint(c_name, components_raw)}")
             if not isinstance(mapping, dict):
                 raise SystemDescriptionError(f"{s_where}.set.{c_name}: expected a table of "
                                              "values")
@@ -216,7 +214,7 @@ def load_system(path: str | Path, scenario: Optional[str] = None,
     for c_name, mapping in _overrides(overrides).items():
         if c_name not in layers:
             raise SystemDescriptionError(f"override {c_name}.*: no component {c_name!r}"
-                                         f"{_hint(c_name, layers)}")
+                                         f"{name_hint(c_name, layers)}")
         layers[c_name].append((mapping, "override"))
 
     components = tuple(_component(c_name, table, layers[c_name], path, window)
@@ -243,7 +241,7 @@ def _read_toml(path: Path) -> dict:
         raise SystemDescriptionError(f"{path}: not valid TOML: {exc}") from None
 
 
-def _hint(name: str, known: Iterable[str]) -> str:
+def name_hint(name: str, known: Iterable[str]) -> str:
     close = difflib.get_close_matches(name, list(known), n=3, cutoff=0.6)
     return f"; did you mean {', '.join(close)}?" if close else ""
 
@@ -251,7 +249,7 @@ def _hint(name: str, known: Iterable[str]) -> str:
 def _known(table: Mapping, allowed: Sequence[str], where: str, what: str) -> None:
     for key in table:
         if key not in allowed:
-            raise SystemDescriptionError(f"{where}: {key}: unknown {what}{_hint(key, allowed)} "
+            raise SystemDescriptionError(f"{where}: {key}: unknown {what}{name_hint(key, allowed)} "
                                          f"(allowed: {', '.join(allowed)})")
 
 
@@ -508,182 +506,6 @@ def fmu_file_names(fmus: Mapping[str, str | Path]) -> dict[str, str]:
             names[path] = name
         out[component] = names[path]
     return out
-
-
-# ---- checking against the FMUs ----------------------------------------------------------------
-
-def _unit(variable) -> Optional[str]:
-    if variable.type != "Real":
-        return None
-    declared = getattr(variable, "declaredType", None)
-    return variable.unit or (declared.unit if declared is not None else None) or None
-
-
-def _what(variable) -> str:
-    """'an input (Real, N.m)', 'a parameter (Integer)'."""
-    unit = _unit(variable)
-    article = "an" if variable.causality[0] in "aeiou" else "a"
-    return f"{article} {variable.causality} ({variable.type}{', ' + unit if unit else ''})"
-
-
-class _Variables:
-    """One component's FMU variables by name."""
-
-    def __init__(self, component: str, description):
-        self.component = component
-        self.by_name = {v.name: v for v in description.modelVariables}
-
-    def get(self, name: str, context: str):
-        v = self.by_name.get(name)
-        if v is None:
-            raise SystemDescriptionError(f"{context}: {self.component} has no variable "
-                                         f"{name!r}{_hint(name, self.by_name)}")
-        return v
-
-
-def check_system(system: System, model_descriptions: Mapping[str, Any]) -> System:
-    """`system` with every value and connection typed from its FMUs, or SystemDescriptionError
-    naming the connection or variable: an unknown component or variable, a connection that does
-    not start at an output or end at an input, types or units that differ, an input connected
-    twice, an input neither connected nor given a fixed value, a parameter the FMU does not
-    have, or a value of the wrong type."""
-    names = [c.name for c in system.components]
-    dup = next((n for n in names if names.count(n) > 1), None)
-    if dup is not None:
-        raise SystemDescriptionError(f"component {dup!r} appears twice")
-    fmu_vars = {}
-    for c in system.components:
-        if c.name not in model_descriptions:
-            raise SystemDescriptionError(f"component {c.name}: no FMU model description given")
-        fmu_vars[c.name] = _Variables(c.name, model_descriptions[c.name])
-
-    def variables_of(component: str, context: str) -> _Variables:
-        if component not in fmu_vars:
-            raise SystemDescriptionError(f"{context}: no component {component!r}"
-                                         f"{_hint(component, fmu_vars)} (components: "
-                                         f"{', '.join(names)})")
-        return fmu_vars[component]
-
-    fed: dict[str, str] = {}                 # "comp.input" -> what feeds it
-    connections = []
-    for conn in system.connections:
-        context = f"connection {conn}"
-        source = variables_of(conn.source_component, context).get(conn.source_variable,
-                                                                   context)
-        target = variables_of(conn.target_component, context).get(conn.target_variable,
-                                                                  context)
-        if source.causality != "output":
-            raise SystemDescriptionError(f"{context}: the source {conn.source} is "
-                                         f"{_what(source)}; a connection starts at an output")
-        if target.causality != "input":
-            raise SystemDescriptionError(f"{context}: the target {conn.target} is "
-                                         f"{_what(target)}; a connection ends at an input")
-        if source.type != target.type:
-            raise SystemDescriptionError(f"{context}: type mismatch: {conn.source} is "
-                                         f"{source.type}, {conn.target} is {target.type}")
-        s_unit, t_unit = _unit(source), _unit(target)
-        if s_unit != t_unit:
-            raise SystemDescriptionError(f"{context}: unit mismatch: {conn.source} is in "
-                                         f"{s_unit or 'no unit'}, {conn.target} in "
-                                         f"{t_unit or 'no unit'}")
-        if conn.unit != s_unit:
-            raise SystemDescriptionError(f"{context}: the connection is declared in "
-                                         f"{conn.unit or 'no unit'}, but {conn.source} and "
-                                         f"{conn.target} are in {s_unit or 'no unit'}")
-        if conn.target in fed:
-            raise SystemDescriptionError(f"{context}: {conn.target} is connected twice "
-                                         f"({fed[conn.target]} and {conn})")
-        fed[conn.target] = f"connection {conn}"
-        connections.append(replace(conn, type=source.type))
-
-    fixed = []
-    for f in system.fixed_inputs:
-        context = f"fixed input {f.target}"
-        var = variables_of(f.component, context).get(f.variable, context)
-        if var.causality != "input":
-            raise SystemDescriptionError(f"{context}: is {_what(var)}; [fixed] gives inputs a "
-                                         "value (parameters go in the component's set)")
-        if f.target in fed:
-            raise SystemDescriptionError(f"{context}: also fed by {fed[f.target]}; an input is "
-                                         "either connected or fixed")
-        value = _typed(f.type, f.value, var, context)
-        if f.unit is not None and f.unit != _unit(var):
-            raise SystemDescriptionError(f"{context}: given in {f.unit}, but {f.target} is in "
-                                         f"{_unit(var) or 'no unit'}")
-        fed[f.target] = context
-        fixed.append(FixedInput(f.component, f.variable, var.type, value, _unit(var)))
-
-    for c in system.components:
-        for v in fmu_vars[c.name].by_name.values():
-            if v.causality == "input" and f"{c.name}.{v.name}" not in fed:
-                raise SystemDescriptionError(
-                    f"input {c.name}.{v.name} ({_what(v)}): neither connected nor given a "
-                    f"fixed value; add a connection \"... -> {c.name}.{v.name}\" or "
-                    f"\"{c.name}.{v.name}\" under [fixed]")
-
-    components = tuple(replace(c, parameters=tuple(_checked_parameter(c.name, p, fmu_vars[c.name],
-                                                                      fed)
-                                                   for p in c.parameters))
-                       for c in system.components)
-    return replace(system, components=components, connections=tuple(connections),
-                   fixed_inputs=tuple(fixed))
-
-
-def _checked_parameter(component: str, p: Parameter, fmu: _Variables,
-                       fed: Mapping[str, str]) -> Parameter:
-    context = f"parameter {component}.{p.name}"
-    var = fmu.get(p.name, context)
-    target = f"{component}.{p.name}"
-    if var.causality == "input":
-        # the start value of an input: allowed for a connected one (what it holds until the
-        # first transfer); a fixed input has its value under [fixed] only
-        if not fed.get(target, "").startswith("connection"):
-            where = fed.get(target) or "nothing"
-            raise SystemDescriptionError(
-                f"start value {target}: {target} is an input fed by {where}; a start value is "
-                "for a connected input (give a fixed input its value under [fixed] only)")
-        value = _typed(p.type, p.value, var, f"start value {target}")
-        return Parameter(p.name, var.type, value, _unit(var), "input")
-    if var.causality != "parameter" or var.variability not in ("fixed", "tunable"):
-        raise SystemDescriptionError(f"{context}: is {_what(var)}, {var.variability}; only a "
-                                     f"fixed or tunable parameter, or the start value of a "
-                                     f"connected input, is set")
-    value = _typed(p.type, p.value, var, context)
-    unit = _unit(var)
-    if p.unit is not None and p.unit != unit:
-        raise SystemDescriptionError(f"{context}: the value was given in {p.unit} (a unit "
-                                     f"suffix), but the variable is in {unit or 'no unit'}")
-    return Parameter(p.name, var.type, value, unit)
-
-
-def _typed(given: str, value: Value, var, context: str) -> Value:
-    """The value as the FMU's type: an Integer written for a Real becomes a float; anything
-    else that differs is refused."""
-    if var.type not in TYPES:
-        raise SystemDescriptionError(f"{context}: a {var.type} variable (only Real, Integer and "
-                                     "Boolean are supported)")
-    if var.type == given:
-        typed = value
-    elif var.type == "Real" and given == "Integer":
-        typed = float(value)
-    else:
-        raise SystemDescriptionError(f"{context}: type mismatch: the value {value!r} is "
-                                     f"{given}, the variable is {var.type}")
-    _in_range(typed, var, context)
-    return typed
-
-
-def _in_range(value: Value, var, context: str) -> None:
-    """The FMU's declared min/max, checked when the system is checked: a value out of range
-    is a mistake in the system file, refused before any FMU runs."""
-    if var.type == "Boolean":
-        return
-    low = float(var.min) if getattr(var, "min", None) not in (None, "") else -math.inf
-    high = float(var.max) if getattr(var, "max", None) not in (None, "") else math.inf
-    if not low <= value <= high:
-        unit = f" {_unit(var)}" if _unit(var) else ""
-        raise SystemDescriptionError(f"{context} = {value!r}{unit} is out of range: allowed "
-                                     f"[{low:g}, {high:g}]{unit}")
 
 
 def format_value(type_: str, value: Value) -> str:

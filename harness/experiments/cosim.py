@@ -17,8 +17,9 @@ from harness.build import DEFAULT_IMPLEMENTATION
 from harness.cosim import master_ecos, master_fmpy, master_libcosim, master_threads
 from harness.cosim.osp import write_osp
 from harness.cosim.recording import MASTERS, CosimResult
+from harness.cosim.checks import check_system
 from harness.cosim.ssp import write_ssp
-from harness.cosim.system import (System, build_system, check_system, load_system,
+from harness.cosim.system import (System, build_system, load_system,
                                   read_model_descriptions)
 
 DEFAULT_SYSTEM = Path(__file__).resolve().parents[2] / "models" / "drivetrain" / "system.toml"
