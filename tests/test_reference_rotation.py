@@ -267,7 +267,7 @@ def test_runup_verification_case_passes(fmu_path):
     the 6-DOF reference; every check within its written tolerance, and well inside it."""
     import harness
     from harness import fmi
-    from harness.verification.cases import case_runup
+    from harness.verification.runup import case_runup
     from harness.verification.problem import make_problem
     with fmi.extracted(fmu_path) as folder:
         pb = make_problem(folder, fmi.model_description(folder), harness.protocol_set())
@@ -285,7 +285,7 @@ def test_separating_runup_case_passes(fmu_path):
     strictly."""
     import harness
     from harness import fmi
-    from harness.verification.cases import case_runup_separating
+    from harness.verification.runup import case_runup_separating
     from harness.verification.problem import make_problem
     with fmi.extracted(fmu_path) as folder:
         pb = make_problem(folder, fmi.model_description(folder), harness.protocol_set())

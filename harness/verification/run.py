@@ -18,11 +18,12 @@ from harness import fmi
 from harness.jsondata import jsonable
 from harness.protocol import RECORD, SETTLE, frequencies
 from harness.verification import full
-from harness.verification.cases import (RUNUP, RUNUP_SEPARATING, case_modes, case_periodic,
-                                        case_runup, case_runup_separating, case_static,
-                                        case_sweep, case_transient)
+from harness.verification.cases import (case_modes, case_periodic, case_static, case_sweep,
+                                        case_transient)
 from harness.verification.problem import Problem, make_problem
 from harness.verification.resume import Resume, fingerprint
+from harness.verification.runup import (RUNUP, RUNUP_SEPARATING, case_runup,
+                                        case_runup_separating)
 from harness.verification.tolerances import TOLERANCES, Report, Tolerance
 
 # Mesh periods of a chaotic point's statistics: over 8 FMU runs 1e-6 apart the mean of the
