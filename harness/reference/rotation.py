@@ -41,14 +41,15 @@ import numpy as np
 from scipy.integrate import DOP853
 
 from .absolute import (A1, B1, B2, C1, PINION_HALF, PRESCRIBED, ROTATION, AbsoluteModel,
-                       build, stiffness_slope, stiffness_variation)
+                       build, stiffness_variation)
 from .parameters import B_C, N_MESH, Torques, resolve_params
 from .segment import (LOWER, UPPER, consistent, position_contact, power_flow_mode,
                       transition)
 from .simulate import ContactEvent
 from .stepping import STALL_EVENTS, IntegrationError, step_to_event
+from .energy import Ledger
 from .start import Start, start
-from .window import GAUSS_NODES, GAUSS_WEIGHTS, Window, WindowStats
+from .window import Window, WindowStats
 
 RTOL = 1e-10
 ATOL = 1e-12
@@ -346,45 +347,6 @@ class _Segment:
 
 # ---- the run ------------------------------------------------------------------------------
 
-class _Ledger:
-    """The energy balance terms, integrated over every step by 8-point Gauss-Legendre."""
-
-    def __init__(self, model: AbsoluteModel):
-        self.model = model
-        self.work_in = self.work_load = self.dissipated = self.stiffness_work = 0.0
-        self.q = np.zeros(6)
-
-    def kinetic(self, y) -> float:
-        _, v = self.model.absolute(y)
-        return float(0.5 * self.model.m @ (v * v))
-
-    def strain(self, seg: _Segment, tau, y) -> float:
-        m = self.model
-        f = seg.stretch(y)
-        k = m.train.k_mean * (1.0 + stiffness_variation(m.train, seg.phases(tau, y)))
-        twist = B_C * (m.E[N_MESH:] @ y[:5])
-        return float(0.5 * k @ (f * f) + 0.5 * m.train.k_twist @ (twist * twist))
-
-    def add(self, seg: _Segment, dense, ta: float, tb: float) -> None:
-        m = self.model
-        h = tb - ta
-        taus = ta + 0.5 * h * (GAUSS_NODES + 1.0)
-        w = 0.5 * h * GAUSS_WEIGHTS / m.omega_n        # dt weights [s]
-        y = dense(taus)
-        _, v = m.absolute(y)
-        p_in = self.q[B2] * v[B2]
-        p_load = -(self.q[A1] * v[A1] + self.q[C1] * v[C1])
-        rate = B_C * m.omega_n * (m.E @ y[5:10])
-        f = seg.stretch(y)
-        phases = seg.phases(taus, y)
-        k_rate = (m.train.k_mean[:, None] * stiffness_slope(m.train, phases)
-                  * seg.phase_rates(y) * m.omega_n)
-        self.work_in += float(p_in @ w)
-        self.work_load += float(p_load @ w)
-        self.dissipated += float((m.damping @ (rate * rate)) @ w)
-        self.stiffness_work += float((0.5 * (k_rate * f * f).sum(axis=0)) @ w)
-
-
 class _Run:
     def __init__(self, model: AbsoluteModel, sched: Schedule, options: Options,
                  window_index: Sequence[int], rtol: float, atol: float, energy: bool):
@@ -399,7 +361,7 @@ class _Run:
         self.windows: list[WindowResult] = []
         self.window: Optional[Window] = None
         self.next_window = 0
-        self.ledger = _Ledger(model) if energy else None
+        self.ledger = Ledger(model) if energy else None
         self.interval = 0
         self.load = np.zeros(6)
         self.base = 0.0          # prescribed base phase at the interval start, mod 2 pi
