@@ -106,186 +106,212 @@ _RELATIVE_WHAT = {**{i: f"mesh {i} ({_MESH_PAIR[i]}) along the line of action" f
                   **{4 + j: f"twist {j} ({_COUPLING_PAIR[j]})" for j in COUPLINGS}}
 
 
-def _build():
-    table = []
-    count = {PARAMETER: 0, INPUT: 0, OUTPUT: 0}
+class _Table:
+    """The variable table as it is written: each add() takes the next slot of its causality."""
 
-    def add(name, type_, causality, description, **kw):
+    def __init__(self):
+        self.rows: list = []
+        self.count = {PARAMETER: 0, INPUT: 0, OUTPUT: 0}
+
+    def add(self, name, type_, causality, description, **kw):
         variability = kw.pop("variability", None)
         if variability is None:
             if causality == PARAMETER:
                 variability = "fixed"
             else:
                 variability = "continuous" if type_ == "Real" else "discrete"
-        table.append(Variable(name, type_, causality, variability, count[causality],
-                              description, **kw))
-        count[causality] += 1
+        self.rows.append(Variable(name, type_, causality, variability, self.count[causality],
+                                  description, **kw))
+        self.count[causality] += 1
 
-    def param(name, description, start, lo, hi, unit=None, type_="Real", **kw):
-        add(name, type_, PARAMETER, description, unit=unit, start=start, min=lo, max=hi, **kw)
+    def param(self, name, description, start, lo, hi, unit=None, type_="Real", **kw):
+        self.add(name, type_, PARAMETER, description, unit=unit, start=start, min=lo, max=hi,
+                 **kw)
 
+    def out(self, name, description, unit=None, type_="Real", **kw):
+        self.add(name, type_, OUTPUT, description, unit=unit, **kw)
+
+
+def _build():
+    """The table in its order (the order is the value references: sections appended later
+    come last, so no earlier reference moves)."""
+    t = _Table()
+    for section in (_train_parameters, _start_parameters, _inputs, _outputs, _statistics,
+                    _appended):
+        section(t)
+    return tuple(t.rows), dict(t.count)
+
+
+def _train_parameters(t: _Table) -> None:
     # --- parameters (docs/model.md §3 baseline as start values) ---
     for g in "abc":
-        param(f"z_{g}", f"number of teeth of gear {g}", 55, 5, 500, type_="Integer")
-    param("beta", "helix angle", 15 * DEG, 0.0, 45 * DEG, unit="rad", display_unit="deg")
+        t.param(f"z_{g}", f"number of teeth of gear {g}", 55, 5, 500, type_="Integer")
+    t.param("beta", "helix angle", 15 * DEG, 0.0, 45 * DEG, unit="rad", display_unit="deg")
     for g in "abc":
-        param(f"r_{g}", f"base radius of gear {g}", 0.1, 1e-3, 5.0, unit="m")
+        t.param(f"r_{g}", f"base radius of gear {g}", 0.1, 1e-3, 5.0, unit="m")
     for half in ("a1", "a2", "b1", "b2", "c1", "c2"):
-        param(f"J_{half}", f"mass moment of inertia of gear half {half}", 0.09, 1e-6, 1e4,
-              unit="kg.m2")
+        t.param(f"J_{half}", f"mass moment of inertia of gear half {half}", 0.09, 1e-6, 1e4,
+                unit="kg.m2")
     for i in MESHES:
-        param(f"k_mean[{i}]", f"mean mesh stiffness of mesh {i} ({_MESH_PAIR[i]})", 5e8, 1e5,
-              1e11, unit="N/m")
+        t.param(f"k_mean[{i}]", f"mean mesh stiffness of mesh {i} ({_MESH_PAIR[i]})", 5e8, 1e5,
+                1e11, unit="N/m")
     for j in HARMONICS:
-        param(f"kappa[{j}]", f"stiffness variation coefficient of harmonic {j} of the mesh "
-              "frequency (the sum over harmonics must stay below 1)", 0.2 if j == 1 else 0.0,
-              0.0, 0.95)
+        t.param(f"kappa[{j}]", f"stiffness variation coefficient of harmonic {j} of the mesh "
+                "frequency (the sum over harmonics must stay below 1)", 0.2 if j == 1 else 0.0,
+                0.0, 0.95)
     for j in HARMONICS:
-        param(f"psi[{j}]", f"phase of stiffness harmonic {j}", 0.0, -2 * math.pi, 2 * math.pi,
-              unit="rad", display_unit="deg")
+        t.param(f"psi[{j}]", f"phase of stiffness harmonic {j}", 0.0, -2 * math.pi, 2 * math.pi,
+                unit="rad", display_unit="deg")
     for i in MESHES:
-        param(f"phi0[{i}]", f"initial mesh phase of mesh {i}", 0.0, -2 * math.pi, 2 * math.pi,
-              unit="rad", display_unit="deg")
+        t.param(f"phi0[{i}]", f"initial mesh phase of mesh {i}", 0.0, -2 * math.pi, 2 * math.pi,
+                unit="rad", display_unit="deg")
     for j in COUPLINGS:
-        param(f"k_twist[{j}]", f"torsional stiffness of coupling {j} ({_COUPLING_PAIR[j]}), "
-              "on the base circle", 1e8, 1e4, 1e12, unit="N/m")
+        t.param(f"k_twist[{j}]", f"torsional stiffness of coupling {j} ({_COUPLING_PAIR[j]}), "
+                "on the base circle", 1e8, 1e4, 1e12, unit="N/m")
     for i in MESHES:
-        param(f"b[{i}]", f"half backlash of mesh {i} along the line of action", 5e-5, 0.0, 1e-3,
-              unit="m")
-    param("zeta_mesh", "mesh damping ratio", 0.02, 0.0, 1.0)
-    param("zeta_twist", "damping ratio of the torsional couplings", 0.02, 0.0, 1.0)
-    param("mesh_phase_source", "mesh phase: 0 = prescribed by the f_mesh input (the paper), "
-          "1 = from the pinion's rotation (drivetrain co-simulation)", 1, 0, 1, type_="Integer")
-    param("w_in_start", "initial speed of the input shaft, in rad/s (600 rpm = 62.83 rad/s)",
-          600 * RPM, -W_START_MAX, W_START_MAX, unit="rad/s", display_unit="rpm")
-    param("rtol", "relative tolerance of the adaptive integrator", 1e-8, 1e-13, 1e-3)
-    param("atol", "absolute tolerance of the integrator on relative displacements (rates use "
-          "atol times the first mesh natural frequency)", 1e-12, 1e-18, 1e-6, unit="m")
-    param("start_state", "start state: 0 = static equilibrium with the mean mesh stiffness, "
-          "at rest relative to the rigid rotation (the paper's protocol, docs/model.md §4); "
-          "1 = quasi-static: the equilibrium with each mesh's stiffness at its start phase and "
-          "the deflection rates of that equilibrium as the phase advances (no start-up "
-          "transient); 2 = given: the vibration state of the start_* parameters", 1, 0, 2,
-          type_="Integer")
+        t.param(f"b[{i}]", f"half backlash of mesh {i} along the line of action", 5e-5, 0.0, 1e-3,
+                unit="m")
+    t.param("zeta_mesh", "mesh damping ratio", 0.02, 0.0, 1.0)
+    t.param("zeta_twist", "damping ratio of the torsional couplings", 0.02, 0.0, 1.0)
+    t.param("mesh_phase_source", "mesh phase: 0 = prescribed by the f_mesh input (the paper), "
+            "1 = from the pinion's rotation (drivetrain co-simulation)", 1, 0, 1, type_="Integer")
+    t.param("w_in_start", "initial speed of the input shaft, in rad/s (600 rpm = 62.83 rad/s)",
+            600 * RPM, -W_START_MAX, W_START_MAX, unit="rad/s", display_unit="rpm")
+    t.param("rtol", "relative tolerance of the adaptive integrator", 1e-8, 1e-13, 1e-3)
+    t.param("atol", "absolute tolerance of the integrator on relative displacements (rates use "
+            "atol times the first mesh natural frequency)", 1e-12, 1e-18, 1e-6, unit="m")
+
+
+def _start_parameters(t: _Table) -> None:
+    t.param("start_state", "start state: 0 = static equilibrium with the mean mesh stiffness, "
+            "at rest relative to the rigid rotation (the paper's protocol, docs/model.md §4); "
+            "1 = quasi-static: the equilibrium with each mesh's stiffness at its start phase and "
+            "the deflection rates of that equilibrium as the phase advances (no start-up "
+            "transient); 2 = given: the vibration state of the start_* parameters", 1, 0, 2,
+            type_="Integer")
     # the 10-dimensional vibration state of docs/model.md §4.1 (start_state = 2): the five
     # independent relative coordinates (u[1..4] and u[6] of the outputs) and their rates
     for i in MESHES:
-        param(f"start_mesh[{i}]", f"start_state = 2: relative displacement of mesh {i} at the "
-              f"start, the output u[{i}]", 0.0, -START_SPAN, START_SPAN, unit="m")
-    param("start_twist", "start_state = 2: twist of the pinion halves b1-b2 at the start, the "
-          "output u[6]", 0.0, -START_SPAN, START_SPAN, unit="m")
+        t.param(f"start_mesh[{i}]", f"start_state = 2: relative displacement of mesh {i} at the "
+                f"start, the output u[{i}]", 0.0, -START_SPAN, START_SPAN, unit="m")
+    t.param("start_twist", "start_state = 2: twist of the pinion halves b1-b2 at the start, the "
+            "output u[6]", 0.0, -START_SPAN, START_SPAN, unit="m")
     for i in MESHES:
-        param(f"start_mesh_rate[{i}]", f"start_state = 2: rate of u[{i}] at the start, the "
-              f"output v[{i}]", 0.0, -START_RATE, START_RATE, unit="m/s")
-    param("start_twist_rate", "start_state = 2: rate of u[6] at the start, the output v[6]",
-          0.0, -START_RATE, START_RATE, unit="m/s")
-    param("start_phase", "start_state = 2: mesh phase of the pinion at the start (mesh i's "
-          "stiffness phase is start_phase + phi0[i]; rotation mode: the rigid rotation is "
-          "placed so that z_b*theta_b2 = start_phase)", 0.0, 0.0, 2 * math.pi, unit="rad",
-          display_unit="deg")
-
-    # --- inputs ---
-    add("tau_in", "Real", INPUT, "input torque on pinion half b2 (positive drives)",
-        unit="N.m", start=100.0, min=-1e6, max=1e6)
-    add("tau_load1", "Real", INPUT, "load torque on output shaft 1 at a1 (positive resists)",
-        unit="N.m", start=50.0, min=-1e6, max=1e6)
-    add("tau_load2", "Real", INPUT, "load torque on output shaft 2 at c1 (positive resists)",
-        unit="N.m", start=50.0, min=-1e6, max=1e6)
-    add("f_mesh", "Real", INPUT, "mesh frequency, used when mesh_phase_source = 0",
-        unit="Hz", start=550.0, min=0.0, max=1e5)
-    add("stats_reset", "Boolean", INPUT, "when true at the start of a step, the statistics "
-        "restart there", start=False)
-
-    # --- outputs at communication points ---
-    def out(name, description, unit=None, type_="Real", **kw):
-        add(name, type_, OUTPUT, description, unit=unit, **kw)
-
-    out("w_in", "speed of the input shaft (b2)", "rad/s", display_unit="rpm")
-    out("w_out1", "speed of output shaft 1 (a1)", "rad/s", display_unit="rpm")
-    out("w_out2", "speed of output shaft 2 (c1)", "rad/s", display_unit="rpm")
-    out("phi_in", "angle of the input shaft (b2)", "rad", display_unit="deg")
-    out("phi_out1", "angle of output shaft 1 (a1)", "rad", display_unit="deg")
-    out("phi_out2", "angle of output shaft 2 (c1)", "rad", display_unit="deg")
-    for i in MESHES:
-        out(f"F_mesh[{i}]", f"normal force of mesh {i} ({_MESH_PAIR[i]}), elastic plus damping, "
-            "at the communication point (its peaks between points: F_max with stats_reset)",
-            "N")
-    for i in RELATIVE:
-        out(f"u[{i}]", f"relative displacement of {_RELATIVE_WHAT[i]}", "m")
-    for i in RELATIVE:
-        out(f"v[{i}]", f"rate of the relative displacement of {_RELATIVE_WHAT[i]}", "m/s")
-    for i in MESHES:
-        out(f"k_mesh[{i}]", f"instantaneous stiffness of mesh {i}", "N/m")
-    for i in MESHES:
-        out(f"contact[{i}]", f"contact state of mesh {i}: 1 drive flank, 0 separated, "
-            "-1 back flank", type_="Integer")
-    out("mode", "power-flow mode from the contact states: 0 none in contact, 1 one mesh, "
-        "2 two meshes on one side, 3 one mesh on each side, 4 three, 5 all four",
-        type_="Integer")
-    for i in MESHES:
-        out(f"P_mesh[{i}]", f"power through mesh {i}: tangential mesh force times the "
-            "base-circle speed of its pinion half", "W")
-    out("P_in", "input power tau_in*w_in", "W", depends_on=("tau_in",))
-    out("P_out1", "output power tau_load1*w_out1", "W", depends_on=("tau_load1",))
-    out("P_out2", "output power tau_load2*w_out2", "W", depends_on=("tau_load2",))
-
-    # --- statistics since the last reset, integrated over every internal step ---
-    out("stat_time", "length of the statistics window", "s")
-    for i in RELATIVE:
-        out(f"rms_u[{i}]", f"RMS (mean included) of u[{i}] over the window", "m")
-    for i in RELATIVE:
-        out(f"mean_u[{i}]", f"mean of u[{i}] over the window", "m")
-    for i in MESHES:
-        out(f"F_max[{i}]", f"largest normal force of mesh {i} over the window", "N")
-    for i in MESHES:
-        out(f"Kd[{i}]", f"dynamic load factor of mesh {i}: F_max over the equal-share static "
-            "force tau_in/(4 r_b cos(beta)), tau_in averaged over the window (the present "
-            "tau_in while the window is empty)", depends_on=("tau_in",))
-    for i in MESHES:
-        out(f"sep_frac[{i}]", f"share of the window with mesh {i} separated (|u| <= b)")
-    for i in MESHES:
-        out(f"back_frac[{i}]", f"share of the window with mesh {i} on the back flank (u < -b)")
-    for i in MESHES:
-        out(f"impacts[{i}]", f"contact onsets of mesh {i} in the window", type_="Integer")
-    for m in MODES:
-        out(f"mode_frac[{m}]", f"share of the window spent in power-flow mode {m}")
-    # an empty window (before the first step) reports the present instant: P_in, P_out1/2
-    out("P_mean_in", "mean input power over the window", "W", depends_on=("tau_in",))
-    out("P_mean_out1", "mean power of output shaft 1 over the window", "W",
-        depends_on=("tau_load1",))
-    out("P_mean_out2", "mean power of output shaft 2 over the window", "W",
-        depends_on=("tau_load2",))
-
-    # --- mesh frequency and phase (added after the public minimum of docs/model.md §5) ---
-    out("mesh_freq", "mesh frequency now: the f_mesh input (mesh_phase_source = 0) or "
-        "z_b times the speed of pinion half b2 over 2 pi (mesh_phase_source = 1)", "Hz",
-        depends_on=("f_mesh",))
-    for i in MESHES:
-        out(f"mesh_phase[{i}]", f"mesh phase of mesh {i}, wrapped to [0, 2 pi): the phase of "
-            "the stiffness k_mean*(1 + sum kappa_j cos(j*phase + psi_j))", "rad",
+        t.param(f"start_mesh_rate[{i}]", f"start_state = 2: rate of u[{i}] at the start, the "
+                f"output v[{i}]", 0.0, -START_RATE, START_RATE, unit="m/s")
+    t.param("start_twist_rate", "start_state = 2: rate of u[6] at the start, the output v[6]",
+            0.0, -START_RATE, START_RATE, unit="m/s")
+    t.param("start_phase", "start_state = 2: mesh phase of the pinion at the start (mesh i's "
+            "stiffness phase is start_phase + phi0[i]; rotation mode: the rigid rotation is "
+            "placed so that z_b*theta_b2 = start_phase)", 0.0, 0.0, 2 * math.pi, unit="rad",
             display_unit="deg")
+
+
+def _inputs(t: _Table) -> None:
+    # --- inputs ---
+    t.add("tau_in", "Real", INPUT, "input torque on pinion half b2 (positive drives)",
+          unit="N.m", start=100.0, min=-1e6, max=1e6)
+    t.add("tau_load1", "Real", INPUT, "load torque on output shaft 1 at a1 (positive resists)",
+          unit="N.m", start=50.0, min=-1e6, max=1e6)
+    t.add("tau_load2", "Real", INPUT, "load torque on output shaft 2 at c1 (positive resists)",
+          unit="N.m", start=50.0, min=-1e6, max=1e6)
+    t.add("f_mesh", "Real", INPUT, "mesh frequency, used when mesh_phase_source = 0",
+          unit="Hz", start=550.0, min=0.0, max=1e5)
+    t.add("stats_reset", "Boolean", INPUT, "when true at the start of a step, the statistics "
+          "restart there", start=False)
+
+
+def _outputs(t: _Table) -> None:
+    # --- outputs at communication points ---
+    t.out("w_in", "speed of the input shaft (b2)", "rad/s", display_unit="rpm")
+    t.out("w_out1", "speed of output shaft 1 (a1)", "rad/s", display_unit="rpm")
+    t.out("w_out2", "speed of output shaft 2 (c1)", "rad/s", display_unit="rpm")
+    t.out("phi_in", "angle of the input shaft (b2)", "rad", display_unit="deg")
+    t.out("phi_out1", "angle of output shaft 1 (a1)", "rad", display_unit="deg")
+    t.out("phi_out2", "angle of output shaft 2 (c1)", "rad", display_unit="deg")
+    for i in MESHES:
+        t.out(f"F_mesh[{i}]", f"normal force of mesh {i} ({_MESH_PAIR[i]}), elastic plus damping, "
+              "at the communication point (its peaks between points: F_max with stats_reset)",
+              "N")
+    for i in RELATIVE:
+        t.out(f"u[{i}]", f"relative displacement of {_RELATIVE_WHAT[i]}", "m")
+    for i in RELATIVE:
+        t.out(f"v[{i}]", f"rate of the relative displacement of {_RELATIVE_WHAT[i]}", "m/s")
+    for i in MESHES:
+        t.out(f"k_mesh[{i}]", f"instantaneous stiffness of mesh {i}", "N/m")
+    for i in MESHES:
+        t.out(f"contact[{i}]", f"contact state of mesh {i}: 1 drive flank, 0 separated, "
+              "-1 back flank", type_="Integer")
+    t.out("mode", "power-flow mode from the contact states: 0 none in contact, 1 one mesh, "
+          "2 two meshes on one side, 3 one mesh on each side, 4 three, 5 all four",
+          type_="Integer")
+    for i in MESHES:
+        t.out(f"P_mesh[{i}]", f"power through mesh {i}: tangential mesh force times the "
+              "base-circle speed of its pinion half", "W")
+    t.out("P_in", "input power tau_in*w_in", "W", depends_on=("tau_in",))
+    t.out("P_out1", "output power tau_load1*w_out1", "W", depends_on=("tau_load1",))
+    t.out("P_out2", "output power tau_load2*w_out2", "W", depends_on=("tau_load2",))
+
+
+def _statistics(t: _Table) -> None:
+    # --- statistics since the last reset, integrated over every internal step ---
+    t.out("stat_time", "length of the statistics window", "s")
+    for i in RELATIVE:
+        t.out(f"rms_u[{i}]", f"RMS (mean included) of u[{i}] over the window", "m")
+    for i in RELATIVE:
+        t.out(f"mean_u[{i}]", f"mean of u[{i}] over the window", "m")
+    for i in MESHES:
+        t.out(f"F_max[{i}]", f"largest normal force of mesh {i} over the window", "N")
+    for i in MESHES:
+        t.out(f"Kd[{i}]", f"dynamic load factor of mesh {i}: F_max over the equal-share static "
+              "force tau_in/(4 r_b cos(beta)), tau_in averaged over the window (the present "
+              "tau_in while the window is empty)", depends_on=("tau_in",))
+    for i in MESHES:
+        t.out(f"sep_frac[{i}]", f"share of the window with mesh {i} separated (|u| <= b)")
+    for i in MESHES:
+        t.out(f"back_frac[{i}]", f"share of the window with mesh {i} on the back flank (u < -b)")
+    for i in MESHES:
+        t.out(f"impacts[{i}]", f"contact onsets of mesh {i} in the window", type_="Integer")
+    for m in MODES:
+        t.out(f"mode_frac[{m}]", f"share of the window spent in power-flow mode {m}")
+    # an empty window (before the first step) reports the present instant: P_in, P_out1/2
+    t.out("P_mean_in", "mean input power over the window", "W", depends_on=("tau_in",))
+    t.out("P_mean_out1", "mean power of output shaft 1 over the window", "W",
+          depends_on=("tau_load1",))
+    t.out("P_mean_out2", "mean power of output shaft 2 over the window", "W",
+          depends_on=("tau_load2",))
+
+
+def _appended(t: _Table) -> None:
+    # --- mesh frequency and phase (added after the public minimum of docs/model.md §5) ---
+    t.out("mesh_freq", "mesh frequency now: the f_mesh input (mesh_phase_source = 0) or "
+          "z_b times the speed of pinion half b2 over 2 pi (mesh_phase_source = 1)", "Hz",
+          depends_on=("f_mesh",))
+    for i in MESHES:
+        t.out(f"mesh_phase[{i}]", f"mesh phase of mesh {i}, wrapped to [0, 2 pi): the phase of "
+              "the stiffness k_mean*(1 + sum kappa_j cos(j*phase + psi_j))", "rad",
+              display_unit="deg")
 
     # --- the variational equations (docs/model.md §5.6), appended: value references of the
     # variables above are unchanged ---
-    param("variational", "integrate the variational equations with the state: the outputs "
-          "transition[i,j] (the derivative of the vibration state now with respect to the "
-          "one at initialization) and transition_f_mesh[i] (with respect to f_mesh, at the "
-          "same elapsed mesh phase); off, they read 0", False, None, None, type_="Boolean")
+    t.param("variational", "integrate the variational equations with the state: the outputs "
+            "transition[i,j] (the derivative of the vibration state now with respect to the "
+            "one at initialization) and transition_f_mesh[i] (with respect to f_mesh, at the "
+            "same elapsed mesh phase); off, they read 0", False, None, None, type_="Boolean")
     for r, (row, row_unit) in enumerate(VIBRATION_STATE, start=1):
         for c, (column, column_unit) in enumerate(VIBRATION_STATE, start=1):
-            out(f"transition[{r},{c}]", f"d {row}(t) / d {column}(0): state transition "
-                "matrix of the vibration state (variational = true)",
-                _RATIO_UNITS[(row_unit, column_unit)])
+            t.out(f"transition[{r},{c}]", f"d {row}(t) / d {column}(0): state transition "
+                  "matrix of the vibration state (variational = true)",
+                  _RATIO_UNITS[(row_unit, column_unit)])
     for r, (row, row_unit) in enumerate(VIBRATION_STATE, start=1):
-        out(f"transition_f_mesh[{r}]", f"d {row}(t) / d f_mesh at the same elapsed mesh phase "
-            "(mesh_phase_source = 0, variational = true)", _PER_HZ_UNITS[row_unit])
+        t.out(f"transition_f_mesh[{r}]", f"d {row}(t) / d f_mesh at the same elapsed mesh phase "
+              "(mesh_phase_source = 0, variational = true)", _PER_HZ_UNITS[row_unit])
     # --- the window's extremes of the mesh deflections (docs/model.md §5.5) ---
     for i in MESHES:
-        out(f"u_min[{i}]", f"smallest u[{i}] over the statistics window (u_min - b: the "
-            "closest the drive flank came to opening)", "m")
+        t.out(f"u_min[{i}]", f"smallest u[{i}] over the statistics window (u_min - b: the "
+              "closest the drive flank came to opening)", "m")
     for i in MESHES:
-        out(f"u_max[{i}]", f"largest u[{i}] over the statistics window", "m")
-    return tuple(table), dict(count)
+        t.out(f"u_max[{i}]", f"largest u[{i}] over the statistics window", "m")
 
 
 VARIABLES, _COUNT = _build()
