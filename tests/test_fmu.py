@@ -161,7 +161,7 @@ def test_core_runs_from_the_stable_cache_with_a_numba_index(fmu_path):
             fmi.do_steps(inst, 2, H)
             loaded = [t for s, t in inst.messages if t.startswith("core ")]
         assert loaded, inst.messages
-        core_dir = Path(re.search(r"loaded from (\S+)", loaded[-1]).group(1))
+        core_dir = Path(re.search(r"loaded from ([^;\s]+)", loaded[-1]).group(1))
         assert folder not in core_dir.parents
     assert core_dir.name.startswith("crossgear_core_") and core_dir.is_dir()
     assert list((core_dir / "__pycache__").glob("*.nbi")), "no numba cache index"
