@@ -38,6 +38,7 @@ CORE_DIR = HERE / "crossgear_core"
 SLAVE_TEMPLATE = HERE / "slave_template.py"
 LOADER = HERE / "core_loader.py"
 PYTHONFMU_FIXES = HERE / "pythonfmu_fixes.py"  # shipped: pythonfmu 0.7's exit and thread faults
+PYTHONFMU_GLUE = HERE / "pythonfmu_glue.py"    # shipped: the FMI glue both slaves share
 
 MODEL_NAME = "CrossGearTrain"
 FMU_NAME = f"{MODEL_NAME}.fmu"
@@ -106,6 +107,7 @@ def _stage_project(stage: Path, model_toml: Path, values: dict, uid: str,
     shutil.copytree(CORE_DIR, core, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     shutil.copy2(LOADER, stage / "core_loader.py")
     shutil.copy2(PYTHONFMU_FIXES, stage / PYTHONFMU_FIXES.name)
+    shutil.copy2(PYTHONFMU_GLUE, stage / PYTHONFMU_GLUE.name)
     build = {
         "uid": uid,
         "model_file": str(model_toml.resolve()),
@@ -118,7 +120,8 @@ def _stage_project(stage: Path, model_toml: Path, values: dict, uid: str,
     lines = [f"{dist}>={importlib.metadata.version(dist)}" for dist in REQUIRED_DISTRIBUTIONS]
     (stage / "requirements.txt").write_text("\n".join(lines + extras) + "\n", encoding="utf-8")
     return [core, stage / "core_loader.py", stage / "crossgear_build.json",
-            stage / "requirements.txt", stage / PYTHONFMU_FIXES.name]
+            stage / "requirements.txt", stage / PYTHONFMU_FIXES.name,
+            stage / PYTHONFMU_GLUE.name]
 
 
 def _pythonfmu_build(script: Path, dest: Path, project: list[Path]) -> Path:

@@ -68,34 +68,23 @@ _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 # benchmarks/instance_memory.py).
 _ALIVE = []
 
-_FIXES_FILE = "pythonfmu_fixes.py"    # resources: pythonfmu 0.7's faults, shared
+def _load_glue():
+    """pythonfmu_glue.py from beside this script (resources/ in the FMU, the stage while it is
+    built), under a name unique to this script. (Each slave carries these lines: the loader
+    of the shared file cannot live in it.)"""
+    name = f"{__name__}_pythonfmu_glue"
+    module = sys.modules.get(name)
+    if module is None:
+        spec = importlib.util.spec_from_file_location(
+            name, Path(__file__).resolve().parent / "pythonfmu_glue.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return module
 
 
-def _no_op() -> None:
-    pass
-
-
-_keep_thread_state = _no_op     # resources/pythonfmu_fixes.py's, once it is loaded
-
-
-def _load_pythonfmu_fixes(resources: Path) -> None:
-    """resources/pythonfmu_fixes.py (see that file: pythonfmu 0.7.0 releases its Python state
-    twice at process exit, and makes and deletes a thread state on every call from a foreign
-    thread): its exit hook installed, its keep_thread_state used by this slave's calls.
-    Loaded once per process under a fixed name: every FMU of this project ships the same file."""
-    global _keep_thread_state
-    try:
-        module = sys.modules.get("crossgear_pythonfmu_fixes")
-        if module is None:
-            spec = importlib.util.spec_from_file_location("crossgear_pythonfmu_fixes",
-                                                          resources / _FIXES_FILE)
-            module = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(module)
-            sys.modules["crossgear_pythonfmu_fixes"] = module
-        module.install()
-        _keep_thread_state = module.keep_thread_state
-    except Exception:                   # the ways around are a nicety; never a failure
-        pass
+_glue = _load_glue()         # the FMI glue both pythonfmu slaves share
+_keep_thread_state = _glue.keep_thread_state
 
 
 _LOADER_LOCK = threading.Lock()   # two threads instantiating at once must not both load it
@@ -125,8 +114,10 @@ def _load_loader_locked(path: Path):
     return module
 
 
-class CrossGearTrain(Fmi2Slave):
+class CrossGearTrain(_glue.ValueAccess, Fmi2Slave):
     """FMI 2.0 co-simulation slave of the cross-connected double helical gear train."""
+
+    label = "CrossGearTrain"         # in messages (pythonfmu_glue.ValueAccess.emit)
 
     description = "Nonlinear dynamics of a cross-connected double helical gear train"
 
@@ -136,7 +127,7 @@ class CrossGearTrain(Fmi2Slave):
         self._read_plans = {}      # tuple of value references -> where they are (_read_outputs)
         self._slot_of = {}         # Real variable name -> (array, slot) in the model (_read_plan)
         _ALIVE.append(self)
-        _load_pythonfmu_fixes(Path(self.resources))
+        _glue.load_fixes(Path(self.resources))
         self.start_time = 0.0
         self._provisional = None   # outputs computed for getters in initialization mode
         self._load_report = ""
@@ -273,78 +264,6 @@ class CrossGearTrain(Fmi2Slave):
             where.append(self._slot_of[var.name])
         return any(a == 0 for a, _ in where), where
 
-    def get_integer(self, vrs):
-        return self._get(vrs, Integer, int, 0, "getInteger")
-
-    def get_boolean(self, vrs):
-        return self._get(vrs, Boolean, bool, False, "getBoolean")
-
-    def get_string(self, vrs):
-        self._misuse(f"getString: this FMU has no String variables (value references "
-                     f"{list(vrs)})")
-        return ["" for _ in vrs]
-
-    def set_real(self, vrs, values):
-        _keep_thread_state()
-        self._set(vrs, values, Real, "setReal")
-
-    def set_integer(self, vrs, values):
-        self._set(vrs, values, Integer, "setInteger")
-
-    def set_boolean(self, vrs, values):
-        self._set(vrs, values, Boolean, "setBoolean")
-
-    def set_string(self, vrs, values):
-        self._misuse(f"setString: this FMU has no String variables (value references "
-                     f"{list(vrs)})")
-
-    def _variable(self, vr, kind, call: str):
-        var = self.vars.get(vr) if isinstance(vr, int) else None
-        if var is None or not isinstance(var, kind):
-            what = "no variable" if var is None else f"{var.name}, not a {kind.__name__}"
-            self._misuse(f"{call}: value reference {vr!r} is {what} (this FMU's value "
-                         f"references are 0..{len(self.vars) - 1})")
-            return None
-        return var
-
-    def _typed(self, kind) -> dict:
-        """{value reference: variable} of one type, built once: the per-call lookup of a
-        co-simulation's every-step getReal/setReal (half their cost was finding the
-        variable)."""
-        table = self._by_type.get(kind)
-        if table is None:
-            table = {vr: v for vr, v in self.vars.items() if isinstance(v, kind)}
-            self._by_type[kind] = table
-        return table
-
-    def _get(self, vrs, kind, convert, missing, call: str) -> list:
-        table = self._typed(kind)
-        out = []
-        for vr in vrs:
-            var = table.get(vr) if isinstance(vr, int) else None
-            if var is None:
-                self._variable(vr, kind, call)          # logs what is wrong with it
-                out.append(missing)
-                continue
-            try:
-                out.append(convert(var.getter()))
-            except Exception as exc:          # a getter must never take the host down
-                self._misuse(f"{call}: {var.name}: {type(exc).__name__}: {exc}")
-                out.append(missing)
-        return out
-
-    def _set(self, vrs, values, kind, call: str) -> None:
-        table = self._typed(kind)
-        for vr, value in zip(vrs, values):
-            var = table.get(vr) if isinstance(vr, int) else None
-            if var is None:
-                self._variable(vr, kind, call)          # logs what is wrong with it
-                continue
-            try:
-                var.setter(value)
-            except Exception as exc:
-                self._refuse(f"{call}: {var.name} = {value!r}: {type(exc).__name__}: {exc}")
-
     def _misuse(self, message: str) -> None:
         """A call the standard answers with fmi2Error but pythonfmu 0.7 cannot without the
         fatal path: logged with fmi2Error and answered with a safe value; the instance goes
@@ -352,12 +271,8 @@ class CrossGearTrain(Fmi2Slave):
         self._error(message)
 
     def _error(self, message: str) -> None:
-        """An fmi2Error message: to the master's logger, and to stderr as well, because
-        pythonfmu 0.7 forwards nothing when the master instantiated with loggingOn false
-        (fmpy's default), and the slave cannot tell which it was."""
-        self.log(message, Fmi2Status.error)
-        print(f"CrossGearTrain {self.instance_name}: error: {message}", file=sys.stderr,
-              flush=True)
+        """An fmi2Error message, to the master's logger and to stderr (pythonfmu_glue)."""
+        self.emit(message, Fmi2Status.error)
 
     # ---- values ----
     def _apply(self, method, name, value) -> None:
@@ -451,9 +366,7 @@ class CrossGearTrain(Fmi2Slave):
                         "first doStep: the start state was computed for the earlier values, so "
                         "the train starts out of equilibrium (an impact); set these inputs "
                         "before exitInitializationMode")
-                self.log(text, Fmi2Status.warning)
-                print(f"CrossGearTrain {self.instance_name}: warning: {text}", file=sys.stderr,
-                      flush=True)
+                self.emit(text, Fmi2Status.warning)
         try:
             ok, message = self.model.do_step(current_time, step_size)
         except Exception as exc:  # a bug, not a foreseeable failure: still no escape

@@ -43,6 +43,7 @@ from fmu_src.exporter import unit_definitions as shared_unit_definitions
 HERE = Path(__file__).resolve().parent
 SLAVE_TEMPLATE = HERE / "slave_template.py"
 PYTHONFMU_FIXES = HERE.parent / "pythonfmu_fixes.py"  # shipped: pythonfmu 0.7's exit and thread faults
+PYTHONFMU_GLUE = HERE.parent / "pythonfmu_glue.py"    # shipped: the FMI glue both slaves share
 BUILD_FILE = "component_build.json"
 PACKAGE_DIR = "components"
 SHIPPED = ("__init__.py", "table.py")     # plus the component's own module
@@ -130,8 +131,10 @@ def export_component(name: str, out_dir: str | Path,
                  "parameters": params, "inputs": inputs}
         (stage / BUILD_FILE).write_text(_json(build), encoding="utf-8")
         shutil.copy2(PYTHONFMU_FIXES, stage / PYTHONFMU_FIXES.name)
+        shutil.copy2(PYTHONFMU_GLUE, stage / PYTHONFMU_GLUE.name)
         built = _pythonfmu_build(script, Path(tmp) / "dist",
-                                 [package, stage / BUILD_FILE, stage / PYTHONFMU_FIXES.name],
+                                 [package, stage / BUILD_FILE, stage / PYTHONFMU_FIXES.name,
+                                  stage / PYTHONFMU_GLUE.name],
                                  module.NAME)
         target = out_dir / f"{module.NAME}.fmu"
         _rewrite(built, target, module, {**params, **inputs})

@@ -65,8 +65,6 @@ STATE_VERSION = 1
 
 _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False}
-_LABEL = {Fmi2Status.warning: "warning", Fmi2Status.discard: "discard",
-          Fmi2Status.error: "error", Fmi2Status.fatal: "fatal"}
 
 # Every slave ever instantiated in this process, kept alive on purpose, as CrossGearTrain's
 # slave does: pythonfmu 0.7.0 destroys the Python slave inside fmi2FreeInstance (and at
@@ -75,34 +73,23 @@ _ALIVE = []
 _LOAD_LOCK = threading.Lock()    # two threads instantiating at once must not both load it
 
 
-_FIXES_FILE = "pythonfmu_fixes.py"    # resources: pythonfmu 0.7's faults, shared
+def _load_glue():
+    """pythonfmu_glue.py from beside this script (resources/ in the FMU, the stage while it is
+    built), under a name unique to this script. (Each slave carries these lines: the loader
+    of the shared file cannot live in it.)"""
+    name = f"{__name__}_pythonfmu_glue"
+    module = sys.modules.get(name)
+    if module is None:
+        spec = importlib.util.spec_from_file_location(
+            name, Path(__file__).resolve().parent / "pythonfmu_glue.py")
+        module = importlib.util.module_from_spec(spec)
+        sys.modules[name] = module
+        spec.loader.exec_module(module)
+    return module
 
 
-def _no_op() -> None:
-    pass
-
-
-_keep_thread_state = _no_op     # resources/pythonfmu_fixes.py's, once it is loaded
-
-
-def _load_pythonfmu_fixes(resources: Path) -> None:
-    """resources/pythonfmu_fixes.py (see that file: pythonfmu 0.7.0 releases its Python state
-    twice at process exit, and makes and deletes a thread state on every call from a foreign
-    thread): its exit hook installed, its keep_thread_state used by this slave's calls.
-    Loaded once per process under a fixed name: every FMU of this project ships the same file."""
-    global _keep_thread_state
-    try:
-        module = sys.modules.get("crossgear_pythonfmu_fixes")
-        if module is None:
-            spec = importlib.util.spec_from_file_location("crossgear_pythonfmu_fixes",
-                                                          resources / _FIXES_FILE)
-            module = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(module)
-            sys.modules["crossgear_pythonfmu_fixes"] = module
-        module.install()
-        _keep_thread_state = module.keep_thread_state
-    except Exception:                   # the ways around are a nicety; never a failure
-        pass
+_glue = _load_glue()         # the FMI glue both pythonfmu slaves share
+_keep_thread_state = _glue.keep_thread_state
 
 
 def _load_package(resources: Path):
@@ -126,14 +113,14 @@ def _load_package(resources: Path):
     return package
 
 
-class ComponentSlave(Fmi2Slave):
+class ComponentSlave(_glue.ValueAccess, Fmi2Slave):
     """FMI 2.0 co-simulation slave of one component; its model name comes from the build."""
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._by_type = {}         # type -> {value reference: variable} (_typed)
         _ALIVE.append(self)
-        _load_pythonfmu_fixes(Path(self.resources))
+        _glue.load_fixes(Path(self.resources))
         self.name = "component"
         self.start_time = 0.0
         self.stop_time = None        # setupExperiment's stopTime when it is defined
@@ -209,101 +196,22 @@ class ComponentSlave(Fmi2Slave):
                 self._misuse(f"{name} is an output: it cannot be set (nothing set)")
         return get, set_
 
-    # ---- values by value reference: pythonfmu's own raise on a bad reference is fatal ----
-    def get_real(self, vrs):
-        _keep_thread_state()
-        return self._get(vrs, Real, float, 0.0, "getReal")
-
-    def get_integer(self, vrs):
-        return self._get(vrs, Integer, int, 0, "getInteger")
-
-    def get_boolean(self, vrs):
-        return self._get(vrs, Boolean, bool, False, "getBoolean")
-
-    def get_string(self, vrs):
-        self._misuse(f"getString: this FMU has no String variables (value references "
-                     f"{list(vrs)})")
-        return ["" for _ in vrs]
-
-    def set_real(self, vrs, values):
-        _keep_thread_state()
-        self._set(vrs, values, Real, "setReal")
-
-    def set_integer(self, vrs, values):
-        self._set(vrs, values, Integer, "setInteger")
-
-    def set_boolean(self, vrs, values):
-        self._set(vrs, values, Boolean, "setBoolean")
-
-    def set_string(self, vrs, values):
-        self._misuse(f"setString: this FMU has no String variables (value references "
-                     f"{list(vrs)})")
-
-    def _variable(self, vr, kind, call: str):
-        var = self.vars.get(vr) if isinstance(vr, int) else None
-        if var is None or not isinstance(var, kind):
-            what = "no variable" if var is None else f"{var.name}, not a {kind.__name__}"
-            self._misuse(f"{call}: value reference {vr!r} is {what} (this FMU's value "
-                         f"references are 0..{len(self.vars) - 1})")
-            return None
-        return var
-
-    def _typed(self, kind) -> dict:
-        """{value reference: variable} of one type, built once: the per-call lookup of a
-        co-simulation's every-step getReal/setReal (half their cost was finding the
-        variable)."""
-        table = self._by_type.get(kind)
-        if table is None:
-            table = {vr: v for vr, v in self.vars.items() if isinstance(v, kind)}
-            self._by_type[kind] = table
-        return table
-
-    def _get(self, vrs, kind, convert, missing, call: str) -> list:
-        table = self._typed(kind)
-        out = []
-        for vr in vrs:
-            var = table.get(vr) if isinstance(vr, int) else None
-            if var is None:
-                self._variable(vr, kind, call)          # logs what is wrong with it
-                out.append(missing)
-                continue
-            try:
-                out.append(convert(var.getter()))
-            except Exception as exc:          # a getter must never take the host down
-                self._misuse(f"{call}: {var.name}: {type(exc).__name__}: {exc}")
-                out.append(missing)
-        return out
-
-    def _set(self, vrs, values, kind, call: str) -> None:
-        table = self._typed(kind)
-        for vr, value in zip(vrs, values):
-            var = table.get(vr) if isinstance(vr, int) else None
-            if var is None:
-                self._variable(vr, kind, call)          # logs what is wrong with it
-                continue
-            try:
-                var.setter(value)
-            except Exception as exc:
-                self._refuse(f"{call}: {var.name} = {value!r}: {type(exc).__name__}: {exc}")
+    # values by value reference: pythonfmu_glue.ValueAccess (pythonfmu's own raise on a bad
+    # reference is fatal)
 
     # ---- messages ----
-    def _emit(self, message: str, status) -> None:
-        """To the master's logger, and to stderr as well: pythonfmu 0.7 forwards nothing when
-        the master instantiated with loggingOn false (fmpy's default)."""
-        self.log(message, status)
-        try:
-            print(f"{self.name} {self.instance_name}: {_LABEL.get(status, 'info')}: {message}",
-                  file=sys.stderr, flush=True)
-        except Exception:            # a closed or broken stderr must not take the host down
-            pass
+    @property
+    def label(self) -> str:
+        """The component's model name, in messages (pythonfmu_glue.ValueAccess.emit)."""
+        return self.name
 
     def _misuse(self, message: str) -> None:
         """A wrong call answered with a safe value: fmi2Error logged, the instance goes on."""
-        self._emit(message, Fmi2Status.error)
+        self.emit(message, Fmi2Status.error)
 
     def _refuse(self, message: str) -> None:
         """A refused value: fmi2Error logged, and the instance will not initialize or step."""
-        self._emit(message, Fmi2Status.error)
+        self.emit(message, Fmi2Status.error)
         if self._refusal is None:
             self._refusal = message
 
@@ -376,7 +284,7 @@ class ComponentSlave(Fmi2Slave):
                          "initialized (its state is kept; call fmi2Reset to start over)")
             return
         if self._refusal is not None:
-            self._emit(f"not initialized: {self._refusal}", Fmi2Status.error)
+            self.emit(f"not initialized: {self._refusal}", Fmi2Status.error)
             return
         try:
             self.model.initialize(self.parameters, self.inputs, self.start_time)
@@ -393,7 +301,7 @@ class ComponentSlave(Fmi2Slave):
     def do_step(self, current_time, step_size):
         _keep_thread_state()
         if self._refusal is not None:
-            self._emit(f"doStep not taken: {self._refusal}", Fmi2Status.discard)
+            self.emit(f"doStep not taken: {self._refusal}", Fmi2Status.discard)
             return False
         if self._terminated:
             self._misuse("doStep after fmi2Terminate: the simulation has ended (fmi2Reset to "
@@ -406,7 +314,7 @@ class ComponentSlave(Fmi2Slave):
         try:
             return self._step(current_time, step_size)
         except Exception as exc:  # a bug, not a foreseeable failure: still no escape
-            self._emit(f"doStep from t = {current_time!r} s by {step_size!r} s failed: "
+            self.emit(f"doStep from t = {current_time!r} s by {step_size!r} s failed: "
                        f"unexpected {type(exc).__name__}: {exc}", Fmi2Status.discard)
             self._out = None
             return False
@@ -429,13 +337,13 @@ class ComponentSlave(Fmi2Slave):
         ok, message = self.model.do_step(float(t), float(h), self.inputs)
         self._out = None
         for warning in self._drain_warnings():
-            self._emit(warning, Fmi2Status.warning)
+            self.emit(warning, Fmi2Status.warning)
         if not ok:
             return self._discard(t, h, message)
         return True
 
     def _discard(self, t, h, message: str) -> bool:
-        self._emit(f"doStep from t = {t!r} s by {h!r} s refused: {message}", Fmi2Status.discard)
+        self.emit(f"doStep from t = {t!r} s by {h!r} s refused: {message}", Fmi2Status.discard)
         return False
 
     def _drain_warnings(self) -> list:
