@@ -91,16 +91,16 @@ def failed_at(exc: fmi.FMUError, f_default: float) -> float:
 @dataclass(frozen=True)
 class Stop:
     """One operating point of a path: the mesh frequency [Hz], other values set there (FMU
-    names, SI), and whether a window is recorded (False: the walk only passes through)."""
+    names, SI), and whether a window is measured there."""
 
     f_mesh: float
     values: Mapping[str, Any] = field(default_factory=dict)
-    record: bool = True
+    measured: bool = True          # False: the walk only passes through
 
 
 def frequency_path(freqs: Iterable[float], targets: Optional[Iterable[float]] = None
                    ) -> list[Stop]:
-    """Stops at `freqs` in the order given; with `targets`, only those record."""
+    """Stops at `freqs` in the order given; with `targets`, only those are measured."""
     wanted = None if targets is None else [float(t) for t in targets]
     return [Stop(float(f), {}, wanted is None or any(abs(f - t) <= 1e-9 for t in wanted))
             for f in freqs]
@@ -203,8 +203,8 @@ def arrive(inst: fmi.Instance, stop: Stop, settle: int) -> None:
         fmi.do_step(inst, settle / stop.f_mesh)
 
 
-def record(inst: fmi.Instance, f: float, window: Window
-           ) -> tuple[dict, np.ndarray, np.ndarray, float]:
+def run_window(inst: fmi.Instance, f: float, window: Window
+               ) -> tuple[dict, np.ndarray, np.ndarray, float]:
     """Run the window at mesh frequency f: (stats, samples, sample times, window start)."""
     t0 = inst.time
     if window.reset_stats:
@@ -305,9 +305,9 @@ def walk(inst: fmi.Instance, stops: Sequence[Stop], settle: int,
 def _visit(inst, i: int, stop: Stop, settle: int, window: Optional[Window], keep_state: bool,
            keep_end: bool) -> Point:
     arrive(inst, stop, settle)
-    recorded = window is not None and stop.record
+    recorded = window is not None and stop.measured
     if recorded:
-        stats, samples, times, t0 = record(inst, stop.f_mesh, window)
+        stats, samples, times, t0 = run_window(inst, stop.f_mesh, window)
         names = tuple(window.sampling.names)
     else:
         stats, samples, times, t0, names = {}, np.zeros((0, 0)), np.zeros(0), inst.time, ()

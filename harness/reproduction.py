@@ -123,7 +123,7 @@ class Stage:
         return asdict(self)
 
 
-Progress = Callable[[str], None]
+OnStageLine = Callable[[str], None]
 
 
 def _stderr(text: str) -> None:
@@ -178,7 +178,7 @@ VERIFY_SHARE = {"sweep": 0.33, "periodic": 0.16, "runup": 0.17}
 
 
 def reproduce(out_dir: str | Path, quick: bool = False, workers: int = 2,
-              fmu_path: Optional[str | Path] = None, progress: Optional[Progress] = None,
+              fmu_path: Optional[str | Path] = None, progress: Optional[OnStageLine] = None,
               verify_level: Optional[str] = None, model: str | Path = DEFAULT_MODEL,
               studies_file: str | Path = DEFAULT_STUDIES, bars: bool = True,
               stages: Optional[set] = None, backend: Optional[str] = None) -> dict:
@@ -230,7 +230,7 @@ class _Run:
     """One reproduction: its stages, the FMU and protocol they share, the run record."""
 
     def __init__(self, out: Path, s: Settings, level: str, workers: int, bars: bool,
-                 wanted: set, model: Path, studies_file: Path, progress: Progress):
+                 wanted: set, model: Path, studies_file: Path, progress: OnStageLine):
         self.out, self.s, self.level, self.workers, self.bars = out, s, level, workers, bars
         self.wanted, self.model, self.studies_file, self.progress = (wanted, model,
                                                                      studies_file, progress)

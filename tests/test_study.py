@@ -8,7 +8,7 @@ import json
 import pytest
 
 from harness import cli
-from harness.experiments import study as st
+from harness.experiments import study as study_module
 from harness.experiments import sweep as sw
 from harness.output import study_files
 from harness.protocol import Grid, StudyPlan
@@ -113,7 +113,7 @@ def test_an_interrupted_study_resumes_to_the_same_files(fmu_path, serial_dir, tm
     assert len(list((tmp_path / "kappa" / sf.JOBS_DIR).glob("*.json"))) == 2
     monkeypatch.setattr(sf.JobCache, "keep", original)
     ran = []
-    monkeypatch.setattr(st, "sweep_direction",
+    monkeypatch.setattr(study_module, "sweep_direction",
                         lambda *a, **k: ran.append(a[1]) or sw.sweep_direction(*a, **k))
     assert cli.main(["study", "kappa", "--fmu", str(fmu_path), *COARSE,
                      "-o", str(tmp_path)]) == 0
@@ -171,7 +171,7 @@ def test_a_failing_job_is_reported_and_the_others_are_kept(fmu_path, tmp_path):
                         ({}, {"b[1]": -1.0}))              # out of range: the FMU refuses it
     grid = Grid(600.0, 900.0, 300.0, 20, 10)
     for workers in (1, 2):
-        res = st.run_study(plan, fmu_path, grid, workers=workers)
+        res = study_module.run_study(plan, fmu_path, grid, workers=workers)
         good, bad = res.cases
         assert good.errors == {} and len(good.all_rows()) == 4
         assert set(bad.errors) == {"forward", "backward"}

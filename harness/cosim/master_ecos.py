@@ -15,7 +15,7 @@ import numpy as np
 
 from harness import fmi
 from harness.cosim import master_threads
-from harness.cosim.recording import CosimResult, Progress, Timing, columns, reads, window_steps
+from harness.cosim.recording import CosimResult, WindowProgress, Timing, columns, reads, window_steps
 from harness.cosim.system import System
 
 
@@ -32,7 +32,7 @@ def run(system: System, ssp: str | Path,
     rows = np.empty((n_windows, len(columns())))
     with master_threads.calling_thread_tbb(threads) as outcome, \
             EcosSimulation(step_size=system.step, ssp_path=str(Path(ssp))) as sim:
-        progress = Progress(n_windows, on_window)
+        progress = WindowProgress(n_windows, on_window)
         sim.init(parameter_set=system.scenario)
         for w in range(n_windows):
             sim.step(n_window)

@@ -30,7 +30,7 @@ from fmpy.fmi2 import fmi2Boolean, fmi2True, fmi2Integer, fmi2Real, fmi2ValueRef
 from lxml import etree
 
 from harness import fmi
-from harness.cosim.recording import CosimResult, Progress, Timing, columns, reads, window_steps
+from harness.cosim.recording import CosimResult, WindowProgress, Timing, columns, reads, window_steps
 from harness.cosim.ssp import NS, SSD_FILE, read_ssp
 from harness.cosim.system import System
 
@@ -205,7 +205,7 @@ def run(ssp: str | Path, on_window: Optional[Callable[[int, int], None]] = None,
         recorder = _Recorder(reads(system), insts)
         rows = np.empty((n_windows, len(columns())))
         timing = Timing(do_step={name: 0.0 for name in insts})
-        progress = Progress(n_windows, on_window)
+        progress = WindowProgress(n_windows, on_window)
         h, k = system.step, 0
         slaves = [(name, inst.slave.dll.fmi2DoStep, inst.slave.component)
                   for name, inst in insts.items()]

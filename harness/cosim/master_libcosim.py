@@ -18,7 +18,7 @@ import numpy as np
 
 from harness import fmi
 from harness.cosim import master_threads
-from harness.cosim.recording import CosimResult, Progress, Timing, columns, reads, window_steps
+from harness.cosim.recording import CosimResult, WindowProgress, Timing, columns, reads, window_steps
 from harness.cosim.system import System
 
 OSP_FILE = "OspSystemStructure.xml"
@@ -58,7 +58,7 @@ def run(system: System, osp_folder: str | Path, fmus: Mapping[str, str | Path],
         observer.start_time_series(slave_index=i, value_reference=vr,
                                    variable_type=CosimVariableType.REAL)
     rows = np.empty((n_windows, len(columns())))
-    progress = Progress(n_windows, on_window)
+    progress = WindowProgress(n_windows, on_window)
     step_ns = int(round(system.step * 1e9))
     for w in range(n_windows):
         if not execution.step(step_count=n_window):

@@ -106,7 +106,7 @@ class CosimResult:
         return self.timing.total / self.duration
 
 
-class Progress:
+class WindowProgress:
     """Calls on_window(done, total) after each window; times the run."""
 
     def __init__(self, total: int, on_window: Optional[Callable[[int, int], None]]):

@@ -145,7 +145,7 @@ def derived(base: ob.OrbitsResult, job: CaseJob) -> tuple[Optional[ob.OrbitsResu
 
 
 def run_case(fmu: str | Path, job: CaseJob,
-             progress: Optional[ob.Progress] = None) -> ob.OrbitsResult:
+             progress: Optional[ob.OnOrbitPoint] = None) -> ob.OrbitsResult:
     """The job's branches on its grid, to its longest period (experiments/orbits.py)."""
     f_min, f_max, df = job.grid
     return ob.orbits(fmu, values=job.values, parameter=ob.frequency_parameter(f_min, f_max, df),

@@ -428,12 +428,12 @@ class ShootingMap:
         if period == 1:
             window = engine.Window(1, stats=stats, sampling=engine.Poincare(0),
                                    reset_stats=False)
-            got, _, _, _ = engine.record(self.inst, f, window)
+            got, _, _, _ = engine.run_window(self.inst, f, window)
             return got, self._read_x()[None, :]
         window = engine.Window(int(period), stats=stats,
                                sampling=engine.Poincare(int(period), X_NAMES),
                                reset_stats=False)
-        got, samples, _, _ = engine.record(self.inst, f, window)
+        got, samples, _, _ = engine.run_window(self.inst, f, window)
         return got, samples / self.scale
 
     def _transition(self, x, lam: float, period: int, y: np.ndarray
@@ -656,14 +656,14 @@ def _z(point: OrbitPoint, scale: float) -> np.ndarray:
 
 # ---- continuation -------------------------------------------------------------------------
 
-Progress = Callable[[Branch, OrbitPoint], None]
+OnOrbitPoint = Callable[[Branch, OrbitPoint], None]
 
 
 class _Tracer:
     """Continuation of branches in one ShootingMap; collects branches and bifurcations."""
 
     def __init__(self, smap: ShootingMap, result: OrbitsResult, max_period: int,
-                 progress: Optional[Progress] = None):
+                 progress: Optional[OnOrbitPoint] = None):
         self.smap, self.result, self.max_period = smap, result, max_period
         self.progress = progress
         self.par = smap.parameter
@@ -1061,7 +1061,7 @@ def orbits(fmu: str | Path, *, values: Optional[Mapping[str, Any]] = None,
            parameter: Optional[Parameter] = None, max_period: int = 1,
            settings: OrbitSettings = OrbitSettings(),
            switch_at: Sequence[str] = SWITCHES,
-           progress: Optional[Progress] = None) -> OrbitsResult:
+           progress: Optional[OnOrbitPoint] = None) -> OrbitsResult:
     """The period-1 branch over the parameter (default: f_mesh over the default sweep range)
     with its multipliers and bifurcations; then branch switching (switch_at): at each period
     doubling the branch of twice the period while that is at most max_period (1..8), at

@@ -45,7 +45,7 @@ STAT_NAMES = ([f"Kd[{i}]" for i in range(1, N_MESH + 1)]
               + [f"mode_frac[{i}]" for i in range(N_MODE)]
               + ["P_mean_in", "P_mean_out1", "P_mean_out2", "stat_time"])
 
-Progress = Callable[[str, float, bool], None]      # (branch, f_mesh, is_target)
+OnPowerflowPoint = Callable[[str, float, bool], None]      # (branch, f_mesh, is_target)
 
 
 # ---- continuation paths -----------------------------------------------------------------
@@ -157,7 +157,7 @@ def run_branch(folder: str | Path, targets: Sequence[float], branch: str,
                coarse_df: Optional[float] = None,
                start_values: Optional[Mapping[str, Any]] = None,
                samples: int = SAMPLES_PER_PERIOD,
-               progress: Optional[Progress] = None) -> list[dict]:
+               progress: Optional[OnPowerflowPoint] = None) -> list[dict]:
     """The points of `targets` on one branch, in visiting order; one FMU instance."""
     path = approach(targets, branch, df, coarse_df if branch == "forward" else None)
     values = {**PROTOCOL_SET, "f_mesh": path[0][0], **(start_values or {})}
@@ -195,7 +195,7 @@ def powerflow(fmu_path: str | Path, freqs: Sequence[float] = FREQS, periods: int
               settle: int = SETTLE, df: float = DF, coarse_df: Optional[float] = None,
               start_values: Optional[Mapping[str, Any]] = None,
               samples: int = SAMPLES_PER_PERIOD,
-              progress: Optional[Progress] = None) -> list[dict]:
+              progress: Optional[OnPowerflowPoint] = None) -> list[dict]:
     """Points of every frequency on both branches: ascending f, forward before backward.
     A failing branch raises engine.PartialResult with every point finished before it."""
     for name, value, lo in (("periods", periods, 1), ("settle", settle, 0),

@@ -65,7 +65,7 @@ PARAM_NAMES = (["beta", "r_a", "r_b", "r_c", "zeta_mesh", "zeta_twist"]
                + [f"k_mean[{i}]" for i in range(1, 5)] + [f"k_twist[{j}]" for j in range(1, 4)]
                + [f"b[{i}]" for i in range(1, 5)])
 
-Progress = Callable[[str, float, str], None]     # (branch, f_mesh, stage)
+OnStatePoint = Callable[[str, float, str], None]     # (branch, f_mesh, stage)
 
 
 # ---- the model's scales ------------------------------------------------------------------------
@@ -168,7 +168,7 @@ def record_history(inst: fmi.Instance, f: float, periods: int = PERIODS,
     starts on the section)."""
     window = engine.Window(int(periods), (), engine.History(int(samples), tuple(HISTORY_NAMES)),
                            reset_stats=False)
-    _, hist, t, _ = engine.record(inst, f, window)
+    _, hist, t, _ = engine.run_window(inst, f, window)
     return {"t": t, "u": hist[:, :7], "v": hist[:, 7:14], "F": hist[:, 14:18],
             "contact": hist[:, 18:22].astype(int), "samples": int(samples)}
 
@@ -193,7 +193,7 @@ def measure_point(a: fmi.Instance, b: fmi.Instance, f: float, branch: str,
                   scales: Mapping[str, Any], periods: int = PERIODS, samples: int = SAMPLES,
                   max_extra_settle: int = MAX_EXTRA_SETTLE,
                   lyapunov_options: Optional[Mapping[str, Any]] = None,
-                  progress: Optional[Progress] = None, settled: int = SETTLE) -> dict:
+                  progress: Optional[OnStatePoint] = None, settled: int = SETTLE) -> dict:
     """The point's dict at A's current state at f, `settled` mesh periods after arriving."""
     seconds = {}
     started = time.perf_counter()
@@ -297,7 +297,7 @@ def run_branch(folder: str | Path, freqs: Sequence[float], branch: str,
                samples: int = SAMPLES, settle: int = SETTLE, df: float = DF,
                max_extra_settle: int = MAX_EXTRA_SETTLE,
                lyapunov_options: Optional[Mapping[str, Any]] = None,
-               progress: Optional[Progress] = None) -> list[dict]:
+               progress: Optional[OnStatePoint] = None) -> list[dict]:
     """The points `freqs` of one branch, in visiting order: two instances (A, B)."""
     path = approach(freqs, branch, df)
     values = _start_values(start_values, path[0][0])
@@ -338,7 +338,7 @@ def state_points(fmu_path: str | Path, points: Sequence[tuple[float, str]] = POI
                  start_values: Optional[Mapping[str, Any]] = None, settle: int = SETTLE,
                  df: float = DF, max_extra_settle: int = MAX_EXTRA_SETTLE,
                  lyapunov_options: Optional[Mapping[str, Any]] = None,
-                 progress: Optional[Progress] | bool = None) -> list[dict]:
+                 progress: Optional[OnStatePoint] | bool = None) -> list[dict]:
     """The nonlinear state of each (f_mesh [Hz], branch) point, in the order given.
 
     `start_values` are FMU start values and must include the study protocol's

@@ -66,7 +66,7 @@ def _value_text(plan: StudyPlan, case: CaseResult) -> str:
     return f"{plan.label} = {case.value:g}" if case.value is not None else "no value"
 
 
-Progress = Callable[[int, int, str], None]   # (points done, points total, description)
+OnStudyPoint = Callable[[int, int, str], None]   # (points done, points total, description)
 
 
 # ---- jobs -----------------------------------------------------------------------------------
@@ -100,7 +100,7 @@ OnJob = Callable[[JobKey, list, float], None]   # a job finished without error
 
 
 def run_studies(plans: Sequence[StudyPlan], fmu_path: str | Path, grid: Grid = Grid(),
-                workers: int = 1, progress: Optional[Progress] = None,
+                workers: int = 1, progress: Optional[OnStudyPoint] = None,
                 scheduler: Optional[str] = None, finished: Optional[Finished] = None,
                 on_job: Optional[OnJob] = None) -> list[StudyResult]:
     """Run every (study, case, direction) job, `workers` at a time (or on the Dask cluster at
@@ -126,7 +126,7 @@ def run_studies(plans: Sequence[StudyPlan], fmu_path: str | Path, grid: Grid = G
 
 
 def run_study(plan: StudyPlan, fmu_path: str | Path, grid: Grid = Grid(), workers: int = 1,
-              progress: Optional[Progress] = None) -> StudyResult:
+              progress: Optional[OnStudyPoint] = None) -> StudyResult:
     """run_studies for one study."""
     return run_studies([plan], fmu_path, grid, workers, progress)[0]
 
@@ -134,7 +134,7 @@ def run_study(plan: StudyPlan, fmu_path: str | Path, grid: Grid = Grid(), worker
 class _Jobs:
     """The (study, case, direction) jobs of a run, their results and the progress count."""
 
-    def __init__(self, plans, grid: Grid, workers: int, progress: Optional[Progress],
+    def __init__(self, plans, grid: Grid, workers: int, progress: Optional[OnStudyPoint],
                  finished: Finished, on_job: Optional[OnJob]):
         self.results = [StudyResult(p, grid, [CaseResult(i, p.value(i), dict(c))
                                               for i, c in enumerate(p.cases)], 0.0, workers)

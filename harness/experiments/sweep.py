@@ -39,7 +39,7 @@ COLUMNS: tuple[str, ...] = (
 INT_COLUMNS = tuple(f"impacts{i}" for i in range(1, N_MESH + 1)) + ("period",)
 
 Row = dict
-Progress = Callable[[int, int, Row], None]     # (index, points, row) after each point
+OnSweepPoint = Callable[[int, int, Row], None]     # (index, points, row) after each point
 
 
 def row(direction: str, point: engine.Point, w_n: float) -> Row:
@@ -90,7 +90,7 @@ def start_values(f0: float, settings: Optional[Mapping[str, Any]] = None) -> dic
 def sweep_direction(fmu_path: str | Path, direction: str, freqs: Iterable[float],
                     settle: int = SETTLE, record: int = RECORD,
                     settings: Optional[Mapping[str, Any]] = None,
-                    progress: Optional[Progress] = None,
+                    progress: Optional[OnSweepPoint] = None,
                     poincare: Optional[int] = None) -> list[Row]:
     """Sweep `freqs` [Hz] in `direction` ('forward' ascending, 'backward' descending) in one
     instance of the FMU (file or extracted folder); start values as start_values(). A failing

@@ -68,7 +68,7 @@ def fmu_trajectory(pb: Problem, f: float, periods: int, per_period: int,
     with fmi.instance(pb.folder, pb.start({"f_mesh": f, **(extra or {})}),
                       model_description_=pb.md, echo=None) as inst:
         first = list(fmi.get_values(inst, U_NAMES).values())
-        _, samples, times, _ = engine.record(inst, f, history)
+        _, samples, times, _ = engine.run_window(inst, f, history)
     return np.concatenate([[0.0], times]), np.vstack([first, samples])
 
 
