@@ -46,7 +46,7 @@ from typing import Callable, Iterable, Mapping, Optional, Sequence
 from harness.analysis import poincare
 from harness.analysis.curves import split_directions
 from harness.output.sweep_csv import read_csv
-from harness.protocol import DIRECTIONS
+from harness.protocol import BACK_COLUMN, DIRECTIONS, SEP_COLUMN
 
 HOLDS, PARTLY, FAILS, UNMEASURED = "holds", "partly", "does not hold", "not measured"
 VERDICTS = (HOLDS, PARTLY, FAILS, UNMEASURED)
@@ -157,7 +157,7 @@ def _df(study: Mapping) -> float:
 
 
 def _separates(row: Mapping) -> bool:
-    return any(float(row[f"sep{i}"]) > 0.0 for i in range(1, N_MESH + 1))
+    return any(float(row[SEP_COLUMN.format(i)]) > 0.0 for i in range(1, N_MESH + 1))
 
 
 def _keyed(rows: Sequence[Mapping]) -> dict:
@@ -270,9 +270,8 @@ def case_features(study: Mapping) -> list[dict]:
             feat["share_not_periodic"] = sum(p == 0 for p in periods) / len(periods)
             feat["share_subharmonic"] = sum(p >= 2 for p in periods) / len(periods)
             feat["share_period1"] = sum(p == 1 for p in periods) / len(periods)
-        back = _back_column(rows[0]) if rows else None
-        if back is not None:
-            feat["back_frac_max"] = max(float(r[back.format(i)]) for r in rows
+        if rows and BACK_COLUMN.format(1) in rows[0]:
+            feat["back_frac_max"] = max(float(r[BACK_COLUMN.format(i)]) for r in rows
                                         for i in range(1, N_MESH + 1))
         out.append(feat)
     return out
@@ -280,13 +279,6 @@ def case_features(study: Mapping) -> list[dict]:
 
 def _b_c(study: Mapping) -> float:
     return float(study["summary"]["grid"]["b_c"])
-
-
-def _back_column(row: Mapping) -> Optional[str]:
-    for pattern in ("back{}", "back_frac{}"):
-        if pattern.format(1) in row:
-            return pattern
-    return None
 
 
 def _rounded(x, digits: int = 4):

@@ -43,6 +43,8 @@ STUDY_ALIASES = {"load": "torque"}        # the paper calls the torque study "lo
 
 # The FMU's outputs the harness reads (docs/model.md §5)
 N_U, N_MESH, N_MODE = 7, 4, 6
+# the sweep rows' (and CSVs') names of the FMU's sep_frac[i] and back_frac[i], mesh i
+SEP_COLUMN, BACK_COLUMN = "sep{}", "back{}"
 U_NAMES = [f"u[{i}]" for i in range(1, N_U + 1)]
 V_NAMES = [f"v[{i}]" for i in range(1, N_U + 1)]
 F_NAMES = [f"F_mesh[{i}]" for i in range(1, N_MESH + 1)]

@@ -41,9 +41,9 @@ import statistics
 from dataclasses import asdict, dataclass
 from typing import Iterable, Mapping, Optional, Sequence
 
-N_MESH = 4
+from harness.protocol import N_MESH, SEP_COLUMN
 RMS_COLUMNS = tuple(f"x_rms{i}" for i in range(1, 8))
-SEP_COLUMNS = tuple(f"sep{i}" for i in range(1, N_MESH + 1))
+SEP_COLUMNS = tuple(SEP_COLUMN.format(i) for i in range(1, N_MESH + 1))
 
 JUMP_K = 8.0          # a jump's step exceeds the local trend by JUMP_K local scales
 JUMP_FLOOR = 1e-3     # ... and by this much, in the quantity's units (x = delta / b_c)
@@ -91,7 +91,7 @@ def onset_frequency(rows: Sequence[Mapping], meshes: Sequence[int] = range(1, N_
                     ) -> Optional[float]:
     """First f_mesh in sweep order at which any of `meshes` separates (sep_i > 0); None if none."""
     for r in rows:
-        if any(float(r[f"sep{i}"]) > 0.0 for i in meshes):
+        if any(float(r[SEP_COLUMN.format(i)]) > 0.0 for i in meshes):
             return float(r["f_mesh"])
     return None
 

@@ -20,9 +20,10 @@ from harness import engine, fmi
 from harness.analysis import poincare as pc
 from harness.parallel import check_workers, process_pool
 from harness.progress import bar_reporter
-from harness.protocol import (B_C, DF, DIRECTIONS, DRIVEN, F_MAX, F_MIN, N_MESH, N_MODE, N_U,
-                              OMEGA_N_NAMES, POINCARE, PROTOCOL_SET, RECORD, SETTLE,
-                              check_direction, frequencies, omega_n, ordered)
+from harness.protocol import (B_C, BACK_COLUMN, DF, DIRECTIONS, DRIVEN, F_MAX, F_MIN, N_MESH,
+                              N_MODE, N_U, OMEGA_N_NAMES, POINCARE, PROTOCOL_SET, RECORD,
+                              SEP_COLUMN, SETTLE, check_direction, frequencies, omega_n,
+                              ordered)
 
 COLUMNS: tuple[str, ...] = (
     ("direction", "f_mesh", "Omega")
@@ -30,10 +31,10 @@ COLUMNS: tuple[str, ...] = (
     + tuple(f"std_u{i}" for i in range(1, N_U + 1))
     + tuple(f"x_rms{i}" for i in range(1, N_U + 1))
     + tuple(f"Kd{i}" for i in range(1, N_MESH + 1))
-    + tuple(f"sep{i}" for i in range(1, N_MESH + 1))
+    + tuple(SEP_COLUMN.format(i) for i in range(1, N_MESH + 1))
     + tuple(f"impacts{i}" for i in range(1, N_MESH + 1))
     + tuple(f"mode{i}" for i in range(N_MODE))
-    + tuple(f"back{i}" for i in range(1, N_MESH + 1))
+    + tuple(BACK_COLUMN.format(i) for i in range(1, N_MESH + 1))
     + ("period", "poincare_spread")
 )
 INT_COLUMNS = tuple(f"impacts{i}" for i in range(1, N_MESH + 1)) + ("period",)
@@ -56,13 +57,13 @@ def row(direction: str, point: engine.Point, w_n: float) -> Row:
     for i in range(1, N_MESH + 1):
         out[f"Kd{i}"] = s[f"Kd[{i}]"]
     for i in range(1, N_MESH + 1):
-        out[f"sep{i}"] = s[f"sep_frac[{i}]"]
+        out[SEP_COLUMN.format(i)] = s[f"sep_frac[{i}]"]
     for i in range(1, N_MESH + 1):
         out[f"impacts{i}"] = int(s[f"impacts[{i}]"])
     for i in range(N_MODE):
         out[f"mode{i}"] = s[f"mode_frac[{i}]"]
     for i in range(1, N_MESH + 1):
-        out[f"back{i}"] = s[f"back_frac[{i}]"]
+        out[BACK_COLUMN.format(i)] = s[f"back_frac[{i}]"]
     samples = point.poincare.tolist()
     x = [[u / B_C for u in sample] for sample in samples]
     out["period"] = pc.period(x) if x else 0
