@@ -283,7 +283,7 @@ def reset(inst: Instance, start_time: float = 0.0) -> None:
     """fmi2Reset, then setupExperiment and enterInitializationMode: the instance is back in
     initialization mode with its start values, ready for values and exit_initialization().
     (Under pythonfmu 0.7 fmi2Reset builds a new Python slave: ~9 ms, and CrossGearTrain's
-    slave keeps every one alive, ~190 KiB each; experiments/orbits.py measures it.)"""
+    slave keeps every one alive, ~190 KiB each; experiments/orbits/ measures it.)"""
     try:
         inst.slave.reset()
         inst.slave.setupExperiment(startTime=start_time)

@@ -254,7 +254,7 @@ def _orbits(page: Page, root: Path, results: Mapping) -> None:
              "in the mesh frequency on each study's sweep grid, through folds and on unstable "
              "parts; folds, period doublings, Neimark–Sacker points and grazings (a mesh's "
              "smallest gap on the orbit reaching zero) located to 0.01 Hz "
-             "(harness/experiments/orbits.py). A sweep jump is matched to the bifurcation "
+             "(harness/experiments/orbits/). A sweep jump is matched to the bifurcation "
              "where the stable stretch it leaves ends; a jump out of a motion without a "
              "period (chaos, quasi-periodicity) has no periodic branch to explain it and is "
              "listed as such.</p>")

@@ -1,5 +1,5 @@
 """Periodic orbits and their stability through the FMU (harness/analysis/floquet.py,
-experiments/orbits.py, output/orbits_files.py and orbits_plots.py, cli/orbits.py).
+experiments/orbits/, output/orbits_files.py and orbits_plots.py, cli/orbits.py).
 
 Pure: the multipliers' test functions change sign at exactly their bifurcation, Hermite
 extremes, gaps, the Illinois root. Through the FMU: a restart by FMU state is a fresh start

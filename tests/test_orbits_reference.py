@@ -10,7 +10,7 @@ Three frequencies: 550 Hz (in contact), 1200 Hz, and 1745 Hz, 3.9 Hz below the f
 meshes 1 and 3 in every period. Agreement to 1e-5: the state in units of b_c (positions) and
 b_c*omega_n (rates), the multipliers absolutely. The budget: the FMU's orbits run at rtol
 1e-10 and its central differences carry ~1e-7 near contact boundaries (module docstring of
-experiments/orbits.py); the reference is exact to ~1e-10 (its test).
+experiments/orbits/); the reference is exact to ~1e-10 (its test).
 """
 from __future__ import annotations
 

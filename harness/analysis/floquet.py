@@ -1,6 +1,6 @@
 """Floquet analysis of periodic orbits: multipliers, stability, bifurcation test functions.
 
-Pure functions on arrays (experiments/orbits.py computes the orbits through the FMU):
+Pure functions on arrays (experiments/orbits/ computes the orbits through the FMU):
 
     mu = multipliers(M)                 # M: the monodromy of the stroboscopic map (10 x 10)
     stable(mu)                          # every |mu| < 1
@@ -29,7 +29,7 @@ branch, and changes sign exactly when its bifurcation is passed):
                                               apart at the located point.
 
 The fold also shows as the branch turning in the parameter (the parameter component of the
-arclength tangent changes sign), which experiments/orbits.py checks beside prod(mu - 1).
+arclength tangent changes sign), which experiments/orbits/ checks beside prod(mu - 1).
 
 Grazing: the vector field is continuous at a contact boundary |delta_i| = b_i (the elastic
 force is zero there on both sides, the damping force is the same), so the saltation matrix of

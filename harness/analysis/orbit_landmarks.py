@@ -11,7 +11,7 @@ Stability changes only at a bifurcation (a multiplier crosses the unit circle) o
 contact set changes (grazing: the map is not smooth there and a multiplier can jump across
 the circle). So a stable stretch of a branch, which the branch's points give only to a grid
 step, ends exactly at the bifurcation located between its last stable point and the first
-unstable one (to 0.01 Hz, experiments/orbits.py); stable_runs returns those located ends.
+unstable one (to 0.01 Hz, experiments/orbits/); stable_runs returns those located ends.
 
 The multi-valued band of the period-1 branch lies between its lowest and its highest turning
 fold (the branch is three-valued there; a fold found by the determinant test without the

@@ -1,7 +1,7 @@
 """Periodic orbits of every study case: where the bifurcations lie and how they move.
 
     jobs = case_jobs(plans, grid, fmu)          # one per distinct model of the studies
-    result = run_case(fmu, jobs[0])             # the baseline's branches (experiments/orbits.py)
+    result = run_case(fmu, jobs[0])             # the baseline's branches (experiments/orbits/)
     result, why = derived(result, jobs[k])      # a backlash or load case from them
 
 output/orbit_studies_files.py writes each case's orbits.json with its members' sweep jumps
@@ -146,7 +146,7 @@ def derived(base: ob.OrbitsResult, job: CaseJob) -> tuple[Optional[ob.OrbitsResu
 
 def run_case(fmu: str | Path, job: CaseJob,
              progress: Optional[ob.OnOrbitPoint] = None) -> ob.OrbitsResult:
-    """The job's branches on its grid, to its longest period (experiments/orbits.py)."""
+    """The job's branches on its grid, to its longest period (experiments/orbits/)."""
     f_min, f_max, df = job.grid
     return ob.orbits(fmu, values=job.values, parameter=ob.frequency_parameter(f_min, f_max, df),
                      max_period=job.max_period, progress=progress)
