@@ -110,10 +110,10 @@ def _summary(page: Page, run: Optional[Mapping], claims: Sequence[Mapping],
 
 def _claims(page: Page, claims: Sequence[Mapping]) -> None:
     page.section("claims", "Claims of the paper, checked")
-    page.add("<p>Every claim of the paper as an automated check (harness/claims.py): the "
+    page.add("<p>Every claim of the paper as an automated check (harness/claims/): the "
              "paper's words, how we measure them, our numbers and a verdict computed from "
              "them by the rule stated (thresholds and what each word was taken to mean are "
-             "written in harness/claims.py). Amplitudes are standard deviations of x = δ/b_c "
+             "written in harness/claims/core.py). Amplitudes are standard deviations of x = δ/b_c "
              "(the dynamic part) unless the rule says RMS. Table 3 and the conclusions "
              "combine the detailed records they name.</p>")
     def rows(chosen):

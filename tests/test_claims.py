@@ -1,4 +1,4 @@
-"""harness/claims.py on synthetic results: every rule is driven both ways (a claim that should
+"""harness/claims/ on synthetic results: every rule is driven both ways (a claim that should
 hold does, one that should not does not), the combination of verdicts, missing stages, and
 the files (load_results, write_claims). No FMU: the results are built here.
 
