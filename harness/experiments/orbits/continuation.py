@@ -310,23 +310,7 @@ class _Tracer:
                 point = point_at(sigma, True)
         except (OrbitError, fmi.FMUError, ValueError):
             return False
-        mu = point.multipliers
-        # at a grazing orbit the map is not smooth and its differences straddle the kink:
-        # its multiplier is the branch's on the side the continuation came from
-        crit = floquet.critical_multiplier(a.multipliers if kind == "grazing" else mu, kind)
-        if kind == "fold" and abs(crit - 1.0) > CRITICAL_TOL:
-            return False
-        if kind == "period_doubling" and abs(crit + 1.0) > CRITICAL_TOL:
-            if not abs(abs(crit) - 1.0) <= CRITICAL_TOL:
-                return False
-            kind = "neimark_sacker"         # a complex pair through the circle next to -1
-        elif kind == "neimark_sacker":
-            if not floquet.neimark_sacker_pair(mu):
-                return None                  # a neutral saddle: no bifurcation
-            if abs(abs(crit) - 1.0) > CRITICAL_TOL:
-                return False
-        return Bifurcation(kind, branch.id, point.lam, point.f_mesh, crit, point,
-                           None if mesh is None else mesh + 1, test, bracket)
+        return _classified(kind, branch, point, a, mesh, test, bracket)
 
     # -- branch switching --
     def switch(self, parent: Branch, index: int) -> Optional[Branch]:
@@ -388,6 +372,29 @@ class _Tracer:
         return self.trace(branch, first)
 
 
+
+
+def _classified(kind: str, branch: Branch, point: OrbitPoint, a: OrbitPoint, mesh, test,
+                bracket):
+    """The Bifurcation located at `point`, or False if its critical multiplier says it is
+    not one (not at +1, -1 or on the unit circle), None for a neutral saddle."""
+    mu = point.multipliers
+    # at a grazing orbit the map is not smooth and its differences straddle the kink:
+    # its multiplier is the branch's on the side the continuation came from
+    crit = floquet.critical_multiplier(a.multipliers if kind == "grazing" else mu, kind)
+    if kind == "fold" and abs(crit - 1.0) > CRITICAL_TOL:
+        return False
+    if kind == "period_doubling" and abs(crit + 1.0) > CRITICAL_TOL:
+        if not abs(abs(crit) - 1.0) <= CRITICAL_TOL:
+            return False
+        kind = "neimark_sacker"         # a complex pair through the circle next to -1
+    elif kind == "neimark_sacker":
+        if not floquet.neimark_sacker_pair(mu):
+            return None                  # a neutral saddle: no bifurcation
+        if abs(abs(crit) - 1.0) > CRITICAL_TOL:
+            return False
+    return Bifurcation(kind, branch.id, point.lam, point.f_mesh, crit, point,
+                       None if mesh is None else mesh + 1, test, bracket)
 
 
 def _stuck(points: Sequence[OrbitPoint], max_step: float, turns: int = 4) -> bool:
