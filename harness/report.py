@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Mapping, Optional, Sequence
 
 from harness import claims as cl
-from harness.analysis import curves, poincare
+from harness.analysis import curves
 from harness.report_html import Page, esc, fmt, table, verdict_class
 
 REPORT_NAME = "report.html"
@@ -191,7 +191,7 @@ def _bifurcation(page: Page, root: Path, results: Mapping) -> None:
     for d in cl.BRANCHES:
         part = bif.get(d) or {}
         fs = [float(f) for f in part.get("f_mesh", [])]
-        ps = [poincare.period(x) for x in part.get("x1", [])]
+        ps = [int(p) for p in part.get("period", [])]     # the experiment's classification
         for label, test in (("period 1", lambda p: p == 1), ("period 2..8", lambda p: p >= 2),
                             ("no period (quasi-periodic or chaotic)", lambda p: p == 0)):
             bands = curves.bands(fs, [test(p) for p in ps])

@@ -275,13 +275,17 @@ def test_only_the_separating_branch_is_judged_at_1650_hz():
 
 
 def test_chaos_from_the_bifurcation_diagram():
+    # the claims read the experiment's own Poincaré period of each point (period 0: none)
     chaotic = [[0.9 + 0.01 * math.sin(7.3 * k * k) for k in range(12)]]
     fixed = [[0.95] * 12]
-    bif = {"grid": {}, "forward": {"f_mesh": [1000.0, 2000.0], "x1": fixed + chaotic},
-           "backward": {"f_mesh": [2000.0, 1000.0], "x1": chaotic + fixed}}
+    bif = {"grid": {}, "forward": {"f_mesh": [1000.0, 2000.0], "x1": fixed + chaotic,
+                                   "period": [1, 0]},
+           "backward": {"f_mesh": [2000.0, 1000.0], "x1": chaotic + fixed, "period": [0, 1]}}
     assert verdicts(results(bifurcation=bif))["S2.1.chaos"] == cl.HOLDS
-    periodic_only = {"grid": {}, "forward": {"f_mesh": [1000.0, 2000.0], "x1": fixed * 2},
-                     "backward": {"f_mesh": [2000.0, 1000.0], "x1": fixed * 2}}
+    periodic_only = {"grid": {}, "forward": {"f_mesh": [1000.0, 2000.0], "x1": fixed * 2,
+                                             "period": [1, 1]},
+                     "backward": {"f_mesh": [2000.0, 1000.0], "x1": fixed * 2,
+                                  "period": [1, 1]}}
     studies = paper_like_studies()
     for s in studies.values():   # no period column: only the bifurcation diagram counts
         for c in s["cases"]:

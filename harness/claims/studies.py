@@ -7,7 +7,6 @@ import math
 import statistics
 from typing import Mapping, Optional
 
-from harness.analysis import poincare
 from harness.analysis.curves import split_directions
 
 from .core import (ALL_DOFS, BRANCHES, DRAMATIC_FACTOR, FAILS, HOLDS, MESH_DOFS, MINOR_FRACTION,
@@ -97,15 +96,18 @@ def _rms_lower(results):
 
 
 def _bifurcation_periods(results: Mapping) -> dict:
-    """Per branch: (f, Poincaré period of the x1 samples) along the bifurcation diagram."""
+    """Per branch: (f, Poincaré period) along the bifurcation diagram, as the bifurcation
+    experiment classified each point (from all seven coordinates; the one definition)."""
     bif = results.get("bifurcation")
     if not bif:
         raise Missing("bifurcation.json (bifurcation stage)")
     out = {}
     for d in BRANCHES:
         part = bif.get(d) or {}
-        out[d] = [(float(f), poincare.period(x)) for f, x in zip(part.get("f_mesh", []),
-                                                                   part.get("x1", []))]
+        if part.get("f_mesh") and "period" not in part:
+            raise Missing("the Poincaré periods of bifurcation.json (written before they were)")
+        out[d] = [(float(f), int(p)) for f, p in zip(part.get("f_mesh", []),
+                                                      part.get("period", []))]
     return out
 
 
