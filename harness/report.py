@@ -23,7 +23,7 @@ from typing import Mapping, Optional, Sequence
 
 from harness import claims as cl
 from harness.analysis import curves
-from harness.report_html import Page, esc, fmt, table, verdict_class
+from harness.report_html import Page, details, esc, fmt, table, verdict_class
 
 REPORT_NAME = "report.html"
 
@@ -117,16 +117,21 @@ def _claims(page: Page, claims: Sequence[Mapping]) -> None:
              "(the dynamic part) unless the rule says RMS. Table 3 and the conclusions "
              "combine the detailed records they name.</p>")
     def rows(chosen):
-        return [[c["id"], c["source"], c["claim"], c["method"],
-                 (fmt(c.get("measured") or {}), "measured"),
-                 (c["verdict"], verdict_class(c["verdict"])), c.get("note") or ""]
+        return [[c["id"], c["source"], c["claim"],
+                 (c["verdict"], verdict_class(c["verdict"])), _claim_record(c)]
                 for c in chosen]
-    header = ("id", "source", "claim (paper)", "how we measure", "measured", "verdict", "note")
+    header = ("id", "source", "claim (paper)", "verdict", "how we measure, our numbers")
     page.add(table(header, rows([c for c in claims if not c.get("derived_from")])))
     page.add("<h3>Table 3 and the conclusions</h3><p>Each restates detailed claims above; its "
              "verdict combines theirs: all hold → holds, none holds or holds partly → does "
              "not hold, otherwise partly (also when a part is not measured).</p>")
     page.add(table(header, rows([c for c in claims if c.get("derived_from")])))
+
+
+def _claim_record(c: Mapping):
+    """A claim's record behind a <details>: how we measure it, the numbers, the note."""
+    return details(c["method"], (("measured:", fmt(c.get("measured") or {})),
+                                 ("note:", c.get("note") or "")))
 
 
 def _study_table(study: Mapping) -> str:

@@ -32,6 +32,8 @@ figcaption { font-size: 0.88em; color: #333; max-width: 1000px; }
 .missing { color: #a00; font-style: italic; }
 .small { font-size: 0.85em; color: #444; }
 .measured { font-family: ui-monospace, monospace; font-size: 0.85em; }
+details summary { cursor: pointer; color: #333; }
+details div { margin: 0.2em 0 0.2em 1em; font-size: 0.9em; }
 nav ul { columns: 2; }
 .figs { display: grid; grid-template-columns: 1fr 1fr; gap: 0 1.2em; }
 .figs figure { margin-bottom: 1em; }
@@ -61,8 +63,20 @@ def fmt(x: Any, digits: int = 4) -> str:
     return str(x)
 
 
+class Raw(str):
+    """A table cell that is already HTML (built from escaped parts), put in as it is."""
+
+
+def details(summary: str, parts: Sequence[tuple[str, str]]) -> Raw:
+    """A collapsed <details>: the summary, then each (label, text) as a line; escaped."""
+    lines = "".join(f"<div><b>{esc(label)}</b> {esc(text)}</div>" for label, text in parts
+                    if text)
+    return Raw(f"<details><summary>{esc(summary)}</summary>{lines}</details>")
+
+
 def table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
-    """An HTML table; cells are escaped text (numbers right-aligned), or (text, css class)."""
+    """An HTML table; cells are escaped text (numbers right-aligned), (text, css class), or
+    Raw HTML."""
     out = ["<table><tr>" + "".join(f"<th>{esc(h)}</th>" for h in header) + "</tr>"]
     for row in rows:
         cells = []
@@ -70,6 +84,9 @@ def table(header: Sequence[str], rows: Iterable[Sequence[Any]]) -> str:
             cls = None
             if isinstance(cell, tuple):
                 cell, cls = cell
+            if isinstance(cell, Raw):
+                cells.append(f"<td>{cell}</td>")
+                continue
             if cls is None and isinstance(cell, (int, float)) and not isinstance(cell, bool):
                 cls = "num"
             text = cell if isinstance(cell, str) else fmt(cell)

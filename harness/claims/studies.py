@@ -115,8 +115,8 @@ def _bifurcation_periods(results: Mapping) -> dict:
       "within the jump region the motion transitions from simple periodic to complex periodic "
       "or even chaotic",
       "Poincaré periods of the separated points: baseline sweep rows (period column) and the "
-      "bifurcation diagram's x1 samples; holds if some separated point has no period, partly "
-      "if only sub-harmonics (period >= 2) occur")
+      "bifurcation diagram's points (their period, from u[1..7] on the section); holds if "
+      "some separated point has no period, partly if only sub-harmonics (period >= 2) occur")
 def _chaos(results):
     measured, shares = {}, []
     try:
