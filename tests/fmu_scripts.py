@@ -82,16 +82,17 @@ def done(**result):
     result["logged"] = LOGGED
     print("RESULT " + json.dumps(result), flush=True)
     os._exit(0)
-def raw(path, name="raw"):
+def raw(path, name="raw", logging_on=False):
     """An instantiated FMU2Slave, every message kept in LOGGED; call(...) reaches its raw C
-    functions, which return their status instead of raising."""
+    functions, which return their status instead of raising. (pythonfmu 0.7 forwards no
+    message with logging_on False; a C FMU forwards every one that explains a status.)"""
     if path not in EXTRACTED:                 # each FMU read and extracted once
         EXTRACTED[path] = read_model_description(path), extract(path)
     md, folder = EXTRACTED[path]
     slave = FMU2Slave(guid=md.guid, unzipDirectory=folder,
                       modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
     callbacks = fmi._callbacks([], keep)
-    slave.instantiate(callbacks=callbacks, loggingOn=False)
+    slave.instantiate(callbacks=callbacks, loggingOn=logging_on)
     slave._keep = callbacks
     slave.vr = {{v.name: v.valueReference for v in md.modelVariables}}
     slave.md = md

@@ -21,7 +21,7 @@ from fmu_src.components import table as T
 from fmu_src.components.exporter import ParameterError, export_component, start_values
 from fmu_src.crossgear_core import variables as gear_variables
 from harness.build import build_component
-from tests.fmu_scripts import model_description_xml, run_script
+from tests.fmu_scripts import RAW_PRELUDE, model_description_xml, run_script
 
 ROOT = Path(__file__).resolve().parents[1]
 RPM = 2.0 * math.pi / 60.0
@@ -40,32 +40,12 @@ def fmus(tmp_path_factory) -> dict:
 
 # ---- running FMUs in a subprocess -----------------------------------------------------------
 
-PRELUDE = '''
-import json, math, os, sys, time, traceback
-sys.path.insert(0, {root!r})
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-from harness import fmi
-FMU = {fmus!r}
+# the raw-call prelude shared with the compiled components' and the gear's tests, and two
+# helpers of these tests: an echo that drops messages and a call answered as text
+PRELUDE = RAW_PRELUDE + '''
+import time
 def quiet(status, text):
     pass
-LOGGED = []
-def keep(status, text):
-    LOGGED.append((int(status), text))
-def done(**result):
-    result["logged"] = LOGGED
-    print("RESULT " + json.dumps(result), flush=True)
-    os._exit(0)
-def raw(path, name="raw", logging_on=True):
-    """An instantiated FMU2Slave with every message kept in LOGGED."""
-    md = read_model_description(path)
-    slave = FMU2Slave(guid=md.guid, unzipDirectory=extract(path),
-                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
-    callbacks = fmi._callbacks([], keep)
-    slave.instantiate(callbacks=callbacks, loggingOn=logging_on)
-    slave._keep = callbacks
-    slave.vr = {{v.name: v.valueReference for v in md.modelVariables}}
-    return slave
 def attempt(call, *args, **kw):
     try:
         call(*args, **kw)
@@ -671,18 +651,18 @@ def test_wrong_calls_are_refused_with_a_message_and_never_fatal(fmus, tmp_path):
         s.enterInitializationMode()
         s.exitInitializationMode()
         r["step_after_reset"] = attempt(s.doStep, 0.0, 1e-3)
-        good = raw(FMU["fan"], "good")
+        good = raw(FMU["fan"], "good", logging_on=True)
         good.setupExperiment(startTime=0.0, stopTime=0.01)
         good.enterInitializationMode()
         good.exitInitializationMode()
         r["second_exit"] = attempt(good.exitInitializationMode)
-        fixed = raw(FMU["fan"], "fixed")
+        fixed = raw(FMU["fan"], "fixed", logging_on=True)
         fixed.setupExperiment(startTime=0.0)
         fixed.enterInitializationMode()
         fixed.exitInitializationMode()
         r["fixed_after_init"] = attempt(fixed.setReal, [fixed.vr["J"]], [1.0])
         r["fixed_then_step"] = attempt(fixed.doStep, 0.0, 1e-3)
-        g2 = raw(FMU["governor"], "gov")
+        g2 = raw(FMU["governor"], "gov", logging_on=True)
         g2.setupExperiment(startTime=0.0, stopTime=0.003)
         g2.enterInitializationMode()
         g2.exitInitializationMode()
@@ -698,7 +678,7 @@ def test_wrong_calls_are_refused_with_a_message_and_never_fatal(fmus, tmp_path):
         r["garbage_state"] = attempt(
             lambda: g2.setFMUstate(g2.deSerializeFMUstate(b"not json at all")))
         r["still_steps"] = attempt(g2.doStep, 1e-3, 1e-3)
-        foreign = raw(FMU["other_fan"], "foreign")
+        foreign = raw(FMU["other_fan"], "foreign", logging_on=True)
         foreign.setupExperiment(startTime=0.0)
         foreign.enterInitializationMode()
         foreign.exitInitializationMode()
@@ -828,7 +808,7 @@ def test_any_call_sequence_never_crashes_hangs_or_goes_fatal(fmus, calls):
         seen = []
         for name, input_, parameter in (("governor", "w_meas", "Kp"), ("fan", "w", "J"),
                                         ("clock", None, "window")):
-            s = raw(FMU[name], name)
+            s = raw(FMU[name], name, logging_on=True)
             t, states = 0.0, []
             for call, x in calls:
                 try:
