@@ -99,6 +99,15 @@ def raw(path, name="raw", logging_on=False):
     return slave
 def call(slave, function, *args):
     return int(slave._functions[function](*args))
+def serialized_state(slave):
+    """(a new FMU state of the slave's present state, its serialized bytes), by raw calls."""
+    state = fmi2FMUstate()
+    call(slave, "fmi2GetFMUstate", slave.component, byref(state))
+    size = c_size_t()
+    call(slave, "fmi2SerializedFMUstateSize", slave.component, state, byref(size))
+    buffer = create_string_buffer(size.value)
+    call(slave, "fmi2SerializeFMUstate", slave.component, state, buffer, size)
+    return state, buffer.raw
 def vrs(*x):
     return (fmi2ValueReference * len(x))(*x)
 def reals(*x):

@@ -213,14 +213,9 @@ seen("garbage_state", call(s, "fmi2DeSerializeFMUstate", c, b"not a state" * 10,
                            byref(garbage)))
 other = raw(FMU["other"], "other")
 ready(other)
-foreign = fmi2FMUstate()
-call(other, "fmi2GetFMUstate", other.component, byref(foreign))
-size = c_size_t()
-call(other, "fmi2SerializedFMUstateSize", other.component, foreign, byref(size))
-blob = create_string_buffer(size.value)
-call(other, "fmi2SerializeFMUstate", other.component, foreign, blob, size)
+_, blob = serialized_state(other)
 mine = fmi2FMUstate()
-seen("state_of_another_build", call(s, "fmi2DeSerializeFMUstate", c, blob.raw, size.value,
+seen("state_of_another_build", call(s, "fmi2DeSerializeFMUstate", c, blob, len(blob),
                                     byref(mine)))
 seen("exit_again", call(s, "fmi2ExitInitializationMode", c))
 seen("wrong_point", call(s, "fmi2DoStep", c, 0.5, 1e-3, 1))
