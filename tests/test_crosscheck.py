@@ -80,7 +80,7 @@ def test_each_reference_is_reproduced_under_each_master(kit_run, model, master):
     assert (filed / "passed").is_file(), output
     assert not (filed / "failed").exists()
     result = read_csv(str(filed / f"{model}_out.csv"))
-    assert masters.judge(folder, result) is None
+    assert masters.judge(masters.model_files(folder), result) is None
     assert f"{model} under {master}: passed" in output
 
 
@@ -93,7 +93,7 @@ def test_the_judgement_refuses_a_run_without_its_inputs(kit_run, model):
     reference = read_csv(str(folder / f"{model}_ref.csv"))
     undriven = masters.run_master("fmpy", folder / f"{model}.fmu", opt["step"], opt["stop"],
                                   None, reference.dtype.names[1:])
-    assert masters.judge(folder, undriven) is not None
+    assert masters.judge(masters.model_files(folder), undriven) is not None
 
 
 def test_the_references_come_from_the_reference_solver_not_the_fmu(kit_run):

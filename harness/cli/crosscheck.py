@@ -19,7 +19,6 @@ from pathlib import Path
 
 import numpy as np
 from fmpy.cross_check.validate_vendor_repo import validate_repo
-from fmpy.util import read_csv
 
 from harness.cli.common import Command, UsageError, add_backend
 from harness.cosim.availability import missing
@@ -58,8 +57,9 @@ def run(args: argparse.Namespace) -> int:
     folders = write_kit(kit, out, backend=args.backend, say=say)
     failures = 0
     for folder in folders:
+        files = masters.model_files(folder)
         for master in chosen:
-            failures += not _run_one(out, master, folder, say)
+            failures += not _run_one(out, master, folder, files, say)
     fmu_count, result_count, problems = validate_repo(str(out))
     print(f"fmpy.cross_check.validate_vendor_repo {out}: {fmu_count} FMUs, {result_count} "
           f"results, {len(problems)} problems")
@@ -68,26 +68,25 @@ def run(args: argparse.Namespace) -> int:
     return 0 if not problems and not failures else 1
 
 
-def _run_one(out: Path, master: str, folder: Path, say) -> bool:
+def _run_one(out: Path, master: str, folder: Path, files: masters.ModelFiles, say) -> bool:
     """Run and file one result; True if it passed. A master that fails is a failed result,
     said in one line; the other results go on."""
     try:
         with _quiet_fmpy_input():
-            result = masters.run_model(master, folder)
+            result = masters.run_model(master, folder, files)
     except Exception as exc:            # the master's own errors: any type
         say(f"{folder.name} under {master}: FAILED: {' '.join(str(exc).split())}")
         return False
-    problem = masters.write_result(out, master, folder, result)
-    deviation = _deviation(folder, result)
+    problem = masters.write_result(out, master, folder, files, result)
+    deviation = _deviation(files.reference, result)
     verdict = "passed" if problem is None else f"FAILED: {problem}"
     say(f"{folder.name} under {master}: {verdict} (largest |result - reference| "
         f"{deviation:.1e} of the signal's range)")
     return problem is None
 
 
-def _deviation(folder: Path, result: np.ndarray) -> float:
+def _deviation(reference: np.ndarray, result: np.ndarray) -> float:
     """The largest |result - reference| over the reference's columns, each over its range."""
-    reference = read_csv(str(folder / f"{folder.name}_ref.csv"))
     worst = 0.0
     for name in reference.dtype.names[1:]:
         span = float(np.ptp(reference[name])) or 1.0

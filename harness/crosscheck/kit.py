@@ -201,7 +201,7 @@ def write_kit(kit: Kit, out_dir: str | Path, backend: Optional[str] = None,
         say(f"{model.name}: the reference solver over {model.stop:g} s")
         write_csv(folder / f"{model.name}_ref.csv",
                   table(times, reference(fmu, times, inputs, kit.outputs)))
-        (folder / f"{model.name}_ref.opt").write_text(ref_opt(kit, model, fmu))
+        (folder / f"{model.name}_ref.opt").write_text(ref_opt(kit, model))
         (folder / "README.md").write_text(readme(kit, model, fmu), encoding="utf-8")
         folders.append(folder)
     return folders
@@ -248,7 +248,7 @@ def reference(fmu: Path, times: np.ndarray, inputs: dict, outputs) -> dict:
     return {name: REFERENCE_OUTPUTS[name](run) for name in outputs}
 
 
-def ref_opt(kit: Kit, model: KitModel, fmu: Path) -> str:
+def ref_opt(kit: Kit, model: KitModel) -> str:
     rtol = float(model.values["rtol"])
     return (f"StartTime,0.0\nStopTime,{model.stop!r}\nStepSize,{kit.step!r}\n"
             f"RelTol,{rtol!r}\n")

@@ -1,8 +1,9 @@
 """A Cross-Check model run under each importing master: fmpy, libcosim and ecos, as their users
 run one FMU with an input file, and the result written and judged as the Cross-Check does.
 
-    result = run_master("libcosim", fmu, step, stop, inputs, outputs)   # fmpy's result form
-    passed = write_result(out_dir, "libcosim", folder, result)
+    files = model_files(folder)                       # its _ref.opt, _ref.csv, _in.csv, once
+    result = run_model("libcosim", folder, files)     # fmpy's result form
+    problem = write_result(out_dir, "libcosim", folder, files, result)
 
 Every master gets the inputs the same way: the value of <Model>_in.csv at the communication
 point t_k set before the step from t_k (the first one as the start value), and reports the
@@ -14,6 +15,7 @@ fmpy.cross_check.validate_vendor_repo checks it again.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
 from typing import Optional
@@ -132,25 +134,35 @@ def master_version(master: str) -> str:
     return metadata.version(DISTRIBUTIONS[master])
 
 
-def run_model(master: str, folder: Path) -> np.ndarray:
-    """One model folder of the kit (its .fmu, _in.csv, _ref.csv, _ref.opt) run under
-    `master`, recording the reference's columns."""
+@dataclass(frozen=True)
+class ModelFiles:
+    """What a model folder of the kit gives a master and the judgement, read once."""
+    opt: dict                       # <Model>_ref.opt
+    reference: np.ndarray           # <Model>_ref.csv
+    inputs: Optional[np.ndarray]    # <Model>_in.csv, or None
+
+
+def model_files(folder: Path) -> ModelFiles:
     name = folder.name
-    opt = read_ref_opt_file(str(folder / f"{name}_ref.opt"))
-    reference = read_csv(str(folder / f"{name}_ref.csv"))
     given = folder / f"{name}_in.csv"
-    inputs = read_csv(str(given)) if given.is_file() else None
-    return run_master(master, folder / f"{name}.fmu", opt["StepSize"],
-                      opt["StopTime"] - opt["StartTime"], inputs, reference.dtype.names[1:])
+    return ModelFiles(read_ref_opt_file(str(folder / f"{name}_ref.opt")),
+                      read_csv(str(folder / f"{name}_ref.csv")),
+                      read_csv(str(given)) if given.is_file() else None)
 
 
-def judge(folder: Path, result: np.ndarray) -> Optional[str]:
-    """fmpy.cross_check's verdict on a result of the model in `folder`: None, or the problem."""
-    name = folder.name
-    opt = read_ref_opt_file(str(folder / f"{name}_ref.opt"))
-    reference = read_csv(str(folder / f"{name}_ref.csv"))
-    return validate_result(result=result, reference=reference, t_start=opt["StartTime"],
-                           t_stop=opt["StopTime"])
+def run_model(master: str, folder: Path, files: ModelFiles) -> np.ndarray:
+    """One model folder of the kit (its .fmu and `files`, model_files(folder)) run under
+    `master`, recording the reference's columns."""
+    opt = files.opt
+    return run_master(master, folder / f"{folder.name}.fmu", opt["StepSize"],
+                      opt["StopTime"] - opt["StartTime"], files.inputs,
+                      files.reference.dtype.names[1:])
+
+
+def judge(files: ModelFiles, result: np.ndarray) -> Optional[str]:
+    """fmpy.cross_check's verdict on a result of a model: None, or the problem."""
+    return validate_result(result=result, reference=files.reference,
+                           t_start=files.opt["StartTime"], t_stop=files.opt["StopTime"])
 
 
 def result_folder(out_dir: str | Path, master: str, folder: Path) -> Path:
@@ -161,7 +173,7 @@ def result_folder(out_dir: str | Path, master: str, folder: Path) -> Path:
                                   master_version(master), tool, version, model)
 
 
-def write_result(out_dir: str | Path, master: str, folder: Path,
+def write_result(out_dir: str | Path, master: str, folder: Path, files: ModelFiles,
                  result: np.ndarray) -> Optional[str]:
     """<Model>_out.csv and `passed` (or `failed`, holding the problem) in the master's result
     folder; the problem, or None."""
@@ -170,7 +182,7 @@ def write_result(out_dir: str | Path, master: str, folder: Path,
     for old in ("passed", "failed"):
         (target / old).unlink(missing_ok=True)
     write_csv(str(target / f"{folder.name}_out.csv"), result)
-    problem = judge(folder, result)
+    problem = judge(files, result)
     if problem is None:
         (target / "passed").write_text("")
     else:
