@@ -33,6 +33,10 @@ def cosim(out: Path, master: str, scenario: str = "quick", *extra: str):
     return proc
 
 
+# the three runs are made once (the module's fixture): the tests that read them on one worker
+pytestmark = pytest.mark.xdist_group("cosim_runs")
+
+
 @pytest.fixture(scope="module")
 def runs(tmp_path_factory):
     out = {}
