@@ -19,11 +19,10 @@ reference the compiled one is checked against, and the one for a machine without
 """
 from __future__ import annotations
 
-from pathlib import Path
-from typing import Any, Iterable, Mapping, Optional
-
 import shutil
 import sys
+from pathlib import Path
+from typing import Any, Iterable, Mapping, Optional
 
 from fmu_src.components.compiled_exporter import export_compiled_component
 from fmu_src.components.exporter import export_component
