@@ -72,4 +72,12 @@ def derive_constants(P: np.ndarray) -> np.ndarray:
     C[L.C_ATOL] = P[L.P_ATOL]
     C[L.C_ATOL_V] = P[L.P_ATOL] * w_n
     C[L.C_VARIATIONAL] = 1.0 if P[L.P_VARIATIONAL] != 0.0 else 0.0
+    ste = P[list(L.P_STE)]
+    C[L.C_STE:L.C_STE + L.N_HARM] = ste
+    chi = P[list(L.P_STE_PHASE)]
+    C[L.C_STE_PHASE:L.C_STE_PHASE + L.N_HARM] = chi
+    C[L.C_COS_STE:L.C_COS_STE + L.N_HARM] = [math.cos(x) for x in chi]   # libm's, as the
+    C[L.C_SIN_STE:L.C_SIN_STE + L.N_HARM] = [math.sin(x) for x in chi]   # C core's
+    nonzero = np.nonzero(ste)[0]
+    C[L.C_N_STE] = 0 if len(nonzero) == 0 else nonzero[-1] + 1
     return C

@@ -68,8 +68,17 @@ def generalized_loads(C: np.ndarray, U: np.ndarray) -> np.ndarray:
 
 def static_state(C: np.ndarray, U: np.ndarray, w_in_start: float):
     """y and contact modes of docs/model.md §4: static equilibrium under the start torques with the
-    mean stiffness, rigid-body speed from w_in_start, u_b2 = 0 (start_state = 0)."""
-    u, modes = _equilibrium(C, U, [float(C[L.C_K + i]) for i in range(L.N_MESH)])
+    mean stiffness, rigid-body speed from w_in_start, u_b2 = 0 (start_state = 0).
+
+    With a transmission error (docs/model.md §2.9) the meshes' deflections d = delta - e are
+    the static ones, e at the start phases (in rotation mode those move with the deflections
+    they produce: the fixed point of quasi_static_state); the train is at rest, so the
+    dampers see d' = -e'."""
+    k_mean = [float(C[L.C_K + i]) for i in range(L.N_MESH)]
+    if _has_error(C):
+        u, modes, _ = _equilibrium_at_start_phases(C, U, lambda phase: k_mean)
+    else:
+        u, modes = _equilibrium(C, U, k_mean)
     y = np.zeros(L.N_Y)
     y[:L.N_DOF] = u
     y[L.N_DOF:] = -RIGID_MODE * w_in_start * C[L.C_RB]
@@ -92,28 +101,23 @@ def quasi_static_state(C: np.ndarray, U: np.ndarray, w_in_start: float, f_mesh: 
     modulation. In rotation mode the start phases depend on the deflections they produce
     (phi = z_b u_b / r_b + phi0): a fixed point, contracting by ~1e-4 per pass.
     """
-    phase = _start_phases(C, [0.0] * L.N_DOF)
-    for _ in range(PHASE_ITERATIONS):
-        k, dk_dphi = _stiffness_at_phase(C, phase)
-        u, modes = _equilibrium(C, U, k)
-        new = _start_phases(C, u)
-        change = 0.0
-        for i in range(L.N_MESH):
-            change = _py_max(change, abs(new[i] - phase[i]))
-        phase = new
-        if change <= PHASE_TOL:
-            break
-    else:
-        raise np.linalg.LinAlgError("the start phases of the rotation mode do not converge")
+    u, modes, phase = _equilibrium_at_start_phases(
+        C, U, lambda phase: _stiffness_at_phase(C, phase)[0])
     k, dk_dphi = _stiffness_at_phase(C, phase)
     rate = 2.0 * math.pi * f_mesh if C[L.C_SOURCE] == 0.0 else float(C[L.C_ZB]) * w_in_start
     cb = float(C[L.C_COSB])
     delta = _mesh_deltas(C, u)
+    with_error = _has_error(C)
+    if with_error:       # K u' = -N^T diag(dk/dt) f + N^T diag(k) e' (in contact)
+        e, de_dphi, _ = _error_at_phase(C, phase)
+        delta = [delta[i] - e[i] for i in range(L.N_MESH)]
     rhs = [0.0] * L.N_DOF
     for i, (x, z) in enumerate(MESH_HALVES):
         touching = 1.0 if modes[i] != 0 else 0.0
         f = delta[i] - float(modes[i]) * float(C[L.C_B + i]) if modes[i] != 0 else 0.0
         load = -(dk_dphi[i] * rate * touching * f)
+        if with_error:
+            load += k[i] * touching * de_dphi[i] * rate
         rhs[x] += cb * load
         rhs[z] += cb * load
     u_rate = _solve_constrained(_stiffness(C, modes, k), rhs)
@@ -123,7 +127,32 @@ def quasi_static_state(C: np.ndarray, U: np.ndarray, w_in_start: float, f_mesh: 
     return y, modes
 
 
-def given_state(C: np.ndarray, P: np.ndarray):
+def _equilibrium_at_start_phases(C: np.ndarray, U: np.ndarray, stiffness):
+    """(u, modes, phases): _equilibrium() with the stiffness (stiffness(phases)) and the
+    transmission error at the meshes' start phases; in rotation mode those depend on the
+    deflections they produce (phi = z_b u_b / r_b + phi0): a fixed point, contracting by
+    ~1e-4 per pass."""
+    with_error = _has_error(C)
+    phase = _start_phases(C, [0.0] * L.N_DOF)
+    for _ in range(PHASE_ITERATIONS):
+        k = stiffness(phase)
+        if with_error:
+            u, modes = _equilibrium(C, U, k, _error_at_phase(C, phase)[0])
+        else:
+            u, modes = _equilibrium(C, U, k)
+        new = _start_phases(C, u)
+        change = 0.0
+        for i in range(L.N_MESH):
+            change = _py_max(change, abs(new[i] - phase[i]))
+        phase = new
+        if change <= PHASE_TOL:
+            break
+    else:
+        raise np.linalg.LinAlgError("the start phases of the rotation mode do not converge")
+    return u, modes, phase
+
+
+def given_state(C: np.ndarray, P: np.ndarray, f_mesh: float):
     """y, contact modes and the base phase of start_state = 2 (docs/model.md §4.1): the
     vibration state of the start_* parameters, placed on the rigid rotation.
 
@@ -133,13 +162,39 @@ def given_state(C: np.ndarray, P: np.ndarray):
     delta_4/cos(beta); the rates likewise, plus the rigid-body speed of w_in_start. Each
     mesh's flank is that of its position (|delta| <= b: separated). In rotation mode the rigid
     offset is then moved so that z_b*u_b2/r_b = start_phase (a rigid rotation deflects
-    nothing); in prescribed mode start_phase is the base phase itself.
+    nothing); in prescribed mode start_phase is the base phase itself. With a transmission
+    error the start_mesh values are the deflections d = delta - e (the outputs u[1..4]), and
+    their rates those of d: delta = d + e at the start phases, delta' = d' + e' phi'.
     """
+    y, phase = _given_coordinates(C, P, [[P[k] for k in L.P_START_MESH],
+                                         [P[k] for k in L.P_START_MESH_RATE]])
+    if _has_error(C):
+        # the pinion halves' coordinates do not depend on the meshes': their phases, and so
+        # e, come from the first placement
+        pinion_phase = (phase, phase) if C[L.C_SOURCE] == 0.0 else tuple(
+            float(C[L.C_ZB]) / float(C[L.C_RB]) * float(y[x]) for x in (L.B1, L.B2))
+        rate = ((2.0 * math.pi * f_mesh,) * 2 if C[L.C_SOURCE] == 0.0 else tuple(
+            float(C[L.C_ZB]) / float(C[L.C_RB]) * float(y[L.N_DOF + x]) for x in (L.B1, L.B2)))
+        mesh_phase = [pinion_phase[i % 2] + float(C[L.C_PHI0 + i]) for i in range(L.N_MESH)]
+        e, de_dphi, _ = _error_at_phase(C, mesh_phase)
+        d = [P[k] + e[i] for i, k in enumerate(L.P_START_MESH)]
+        d_rate = [P[k] + de_dphi[i] * rate[i % 2] for i, k in enumerate(L.P_START_MESH_RATE)]
+        y, phase = _given_coordinates(C, P, [d, d_rate])
+        delta = [x - e[i] for i, x in enumerate(_mesh_deltas(C, y[:L.N_DOF]))]
+    else:
+        delta = _mesh_deltas(C, y[:L.N_DOF])
+    modes = np.array([_flank(delta[i], float(C[L.C_B + i])) for i in range(L.N_MESH)],
+                     dtype=np.int64)
+    return y, modes, phase
+
+
+def _given_coordinates(C: np.ndarray, P: np.ndarray, meshes):
+    """(y, base phase) of given_state() with the meshes' relative displacements and rates
+    meshes[0], meshes[1]."""
     cb = C[L.C_COSB]
     y = np.zeros(L.N_Y)
-    for offset, mesh, twist in ((0, L.P_START_MESH, L.P_START_TWIST),
-                                (L.N_DOF, L.P_START_MESH_RATE, L.P_START_TWIST_RATE)):
-        d = [P[k] for k in mesh]
+    for offset, d, twist in ((0, meshes[0], L.P_START_TWIST),
+                             (L.N_DOF, meshes[1], L.P_START_TWIST_RATE)):
         d6 = P[twist]
         y[offset + L.A1] = d[0] / cb - d6
         y[offset + L.A2] = d[1] / cb
@@ -153,10 +208,7 @@ def given_state(C: np.ndarray, P: np.ndarray):
         # u_b2 = -s*RIGID[b2] = s: the rigid shift that puts the pinion at the start phase
         y[:L.N_DOF] -= RIGID_MODE * (phase * C[L.C_RB] / C[L.C_ZB])
         phase = 0.0
-    delta = _mesh_deltas(C, y[:L.N_DOF])
-    modes = np.array([_flank(delta[i], float(C[L.C_B + i])) for i in range(L.N_MESH)],
-                     dtype=np.int64)
-    return y, modes, phase
+    return y, phase
 
 
 def stiffness_at_phase(C: np.ndarray, phase):
@@ -176,6 +228,28 @@ def _stiffness_at_phase(C, phase):
         k.append(float(C[L.C_K + i]) * (1.0 + total))
         dk_dphi.append(-float(C[L.C_K + i]) * slope)
     return k, dk_dphi
+
+
+def _has_error(C: np.ndarray) -> bool:
+    return C[L.C_N_STE] > 0.0
+
+
+def _error_at_phase(C, phase):
+    """e_i(phi_i) = sum_j ste_j cos(j phi_i + chi_j) and its first and second phase
+    derivatives (docs/model.md §2.9), as lists."""
+    e, de, d2e = [], [], []
+    for i in range(L.N_MESH):
+        value, slope, curvature = 0.0, 0.0, 0.0
+        for j in range(L.N_HARM):
+            arg = phase[i] * float(j + 1) + float(C[L.C_STE_PHASE + j])
+            amplitude = float(C[L.C_STE + j])
+            value += amplitude * math.cos(arg)
+            slope -= float(j + 1) * amplitude * math.sin(arg)
+            curvature -= float(j + 1) * float(j + 1) * amplitude * math.cos(arg)
+        e.append(value)
+        de.append(slope)
+        d2e.append(curvature)
+    return e, de, d2e
 
 
 def _start_phases(C: np.ndarray, u) -> list:
@@ -221,9 +295,10 @@ def _stiffness(C: np.ndarray, modes, k_mesh) -> list:
     return K
 
 
-def _equilibrium(C: np.ndarray, U: np.ndarray, k_mesh):
+def _equilibrium(C: np.ndarray, U: np.ndarray, k_mesh, error=None):
     """Static deflections u (u_b2 = 0) and contact modes under the start torques with mesh
-    stiffnesses k_mesh.
+    stiffnesses k_mesh, and the meshes' transmission errors `error` (None: none; then the
+    meshes' deflections are delta - error, the force k (delta - error - s b)).
 
     If the torques do not balance, the rigid-body mode accelerates; the deflections are then
     those of equilibrium in the accelerating frame (d'Alembert). The flank of each mesh is
@@ -247,11 +322,16 @@ def _equilibrium(C: np.ndarray, U: np.ndarray, k_mesh):
     for _ in range(ACTIVE_SET_ITERATIONS):
         rhs = list(Q_rel)
         for i, (x, z) in enumerate(MESH_HALVES):
-            f = k_mesh[i] * (1.0 if modes[i] != 0 else 0.0) * float(modes[i]) * b[i]
+            shift = float(modes[i]) * b[i]
+            if error is not None:
+                shift += error[i]
+            f = k_mesh[i] * (1.0 if modes[i] != 0 else 0.0) * shift
             rhs[x] += cb * f
             rhs[z] += cb * f
         u = _solve_constrained(_stiffness(C, modes, k_mesh), rhs)
         delta = _mesh_deltas(C, u)
+        if error is not None:
+            delta = [delta[i] - error[i] for i in range(L.N_MESH)]
         consistent = []
         for i in range(L.N_MESH):
             # a mesh exactly at its boundary (zero torque: teeth just touching) keeps its flank
@@ -300,9 +380,12 @@ def _solve_constrained(K: list, rhs: list) -> list:
 
 
 def static_mesh_forces(C: np.ndarray, U: np.ndarray) -> np.ndarray:
-    """Normal mesh forces of the static state (with mean stiffness)."""
+    """Normal mesh forces of the static state (with mean stiffness; the transmission error
+    at the start phases)."""
     y, modes = static_state(C, U, 0.0)
     delta = mesh_directions(C) @ y[:L.N_DOF]
+    if _has_error(C):
+        delta = delta - np.array(_error_at_phase(C, _start_phases(C, y[:L.N_DOF]))[0])
     b = C[L.C_B:L.C_B + L.N_MESH]
     return C[L.C_K:L.C_K + L.N_MESH] * np.where(modes != 0, delta - modes * b, 0.0)
 

@@ -11,33 +11,72 @@ an event and the dense output it was located on differ by the local error, so th
 point can fall a hair short of the boundary. Without eps the new state would see itself
 already left and switch back, and the pair would chatter. eps = 10*(atol + rtol*b) moves a
 boundary by ~1e-11 m against b ~ 5e-5 m: far inside the tolerance.
+
+With a static transmission error the watched value is the mesh's deflection d_i = delta_i -
+e_i (docs/model.md §2.9), e_i taken at the mesh phase of theta: phase0 + w_phase*theta*h
+(prescribed) or z_b/r_b times the pinion half's own dense output (rotation). error_samples()
+gives it at the five quarter points of a step, from which the screen reads theta = 0, 1/2, 1
+and the statistics interpolate it.
 """
 from numba import njit
 
 from ._jit import JIT
 
-from .layout import A1, A2, C1, C2, C_ATOL, C_B, C_COSB, C_RTOL, N_MESH
-from .physics import PINION_HALF
+from .layout import (A1, A2, B1, B2, C1, C2, C_ATOL, C_B, C_COSB, C_INV_RB, C_N_STE, C_RTOL,
+                     C_SOURCE, C_ZB, N_MESH)
+from .physics import PINION_HALF, error_at_phase
 
 NO_EVENT = 2.0
 GEAR_HALF = (A1, A2, C1, C2)      # the other half of each mesh
 ROOT_TIME_TOL = 1e-13             # s; far below any mesh period (>= 1e-5 s)
 MAX_ROOT_ITER = 100
 HYSTERESIS = 10.0
+N_ERROR_SAMPLES = 5               # theta = 0, 1/4, 1/2, 3/4, 1: the dense output's degree + 1
 
 
 @njit(inline="always", **JIT)
-def mesh_delta(y0, Q, h, theta, C, i):
-    """delta_i on the dense output at theta (only the two coordinates it needs)."""
+def _pinion_position(y0, Q, h, theta, z):
+    """u of the pinion half z on the dense output at theta."""
+    return y0[z] + h * theta * (Q[0, z] + theta * (Q[1, z] + theta * (Q[2, z] + theta * Q[3, z])))
+
+
+@njit(inline="always", **JIT)
+def _pinion_phase(C, phase0, w_phase, theta, h, u_pinion):
+    """The mesh phase of a pinion half (before phi0_i) at theta: prescribed or from u."""
+    if C[C_SOURCE] == 0.0:
+        return phase0 + w_phase * theta * h
+    return C[C_ZB] * C[C_INV_RB] * u_pinion
+
+
+@njit(inline="always", **JIT)
+def mesh_delta(y0, Q, h, theta, C, i, phase0, w_phase):
+    """d_i = delta_i - e_i on the dense output at theta (only the two coordinates it needs)."""
     x, z = GEAR_HALF[i], PINION_HALF[i]
     ux = y0[x] + h * theta * (Q[0, x] + theta * (Q[1, x] + theta * (Q[2, x] + theta * Q[3, x])))
-    uz = y0[z] + h * theta * (Q[0, z] + theta * (Q[1, z] + theta * (Q[2, z] + theta * Q[3, z])))
-    return (ux + uz) * C[C_COSB]
+    uz = _pinion_position(y0, Q, h, theta, z)
+    delta = (ux + uz) * C[C_COSB]
+    if C[C_N_STE] > 0.0:
+        delta -= error_at_phase(C, i, _pinion_phase(C, phase0, w_phase, theta, h, uz))
+    return delta
+
+
+@njit(**JIT)
+def error_samples(y0, Q, h, C, phase0, w_phase, E):
+    """e_i at theta = k/4, k = 0..4, into the rows of E (5 x 4), by the operations of
+    mesh_delta() (so the same bits)."""
+    for k in range(N_ERROR_SAMPLES):
+        theta = 0.25 * k
+        u1 = _pinion_position(y0, Q, h, theta, B1)
+        u2 = _pinion_position(y0, Q, h, theta, B2)
+        for i in range(N_MESH):
+            u_pinion = u1 if i == 0 or i == 2 else u2
+            E[k, i] = error_at_phase(C, i, _pinion_phase(C, phase0, w_phase, theta, h, u_pinion))
 
 
 @njit(inline="always", **JIT)
-def indicator(y0, Q, h, theta, C, i, sigma, target):
-    return sigma * (mesh_delta(y0, Q, h, theta, C, i) - target) + hysteresis(C, i)
+def indicator(y0, Q, h, theta, C, i, sigma, target, phase0, w_phase):
+    return (sigma * (mesh_delta(y0, Q, h, theta, C, i, phase0, w_phase) - target)
+            + hysteresis(C, i))
 
 
 @njit(inline="always", **JIT)
@@ -46,9 +85,10 @@ def hysteresis(C, i):
 
 
 @njit(inline="always", **JIT)
-def sample_deltas(y0, Q, h, C, G):
-    """delta_1..4 on the dense output at theta = 0, 1/2, 1 into the rows of G (3 x 4), by
-    the same operations as mesh_delta() (so the same bits). Straight-line, for the screen."""
+def sample_deltas(y0, Q, h, C, E, G):
+    """d_1..4 on the dense output at theta = 0, 1/2, 1 into the rows of G (3 x 4), by
+    the same operations as mesh_delta() (so the same bits): the error from rows 0, 2, 4 of
+    error_samples()' E (zeros without an error: x - 0.0 is x). Straight-line, for the screen."""
     cb = C[C_COSB]
     for row in range(3):
         theta = 0.5 * row
@@ -58,7 +98,7 @@ def sample_deltas(y0, Q, h, C, G):
                                                                              + theta * Q[3, x])))
             uz = y0[z] + h * theta * (Q[0, z] + theta * (Q[1, z] + theta * (Q[2, z]
                                                                              + theta * Q[3, z])))
-            G[row, i] = (ux + uz) * cb
+            G[row, i] = (ux + uz) * cb - E[2 * row, i]
 
 
 @njit(inline="always", **JIT)
@@ -78,22 +118,22 @@ def may_leave(s_i, b, eps, d0, d_mid, d1):
 
 
 @njit(inline="always", **JIT)
-def first_exit(y0, Q, h, C, i, sigma, target):
+def first_exit(y0, Q, h, C, i, sigma, target, phase0, w_phase):
     """First theta in [0, 1] at which the indicator turns negative, or NO_EVENT."""
-    g0 = indicator(y0, Q, h, 0.0, C, i, sigma, target)
+    g0 = indicator(y0, Q, h, 0.0, C, i, sigma, target, phase0, w_phase)
     if g0 < 0.0:
         return 0.0                # left already (round-off at the last switch): switch now
-    g_mid = indicator(y0, Q, h, 0.5, C, i, sigma, target)
+    g_mid = indicator(y0, Q, h, 0.5, C, i, sigma, target, phase0, w_phase)
     if g_mid < 0.0:
-        return _root(y0, Q, h, C, i, sigma, target, 0.0, g0, 0.5, g_mid)
-    g1 = indicator(y0, Q, h, 1.0, C, i, sigma, target)
+        return _root(y0, Q, h, C, i, sigma, target, phase0, w_phase, 0.0, g0, 0.5, g_mid)
+    g1 = indicator(y0, Q, h, 1.0, C, i, sigma, target, phase0, w_phase)
     if g1 < 0.0:
-        return _root(y0, Q, h, C, i, sigma, target, 0.5, g_mid, 1.0, g1)
+        return _root(y0, Q, h, C, i, sigma, target, phase0, w_phase, 0.5, g_mid, 1.0, g1)
     return NO_EVENT
 
 
 @njit(**JIT)
-def _root(y0, Q, h, C, i, sigma, target, ta, ga, tb, gb):
+def _root(y0, Q, h, C, i, sigma, target, phase0, w_phase, ta, ga, tb, gb):
     """Illinois regula falsi on [ta, tb] with ga >= 0 > gb; returns the far-side end."""
     side = 0
     tol = ROOT_TIME_TOL / h
@@ -103,7 +143,7 @@ def _root(y0, Q, h, C, i, sigma, target, ta, ga, tb, gb):
         tc = tb - gb * (tb - ta) / (gb - ga)
         if not ta < tc < tb:
             tc = 0.5 * (ta + tb)
-        gc = indicator(y0, Q, h, tc, C, i, sigma, target)
+        gc = indicator(y0, Q, h, tc, C, i, sigma, target, phase0, w_phase)
         if gc < 0.0:
             tb, gb = tc, gc
             if side == -1:
@@ -118,15 +158,16 @@ def _root(y0, Q, h, C, i, sigma, target, ta, ga, tb, gb):
 
 
 @njit(**JIT)
-def mesh_event(y0, Q, h, C, i, s_i):
-    """(theta, new contact state) of mesh i's first event in the step, theta = NO_EVENT if none."""
+def mesh_event(y0, Q, h, C, i, s_i, phase0, w_phase):
+    """(theta, new contact state) of mesh i's first event in the step, theta = NO_EVENT if
+    none; phase0, w_phase: the base phase at the step's start and its rate (prescribed)."""
     b = C[C_B + i]
-    if s_i == 1:                                    # drive flank: leaves when delta < b
-        return first_exit(y0, Q, h, C, i, 1.0, b), 0
-    if s_i == -1:                                   # back flank: leaves when delta > -b
-        return first_exit(y0, Q, h, C, i, -1.0, -b), 0
-    up = first_exit(y0, Q, h, C, i, -1.0, b)        # separated: delta > b -> drive flank
-    down = first_exit(y0, Q, h, C, i, 1.0, -b)      # delta < -b -> back flank
+    if s_i == 1:                                    # drive flank: leaves when d < b
+        return first_exit(y0, Q, h, C, i, 1.0, b, phase0, w_phase), 0
+    if s_i == -1:                                   # back flank: leaves when d > -b
+        return first_exit(y0, Q, h, C, i, -1.0, -b, phase0, w_phase), 0
+    up = first_exit(y0, Q, h, C, i, -1.0, b, phase0, w_phase)     # separated: d > b -> drive
+    down = first_exit(y0, Q, h, C, i, 1.0, -b, phase0, w_phase)   # d < -b -> back flank
     if up <= down:
         return up, 1
     return down, -1

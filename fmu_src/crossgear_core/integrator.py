@@ -13,16 +13,15 @@ from numba import njit
 
 from ._jit import JIT
 
-from .events import (NO_EVENT, ROOT_TIME_TOL, hysteresis, may_leave, mesh_event,
-                     sample_deltas)
-from .layout import (B2, C_B, C_ENERGY_BOOKKEEPING, C_PITCH, C_VARIATIONAL, C_W_N, N_DOF,
+from .events import (N_ERROR_SAMPLES, NO_EVENT, ROOT_TIME_TOL, error_samples, hysteresis,
+                     may_leave, mesh_event, sample_deltas)
+from .layout import (B2, C_B, C_ENERGY_BOOKKEEPING, C_N_STE, C_PITCH, C_VARIATIONAL, C_W_N, N_DOF,
                      N_MESH, N_REL, N_SENS, N_Y, S_H, S_MODE, S_N_EVENTS, S_N_REJECT, S_N_RHS,
                      S_N_STEPS, S_PHASE, S_PHI, S_PITCHES, S_ST_FMAX, S_ST_IMP, S_T, S_Y)
-from .physics import TWO_PI, power_flow_mode, rhs, scratch
-from .rk import (ERROR_EXPONENT, N_DENSE, N_STAGES, dense_coefficients, error_norm,
-                 prescribed_rate, rk_step)
+from .physics import TWO_PI, power_flow_mode, prescribed_rate, rhs, scratch
+from .rk import ERROR_EXPONENT, N_DENSE, N_STAGES, dense_coefficients, error_norm, rk_step
 from .statistics import N_COEF, accumulate, energy_bookkeeping as statistics_energy, \
-    force_rates, refined_peak
+    error_polynomial, force_rates, refined_peak
 from .variational import sensitivity_step
 
 OK = 0
@@ -100,6 +99,10 @@ def advance(S, C, U, t_end):
     for i in range(N_MESH):
         eps[i] = hysteresis(C, i)
     energy_bookkeeping = C[C_ENERGY_BOOKKEEPING] != 0.0
+    # the transmission error on the dense output (events, statistics): zeros without one
+    with_error = C[C_N_STE] > 0.0
+    E = np.zeros((N_ERROR_SAMPLES, N_MESH))
+    EP, EV = np.zeros((N_COEF, N_REL)), np.zeros((N_COEF, N_REL))
     # the variational equations (variational.py): the sensitivities advance with each
     # accepted step; off, their arrays are a single row that nothing touches
     variational = C[C_VARIATIONAL] != 0.0
@@ -109,6 +112,7 @@ def advance(S, C, U, t_end):
     KP = np.empty((N_STAGES + 1, n_sens * N_Y))
     z_sens = np.empty(n_sens * N_Y)
     k_eff, k_phase = np.empty(N_MESH), np.empty(N_MESH)
+    c_phase, f_force = np.zeros(N_MESH), np.zeros(N_MESH)
     w_sens = scratch()
     err_sens = 0.0
     if variational:
@@ -153,7 +157,8 @@ def advance(S, C, U, t_end):
         n_rhs += N_STAGES
         if variational:
             err_sens = sensitivity_step(y, y_new, K, s, C, U, phase, w_phase, h_try, PH,
-                                        PH_new, KP, y_stage, z_sens, w_sens, k_eff, k_phase)
+                                        PH_new, KP, y_stage, z_sens, w_sens, k_eff, k_phase,
+                                        c_phase, f_force)
         if not landing:
             err = error_norm(y, y_new, K, h_try, C, e, R0, R1, RE)
             if variational:                         # the step controls them too, up to
@@ -172,15 +177,18 @@ def advance(S, C, U, t_end):
                 h_next = max(h_next, h)             # a step cut short by t_end is no verdict
 
         dense_coefficients(K, Q)
+        if with_error:
+            error_samples(y, Q, h_try, C, phase, w_phase, E)
         if not landing:
             # screen all four meshes on three samples; locate only where one has crossed
-            sample_deltas(y, Q, h_try, C, G)
+            sample_deltas(y, Q, h_try, C, E, G)
             theta_event = NO_EVENT
             for i in range(N_MESH):
                 theta_mesh[i] = NO_EVENT
                 next_state[i] = 1 if s[i] == 0 else 0      # what mesh_event gives with none
                 if may_leave(s[i], C[C_B + i], eps[i], G[0, i], G[1, i], G[2, i]):
-                    theta_mesh[i], next_state[i] = mesh_event(y, Q, h_try, C, i, s[i])
+                    theta_mesh[i], next_state[i] = mesh_event(y, Q, h_try, C, i, s[i], phase,
+                                                              w_phase)
                 theta_event = min(theta_event, theta_mesh[i])
             if theta_event != NO_EVENT:
                 theta_limit = theta_event + ROOT_TIME_TOL / h_try
@@ -189,8 +197,10 @@ def advance(S, C, U, t_end):
                     continue
         h_taken = h_try if theta_event == NO_EVENT or landing else 0.0
         if h_taken > 0.0:
-            accumulate(S, C, U, y, Q, h_taken, s, mode, F0, dF0, F1, dF1, coef, vcoef, buf,
-                       R0, peak_theta)
+            if with_error:
+                error_polynomial(E, h_taken, EP, EV)
+            accumulate(S, C, U, y, Q, h_taken, s, mode, F0, dF0, F1, dF1, EP, EV, coef, vcoef,
+                       buf, R0, peak_theta)
             for i in range(N_MESH):                 # before y moves on: measured from y, Q
                 if peak_theta[i] > 0.0:
                     S[S_ST_FMAX + i] = max(S[S_ST_FMAX + i], refined_peak(
@@ -208,7 +218,8 @@ def advance(S, C, U, t_end):
                 dF0[i] = dF1[i]
         landing = False
         if theta_event != NO_EVENT:
-            _switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit)
+            _switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit,
+                             phase + w_phase * h_taken)
             mode = power_flow_mode(s[0], s[1], s[2], s[3])
             S[S_N_EVENTS] += 1.0
         t = t_end if (truncated and theta_event == NO_EVENT) else t + h_taken
@@ -238,15 +249,16 @@ def advance(S, C, U, t_end):
 
 
 @njit(**JIT)
-def _switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit):
+def _switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit, phase):
     """Switch the meshes whose boundary lies at the event, and any other mesh that the
-    landing step shows on the far side of its boundary (two boundaries met at one instant).
+    landing step shows on the far side of its boundary (two boundaries met at one instant);
+    phase: the base phase at y (prescribed mode).
     """
     no_step = np.zeros((N_DENSE, N_Y))
     for i in range(N_MESH):
         new_state = next_state[i]
         if theta_mesh[i] > theta_limit:
-            theta_i, new_state = mesh_event(y, no_step, 1.0, C, i, s[i])
+            theta_i, new_state = mesh_event(y, no_step, 1.0, C, i, s[i], phase, 0.0)
             if theta_i != 0.0:
                 continue
         if s[i] == 0:

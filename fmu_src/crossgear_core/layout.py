@@ -54,6 +54,8 @@ P_START_MESH_RATE = tuple(slot(f"start_mesh_rate[{i}]") for i in range(1, 5))
 P_START_TWIST_RATE = slot("start_twist_rate")
 P_START_PHASE = slot("start_phase")
 P_Z_A, P_Z_C = slot("z_a"), slot("z_c")
+P_STE = tuple(slot(f"ste[{j}]") for j in range(1, 6))
+P_STE_PHASE = tuple(slot(f"ste_phase[{j}]") for j in range(1, 6))
 
 # ---- derived constants C ----
 C_MASS = 0                  # 6 equivalent masses J/r^2
@@ -83,7 +85,13 @@ C_SIN_PHI0 = 70             # 4
 C_INV_RA, C_INV_RB, C_INV_RC = 74, 75, 76   # 1/r: hot loops multiply, never divide
 C_ENERGY_BOOKKEEPING = 77   # 1: also integrate the damping loss and the stiffness work
 C_VARIATIONAL = 78          # 1: also integrate the variational equations (variational.py)
-N_C = 79
+C_STE = 79                  # 5: transmission error amplitudes (docs/model.md §2.9)
+C_STE_PHASE = 84            # 5: their phases
+C_COS_STE = 89              # 5: cos and sin of the phases (the harmonics by the recurrence,
+C_SIN_STE = 94              # 5  as the stiffness's)
+C_N_STE = 99                # harmonics up to the last nonzero amplitude; 0: no error, and no
+                            # operation of it is performed (the model without it, bit for bit)
+N_C = 100
 
 # ---- state S ----
 S_T = 0
@@ -118,10 +126,13 @@ N_X = 10                    # the vibration state: delta_1..4, delta_6 and their
 N_SENS = N_X + 1
 S_ST_DMIN = S_PHI + N_SENS * N_Y   # 4: smallest delta_1..4 in the statistics window
 S_ST_DMAX = S_ST_DMIN + 4   # 4: largest
-N_S = S_ST_DMAX + 4
-STATE_VERSION = 4           # bump when this layout or the parameter table changes: serialized
+S_ST_ERROR_WORK = S_ST_DMAX + 4   # integral of sum_i F_i de_i/dt: the work the transmission
+                            # error's displacement takes out of the train (energy bookkeeping)
+N_S = S_ST_ERROR_WORK + 1
+STATE_VERSION = 5           # bump when this layout or the parameter table changes: serialized
                             # states carry it (2: start_state; 3: the start_* vibration state;
-                            # 4: the variational equations and the window's extremes)
+                            # 4: the variational equations and the window's extremes; 5: the
+                            # transmission error)
 
 # ---- outputs O (slots of variables.py; arrays are consecutive) ----
 O_W_IN, O_W_OUT1, O_W_OUT2 = slot("w_in"), slot("w_out1"), slot("w_out2")
@@ -152,3 +163,4 @@ O_TRANSITION_F = slot("transition_f_mesh[1]")   # N_X
 P_VARIATIONAL = slot("variational")
 O_U_MIN = slot("u_min[1]")
 O_U_MAX = slot("u_max[1]")
+O_STE_MESH = slot("ste_mesh[1]")

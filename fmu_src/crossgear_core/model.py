@@ -117,7 +117,7 @@ class GearTrain:
                 y, modes = quasi_static_state(self.C, self.U, self.P[L.P_W_START],
                                               self.U[L.U_F_MESH])
             else:
-                y, modes, phase = given_state(self.C, self.P)
+                y, modes, phase = given_state(self.C, self.P, self.U[L.U_F_MESH])
         except np.linalg.LinAlgError:
             raise ModelError(
                 f"no static start equilibrium under tau_in = {self.U[L.U_TAU_IN]:g}, tau_load1 "
@@ -128,8 +128,8 @@ class GearTrain:
         self.S[L.S_MODE:L.S_MODE + L.N_MESH] = modes
         self.S[L.S_PHASE] = phase
         if self.C[L.C_VARIATIONAL]:
-            start_sensitivities(self.S, self.C)
-        reset_statistics(self.S, self.C)
+            start_sensitivities(self.S, self.C, self.U)
+        reset_statistics(self.S, self.C, self.U)
         self.initialized = True
         self._outputs_valid = False
         self._start_inputs = self.U.copy()
@@ -162,7 +162,7 @@ class GearTrain:
         return [n for n in names if self.U[V.slot(n)] != start[V.slot(n)]]
 
     def reset_statistics(self) -> None:
-        reset_statistics(self.S, self.C)
+        reset_statistics(self.S, self.C, self.U)
         self._outputs_valid = False
 
     def do_step(self, t: float, h: float) -> tuple[bool, str]:
@@ -175,7 +175,7 @@ class GearTrain:
         if abs(t - now) > 1e-9 * max(1.0, abs(now)) + 1e-3 * h:
             return False, f"step starts at t = {t!r} but the model is at t = {now!r}"
         if self.U[L.U_RESET] != 0.0:
-            reset_statistics(self.S, self.C)
+            reset_statistics(self.S, self.C, self.U)
         # to the master's t + h, not now + h: the model's time then follows the master's
         # communication points exactly, with no drift from accumulated round-off
         before = self.S.copy()

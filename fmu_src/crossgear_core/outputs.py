@@ -20,15 +20,17 @@ from .layout import (A1, B2, C1, C_COSB, C_PITCH, C_RA, C_RB, C_RC, N_DOF, N_MES
                      S_ST_D1, S_ST_D2, S_ST_FMAX, S_ST_IMP, S_ST_MODE, S_ST_REF, S_ST_SEP,
                      S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1, S_ST_W_OUT2, S_Y, U_TAU_IN,
                      U_F_MESH, U_TAU_L1, U_TAU_L2, C_SOURCE, C_ZB, C_PHI0, C_INV_RB,
-                     O_TRANSITION, O_TRANSITION_F, O_U_MIN, O_U_MAX, S_ST_DMIN, S_ST_DMAX)
-from .physics import PINION_HALF, TWO_PI, W_D, W_DD, W_F, W_K, forces_at_state, power_flow_mode
+                     O_STE_MESH, O_TRANSITION, O_TRANSITION_F, O_U_MIN, O_U_MAX, S_ST_DMIN,
+                     S_ST_DMAX)
+from .physics import (PINION_HALF, TWO_PI, W_D, W_DD, W_E, W_F, W_K, forces_at_state,
+                      power_flow_mode)
 from .variational import fill_transition
 
 
 @njit(**JIT)
 def fill_outputs(S, C, U, O):
     y = S[S_Y:S_Y + N_Y]
-    s, W = forces_at_state(S, C)
+    s, W = forces_at_state(S, C, U)
     r_a, r_b, r_c = C[C_RA], C[C_RB], C[C_RC]
     turned = S[S_PITCHES] * C[C_PITCH]     # rigid-body displacement removed by rebasing
 
@@ -43,6 +45,7 @@ def fill_outputs(S, C, U, O):
         O[O_K_MESH + i] = W[W_K, i]
         O[O_CONTACT + i] = s[i]
         O[O_P_MESH + i] = W[W_F, i] * C[C_COSB] * y[N_DOF + PINION_HALF[i]]
+        O[O_STE_MESH + i] = W[W_E, i]             # 0 without an error (scratch rows start 0)
     for i in range(N_REL):
         O[O_U + i] = W[W_D, i]
         O[O_V + i] = W[W_DD, i]

@@ -6,6 +6,11 @@ y = [u_a1, u_a2, u_b1, u_b2, u_c1, u_c2, v_a1, ..., v_c2]. The contact state s_i
 located events, so within one step the right-hand side is smooth and the Runge-Kutta order
 holds. The backlash function f(delta) = delta - s*b (s != 0), 0 (s = 0) is the dead zone of docs/model.md §2
 evaluated on the held contact state.
+
+The static transmission error e_i (docs/model.md §2.9) enters the four meshes only, through
+their deflection d_i = delta_i - e_i: the force evaluation subtracts it (and its rate) from
+delta_i and keeps e_i and its phase derivatives in the scratch rows W_E, W_ES, W_ESS. With no
+error (C_N_STE = 0) none of its operations is performed.
 """
 import math
 
@@ -15,16 +20,16 @@ from numba import njit
 from ._jit import JIT
 
 from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COS_PHI0, C_COS_PSI, C_COSB, C_CM, C_CU,
-                     C_INV_MASS, C_INV_RA, C_INV_RB, C_INV_RC, C_K, C_KAPPA, C_KU, C_N_HARM,
-                     C_SIN_PHI0,
-                     C_SIN_PSI, C_SOURCE, C_ZB, N_DOF, N_MESH, N_REL, N_Y, S_MODE, S_PHASE, S_Y,
+                     C_COS_STE, C_INV_MASS, C_INV_RA, C_INV_RB, C_INV_RC, C_K, C_KAPPA, C_KU,
+                     C_N_HARM, C_N_STE, C_SIN_PHI0, C_SIN_PSI, C_SIN_STE, C_STE, C_SOURCE, C_ZB, N_DOF, N_MESH, N_REL, N_Y, S_MODE, S_PHASE, S_Y,
                      U_F_MESH, U_TAU_IN, U_TAU_L1, U_TAU_L2)
 
 TWO_PI = 2.0 * math.pi
 
-# rows of the scratch array of a force evaluation
-W_D, W_DD, W_F, W_K, W_KS = 0, 1, 2, 3, 4
-N_W = 5
+# rows of the scratch array of a force evaluation: deflections and rates (d_i for the
+# meshes), forces, stiffnesses, dk/dphi, and the transmission error e_i, de/dphi, d2e/dphi2
+W_D, W_DD, W_F, W_K, W_KS, W_E, W_ES, W_ESS = 0, 1, 2, 3, 4, 5, 6, 7
+N_W = 8
 
 # pinion half of each mesh: meshes 1, 3 on b1; meshes 2, 4 on b2
 PINION_HALF = (B1, B2, B1, B2)
@@ -87,6 +92,21 @@ def mesh_phase_rate(source, teeth_per_radius, f_mesh, v_b1, v_b2):
 
 
 @njit(inline="always", **JIT)
+def prescribed_rate(C, U):
+    """2*pi*f_mesh: the base phase rate in prescribed mode (0 in rotation mode)."""
+    return TWO_PI * U[U_F_MESH] if C[C_SOURCE] == 0.0 else 0.0
+
+
+@njit(inline="always", **JIT)
+def phase_rate_pair(source, teeth_per_radius, w_phase, v_b1, v_b2):
+    """d(phi)/dt of the pinion halves (b1, b2) from the prescribed rate w_phase (source 0)
+    or the pinion's speeds: mesh_phase_rate() with the rate 2*pi*f_mesh already formed."""
+    if source == 0.0:
+        return w_phase, w_phase
+    return teeth_per_radius * v_b1, teeth_per_radius * v_b2
+
+
+@njit(inline="always", **JIT)
 def phase_rates(y, C, U):
     """mesh_phase_rate() at the state y (straight-line: see the note above)."""
     return mesh_phase_rate(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], U[U_F_MESH], y[N_DOF + B1],
@@ -110,6 +130,36 @@ def mesh_stiffness(C, i, cos_phi, sin_phi):
 
 
 @njit(inline="always", **JIT)
+def transmission_error(C, cos_phi, sin_phi):
+    """e = sum_j ste_j cos(j*phi + chi_j), de/dphi and d2e/dphi2 (docs/model.md §2.9) from
+    cos/sin of the mesh phase, the harmonics by the recurrence as in mesh_stiffness()."""
+    value = 0.0
+    slope = 0.0
+    curvature = 0.0
+    cj, sj = cos_phi, sin_phi
+    for j in range(int(C[C_N_STE])):
+        amplitude = C[C_STE + j]
+        cx, sx = C[C_COS_STE + j], C[C_SIN_STE + j]
+        c = cj * cx - sj * sx
+        order = j + 1.0
+        value += amplitude * c
+        slope -= order * amplitude * (sj * cx + cj * sx)
+        curvature -= order * order * amplitude * c
+        cj, sj = cj * cos_phi - sj * sin_phi, sj * cos_phi + cj * sin_phi
+    return value, slope, curvature
+
+
+@njit(inline="always", **JIT)
+def error_at_phase(C, i, pinion_phase):
+    """e_i at the pinion-half mesh phase pinion_phase (before phi0_i), by the operations of
+    mesh_forces(): the same phase gives the same bits."""
+    c, s = math.cos(pinion_phase), math.sin(pinion_phase)
+    c0, s0 = C[C_COS_PHI0 + i], C[C_SIN_PHI0 + i]
+    value, _, _ = transmission_error(C, c * c0 - s * s0, s * c0 + c * s0)
+    return value
+
+
+@njit(inline="always", **JIT)
 def backlash(delta, s, b):
     """Dead-zone deflection on the held contact state s."""
     if s == 0:
@@ -118,20 +168,33 @@ def backlash(delta, s, b):
 
 
 @njit(inline="always", **JIT)
-def mesh_forces(y, s, C, base_phase, W):
-    """Normal mesh forces F_i = k_i f(delta_i) + c_i d(delta_i)/dt.
+def mesh_forces(y, s, C, base_phase, w_phase, W):
+    """Normal mesh forces F_i = k_i f(d_i) + c_i d(d_i)/dt, d_i = delta_i - e_i.
 
-    Fills the scratch array W (scratch()): rows W_D, W_DD relative displacements and rates,
-    W_F mesh forces, W_K stiffnesses, W_KS dk/dphi.
+    Fills the scratch array W (scratch()): rows W_D, W_DD relative displacements and rates
+    (the meshes' less the transmission error), W_F mesh forces, W_K stiffnesses, W_KS dk/dphi,
+    W_E, W_ES, W_ESS the error and its phase derivatives (left as they were without one).
+    w_phase: the prescribed base phase rate (prescribed_rate()), for the error's rate.
     """
     relative(y, C, W)
-    c1, s1, c2, s2 = pinion_trig(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], base_phase, y[B1], y[B2])
+    source, teeth_per_radius = C[C_SOURCE], C[C_ZB] * C[C_INV_RB]
+    c1, s1, c2, s2 = pinion_trig(source, teeth_per_radius, base_phase, y[B1], y[B2])
+    with_error = C[C_N_STE] > 0.0
+    w1, w2 = phase_rate_pair(source, teeth_per_radius, w_phase, y[N_DOF + B1], y[N_DOF + B2])
     for i in range(N_MESH):
         cb, sb = (c1, s1) if i == 0 or i == 2 else (c2, s2)
         c0, s0 = C[C_COS_PHI0 + i], C[C_SIN_PHI0 + i]
-        k, k_slope = mesh_stiffness(C, i, cb * c0 - sb * s0, sb * c0 + cb * s0)
+        cos_phi, sin_phi = cb * c0 - sb * s0, sb * c0 + cb * s0
+        k, k_slope = mesh_stiffness(C, i, cos_phi, sin_phi)
         W[W_K, i] = k
         W[W_KS, i] = k_slope
+        if with_error:
+            e, e_slope, e_curvature = transmission_error(C, cos_phi, sin_phi)
+            W[W_E, i] = e
+            W[W_ES, i] = e_slope
+            W[W_ESS, i] = e_curvature
+            W[W_D, i] -= e
+            W[W_DD, i] -= e_slope * (w1 if i == 0 or i == 2 else w2)
         W[W_F, i] = k * backlash(W[W_D, i], s[i], C[C_B + i]) + C[C_CM + i] * W[W_DD, i]
 
 
@@ -142,7 +205,7 @@ def rhs(y, s, C, U, base_phase, K, row, W):
 
     A row index, not the view K[row], which would cost a reference-count pair (see _jit).
     """
-    mesh_forces(y, s, C, base_phase, W)
+    mesh_forces(y, s, C, base_phase, prescribed_rate(C, U), W)
     cb = C[C_COSB]
     g1 = C[C_KU] * W[W_D, 4] + C[C_CU] * W[W_DD, 4]
     g2 = C[C_KU + 1] * W[W_D, 5] + C[C_CU + 1] * W[W_DD, 5]
@@ -185,11 +248,11 @@ def scratch():
 
 
 @njit(**JIT)
-def forces_at_state(S, C):
+def forces_at_state(S, C, U):
     """Contact states held in S and the force evaluation at S's present point: (s, W)."""
     s = np.empty(N_MESH, dtype=np.int64)
     for i in range(N_MESH):
         s[i] = int(S[S_MODE + i])
     w = scratch()
-    mesh_forces(S[S_Y:S_Y + N_Y], s, C, S[S_PHASE], w)
+    mesh_forces(S[S_Y:S_Y + N_Y], s, C, S[S_PHASE], prescribed_rate(C, U), w)
     return s, w

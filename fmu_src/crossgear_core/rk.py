@@ -12,8 +12,8 @@ from numba import njit
 
 from ._jit import JIT
 
-from .layout import B2, C_ATOL, C_ATOL_V, C_PITCH, C_RTOL, C_SOURCE, N_DOF, N_REL, N_Y, U_F_MESH
-from .physics import TWO_PI, relative, rhs
+from .layout import B2, C_ATOL, C_ATOL_V, C_PITCH, C_RTOL, N_DOF, N_REL, N_Y
+from .physics import relative, rhs
 
 N_STAGES = 6                      # stages of a step; K has N_STAGES + 1 rows (FSAL)
 N_DENSE = 4                       # rows of Q: dense output y + h*sum_m Q[m] theta^(m+1)
@@ -117,8 +117,3 @@ def dense_eval(y, Q, h, theta, out):
         out[n] = y[n] + h * theta * (Q[0, n] + theta * (Q[1, n] + theta * (
             Q[2, n] + theta * Q[3, n])))
 
-
-@njit(inline="always", **JIT)
-def prescribed_rate(C, U):
-    """2*pi*f_mesh: the base phase rate in prescribed mode (0 in rotation mode)."""
-    return TWO_PI * U[U_F_MESH] if C[C_SOURCE] == 0.0 else 0.0

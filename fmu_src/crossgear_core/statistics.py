@@ -13,6 +13,13 @@ Runge-Kutta stages); a cubic Hermite fit finds an interior peak, and only a peak
 beat the running maximum is measured on the dense output (parabolic refinement), so the
 maximum is located to far below the tolerance at a cost of a few force evaluations per
 vibration cycle.
+
+With a static transmission error the meshes' statistics are of d_i = delta_i - e_i
+(docs/model.md §2.9). e_i is no polynomial in time; its quartic interpolant at the step's
+quarter points (events.error_samples) is, and is as accurate as the dense output itself
+(the error of interpolating cos(j*phi) over a step of phase span dphi is ~ (j*dphi)^5/4^4/5!,
+below 1e-9 of the amplitude for the steps the tolerance gives), so the closed forms hold
+for delta less the interpolant.
 """
 import math
 
@@ -21,13 +28,13 @@ from numba import njit
 
 from ._jit import JIT
 
-from .layout import (A1, B2, C1, C_B, C_CM, C_CU, C_INV_RA, C_INV_RB, C_INV_RC, N_DOF, N_MESH,
-                     N_REL, N_Y, S_ST_BACK, S_ST_D1, S_ST_D2, S_ST_DAMP, S_ST_DMAX, S_ST_DMIN,
-                     S_ST_FMAX, S_ST_MODE,
+from .layout import (A1, B2, C1, C_B, C_CM, C_CU, C_INV_RA, C_INV_RB, C_INV_RC, C_N_STE,
+                     C_SOURCE, C_ZB, N_DOF, N_MESH, N_REL, N_Y, S_ST_BACK, S_ST_D1, S_ST_D2,
+                     S_ST_DAMP, S_ST_DMAX, S_ST_DMIN, S_ST_ERROR_WORK, S_ST_FMAX, S_ST_MODE,
                      S_ST_PARAM, S_ST_REF, S_ST_SEP, S_ST_TAU, S_ST_TIME, S_ST_W_IN, S_ST_W_OUT1,
                      S_ST_W_OUT2, U_TAU_IN, U_TAU_L1, U_TAU_L2)
-from .physics import (W_D, W_F, W_K, W_KS, backlash, forces_at_state, mesh_forces,
-                      phase_rates, relative)
+from .physics import (PINION_HALF, W_D, W_DD, W_ES, W_ESS, W_F, W_K, W_KS, backlash,
+                      forces_at_state, mesh_forces, phase_rates, relative)
 from .rk import N_DENSE, dense_eval
 
 GAUSS2_THETA = np.array([0.5 - 0.5 / math.sqrt(3.0), 0.5 + 0.5 / math.sqrt(3.0)])
@@ -37,14 +44,39 @@ N_COEF = N_DENSE + 1              # dense output: degree-4 polynomial in theta
 # divisions were a third of a step's cost)
 MEAN_OF_POWER = np.array([1.0 / (m + 1) for m in range(N_COEF)])
 MEAN_OF_PRODUCT = np.array([[1.0 / (m + n + 1) for n in range(N_COEF)] for m in range(N_COEF)])
+# monomial coefficients of the quartic through values at theta = 0, 1/4, 1/2, 3/4, 1: the
+# inverse of that Vandermonde matrix, exact rationals (each entry the double nearest)
+QUARTER_POINT_INTERPOLANT = np.array([
+    [1.0, 0.0, 0.0, 0.0, 0.0],
+    [-25 / 3, 16.0, -12.0, 16 / 3, -1.0],
+    [70 / 3, -208 / 3, 76.0, -112 / 3, 22 / 3],
+    [-80 / 3, 96.0, -128.0, 224 / 3, -16.0],
+    [32 / 3, -128 / 3, 64.0, -128 / 3, 32 / 3]])
 
 
 @njit(**JIT)
-def reset_statistics(S, C):
+def error_polynomial(E, h, P, V):
+    """The quartic interpolant of e_i over the step (error_samples' E, 5 x 4) as
+    coefficients in theta (P, N_COEF x N_REL: the meshes' columns) and that of its rate
+    de_i/dt, the interpolant's derivative over h (V, likewise, degree 3). The twists'
+    columns are left as they are (zero): they see no error."""
+    for i in range(N_MESH):
+        for m in range(N_COEF):
+            total = 0.0
+            for k in range(N_COEF):
+                total += QUARTER_POINT_INTERPOLANT[m, k] * E[k, i]
+            P[m, i] = total
+        for m in range(N_COEF - 1):
+            V[m, i] = (m + 1) * P[m + 1, i] / h
+
+
+@njit(**JIT)
+def reset_statistics(S, C, U):
     """Open a new window at the present state."""
     for n in range(S_ST_TIME, S_ST_PARAM + 1):
         S[n] = 0.0
-    _, W = forces_at_state(S, C)
+    S[S_ST_ERROR_WORK] = 0.0
+    _, W = forces_at_state(S, C, U)
     for i in range(N_REL):
         S[S_ST_REF + i] = W[W_D, i]
     for i in range(N_MESH):
@@ -64,6 +96,8 @@ def force_rates(y, K, row, s, C, U, W, F_out, rate_out, R, dy):
         dy[n] = K[row, n]
     relative(dy, C, R)                    # rates and accelerations of the deflections
     w1, w2 = phase_rates(y, C, U)
+    if C[C_N_STE] > 0.0:
+        _error_rates(C, R, W, dy, w1, w2)
     for i in range(N_MESH):
         phase_rate = w1 if i == 0 or i == 2 else w2
         f = backlash(W[W_D, i], s[i], C[C_B + i])
@@ -74,20 +108,36 @@ def force_rates(y, K, row, s, C, U, W, F_out, rate_out, R, dy):
 
 
 @njit(inline="always", **JIT)
-def _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R, buf):
-    """Closed-form integrals of the delta moments and shaft powers over the step; coef and
-    vcoef are left holding the polynomials of delta and its rate (energy_bookkeeping())."""
+def _error_rates(C, R, W, dy, w1, w2):
+    """R's mesh rates and accelerations made those of d_i = delta_i - e_i: d(d)/dt is W_DD,
+    d2e/dt2 = e'' phi'^2 + e' phi'' (phi'' from the pinion half's acceleration in rotation
+    mode, 0 prescribed)."""
+    rotation = C[C_SOURCE] != 0.0
+    teeth_per_radius = C[C_ZB] * C[C_INV_RB]
+    for i in range(N_MESH):
+        phase_rate = w1 if i == 0 or i == 2 else w2
+        phase_accel = teeth_per_radius * dy[N_DOF + PINION_HALF[i]] if rotation else 0.0
+        R[0, i] = W[W_DD, i]
+        R[1, i] -= W[W_ESS, i] * phase_rate * phase_rate + W[W_ES, i] * phase_accel
+
+
+@njit(inline="always", **JIT)
+def _polynomial_integrals(S, C, U, y0, Q, h, EP, EV, coef, vcoef, R, buf):
+    """Closed-form integrals of the deflection moments and shaft powers over the step; coef
+    and vcoef are left holding the polynomials of d and its rate (energy_bookkeeping()):
+    delta's less the error's interpolant EP, EV (error_polynomial(); zeros without an error,
+    and x - 0.0 is x)."""
     relative(y0, C, R)
     for i in range(N_REL):
-        coef[0, i] = R[0, i] - S[S_ST_REF + i]
-        vcoef[0, i] = R[1, i]
+        coef[0, i] = R[0, i] - S[S_ST_REF + i] - EP[0, i]
+        vcoef[0, i] = R[1, i] - EV[0, i]
     for m in range(N_DENSE):
         for n in range(N_Y):              # a copy, not the view Q[m] (see _jit)
             buf[n] = Q[m, n]
         relative(buf, C, R)
         for i in range(N_REL):
-            coef[m + 1, i] = h * R[0, i]
-            vcoef[m + 1, i] = h * R[1, i]
+            coef[m + 1, i] = h * R[0, i] - EP[m + 1, i]
+            vcoef[m + 1, i] = h * R[1, i] - EV[m + 1, i]
     for i in range(N_REL):
         S[S_ST_D1 + i] += h * _mean_of_polynomial(coef, i)
         S[S_ST_D2 + i] += h * _mean_of_square(coef, i)
@@ -138,32 +188,38 @@ def energy_bookkeeping(S, C, U, y0, Q, h, s, phase0, w_phase, vcoef, buf, W):
 
 @njit(inline="always", **JIT)
 def _parametric_work(S, C, U, y0, Q, h, s, phase0, w_phase, buf, W):
-    """Integral of 1/2 sum_i dk_i/dt f_i^2 over the step (2-point Gauss-Legendre)."""
+    """Integrals of 1/2 sum_i dk_i/dt f_i^2 and of sum_i F_i de_i/dt (the transmission
+    error's work) over the step (2-point Gauss-Legendre)."""
     total = 0.0
+    error_work = 0.0
     for g in range(2):
         theta = GAUSS2_THETA[g]
         dense_eval(y0, Q, h, theta, buf)
-        mesh_forces(buf, s, C, phase0 + w_phase * theta * h, W)
+        mesh_forces(buf, s, C, phase0 + w_phase * theta * h, w_phase, W)
         w1, w2 = phase_rates(buf, C, U)
         for i in range(N_MESH):
             f = backlash(W[W_D, i], s[i], C[C_B + i])
-            total += 0.25 * W[W_KS, i] * (w1 if i == 0 or i == 2 else w2) * f * f
+            phase_rate = w1 if i == 0 or i == 2 else w2
+            total += 0.25 * W[W_KS, i] * phase_rate * f * f
+            if C[C_N_STE] > 0.0:
+                error_work += 0.5 * W[W_F, i] * W[W_ES, i] * phase_rate
     S[S_ST_PARAM] += h * total
+    S[S_ST_ERROR_WORK] += h * error_work
 
 
 @njit(inline="always", **JIT)
-def accumulate(S, C, U, y0, Q, h, s, mode, F0, dF0, F1, dF1, coef, vcoef, buf, R,
+def accumulate(S, C, U, y0, Q, h, s, mode, F0, dF0, F1, dF1, EP, EV, coef, vcoef, buf, R,
                peak_theta):
-    """Add the step [t, t+h] (state y0, dense Q, contact state s, power-flow mode) to the
-    window.
+    """Add the step [t, t+h] (state y0, dense Q, contact state s, power-flow mode, the
+    error's interpolants EP, EV) to the window.
 
     F0, dF0 and F1, dF1: mesh forces and their rates at the two ends of the step.
     Straight-line code (see _jit): a mesh whose force may peak inside the step above the
     running maximum gets the peak's theta in peak_theta (else -1), and the caller measures
     it with refined_peak() before the step's start state is overwritten.
     """
-    _polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R, buf)
-    for i in range(N_MESH):                 # coef: delta_i - ref on the step, in theta
+    _polynomial_integrals(S, C, U, y0, Q, h, EP, EV, coef, vcoef, R, buf)
+    for i in range(N_MESH):                 # coef: d_i - ref on the step, in theta
         ref = S[S_ST_REF + i]
         lo, hi = _step_extremes(coef[0, i], coef[1, i], coef[2, i], coef[3, i], coef[4, i])
         S[S_ST_DMIN + i] = min(S[S_ST_DMIN + i], ref + lo)
@@ -246,7 +302,7 @@ def _hermite_peak(f0, g0, f1, g1):
 @njit(inline="always", **JIT)
 def _force_at(C, y0, Q, h, s, phase0, w_phase, i, theta, buf, W):
     dense_eval(y0, Q, h, theta, buf)
-    mesh_forces(buf, s, C, phase0 + w_phase * theta * h, W)
+    mesh_forces(buf, s, C, phase0 + w_phase * theta * h, w_phase, W)
     return W[W_F, i]
 
 

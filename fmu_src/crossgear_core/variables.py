@@ -26,6 +26,10 @@ DEG = math.pi / 180.0
 W_START_MAX = 2000.0
 START_SPAN = 1e-2      # m: a given start deflection (start_state = 2), 200 times the backlash
 START_RATE = 1e2       # m/s
+# m: five times the largest measured transmission errors of gears of this size (20 um) and
+# twice the baseline's half backlash (docs/model.md §2.9); beyond it the teeth no longer
+# have the geometry the model describes
+STE_MAX = 1e-4
 
 
 @dataclass(frozen=True)
@@ -312,6 +316,24 @@ def _appended(t: _Table) -> None:
               "closest the drive flank came to opening)", "m")
     for i in MESHES:
         t.out(f"u_max[{i}]", f"largest u[{i}] over the statistics window", "m")
+    _transmission_error(t)
+
+
+def _transmission_error(t: _Table) -> None:
+    # --- the static transmission error (docs/model.md §2.9), appended: with every ste[j] = 0
+    # the model is the one without it ---
+    for j in HARMONICS:
+        t.param(f"ste[{j}]", f"amplitude of harmonic {j} of the static transmission error e_i "
+                "= sum_j ste[j] cos(j*phase_i + ste_phase[j]), a displacement along the line "
+                "of action shared by the four meshes (a negative amplitude is the phase "
+                "ste_phase[j] + pi)", 0.0, 0.0, STE_MAX, unit="m")
+    for j in HARMONICS:
+        t.param(f"ste_phase[{j}]", f"phase of transmission error harmonic {j}", 0.0,
+                -2 * math.pi, 2 * math.pi, unit="rad", display_unit="deg")
+    for i in MESHES:
+        t.out(f"ste_mesh[{i}]", f"static transmission error e_{i} of mesh {i} now: u[{i}] is "
+              f"the relative displacement less it, u[{i}] + ste_mesh[{i}] the displacement "
+              "itself", "m")
 
 
 VARIABLES, _COUNT = _build()

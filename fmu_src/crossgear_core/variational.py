@@ -15,6 +15,12 @@ J is the Jacobian of physics.rhs on the held contact state: a mesh in contact co
 stiffness k_i(phi_i), a separated one none; damping always acts. In rotation mode the
 stiffness also depends on the pinion angle: dF_i/du_b = (dk_i/dphi) (z_b / r_b) f(delta_i).
 
+With a static transmission error (docs/model.md §2.9) the force is F_i = k_i f(delta_i - e_i)
++ c_i (d delta_i/dt - e_i' phi_i'). Prescribed, e depends on time only, and the f_mesh
+sensitivity gains the explicit term dF_i/df_mesh = -c_i e_i' 2 pi (e's rate carries
+f_mesh). In rotation mode phi_i = (z_b/r_b) u_b + phi0_i: dF_i/du_b gains (z_b/r_b)(-k_i e_i'
+- c_i e_i'' phi_i') and dF_i/dv_b the term -c_i e_i' z_b/r_b.
+
 Contact events need no correction: the vector field is continuous across |delta_i| = b_i
 (the elastic force is zero on both sides, the damping force the same), so the saltation
 matrix of a transversal crossing is the identity. The integrator switches at
@@ -35,9 +41,10 @@ from numba import njit
 from ._jit import JIT
 
 from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COSB, C_CM, C_CU, C_INV_MASS, C_INV_RB,
-                     C_KU, C_RTOL, C_SOURCE, C_VARIATIONAL, C_W_N, C_ZB, N_DOF, N_MESH,
-                     N_SENS, N_X, N_Y, S_PHI, U_F_MESH)
-from .physics import PINION_HALF, W_D, W_K, W_KS, backlash, mesh_forces
+                     C_KU, C_N_STE, C_RTOL, C_SOURCE, C_VARIATIONAL, C_W_N, C_ZB, N_DOF, N_MESH,
+                     N_SENS, N_X, N_Y, S_PHI, S_Y, U_F_MESH)
+from .physics import (PINION_HALF, TWO_PI, W_D, W_ES, W_ESS, W_K, W_KS, backlash,
+                      forces_at_state, mesh_forces, phase_rates)
 from .rk import N_STAGES, RK_A, RK_B, RK_C, RK_E
 
 F_COLUMN = N_X                   # the sensitivity to f_mesh
@@ -50,7 +57,7 @@ CONTROL_LIMIT = 1e8
 _RELATIVE_PAIRS = ((A1, B1), (A2, B2), (B1, C1), (B2, C2), (A1, A2), (B1, B2), (C1, C2))
 
 
-def start_sensitivities(S, C) -> None:
+def start_sensitivities(S, C, U) -> None:
     """z_c(0) = column c of E = dy(0)/dx(0) (equilibrium.given_state), the f_mesh one 0."""
     cb = C[C_COSB]
     phi = np.zeros((N_SENS, N_Y))
@@ -61,7 +68,23 @@ def start_sensitivities(S, C) -> None:
         phi[twist, offset + B1] = 1.0
         phi[twist, offset + A1] = -1.0
         phi[twist, offset + C1] = -1.0
+    if C[C_N_STE] > 0.0 and C[C_SOURCE] != 0.0:
+        _error_start_terms(S, C, U, phi)
     S[S_PHI:S_PHI + N_SENS * N_Y] = phi.ravel()
+
+
+def _error_start_terms(S, C, U, phi) -> None:
+    """Rotation mode with a transmission error: delta_i = d_i + e_i(phi_i) and the phase of
+    meshes 1 and 3 moves with u_b1 = delta_6 (+ the rigid offset), so their gear halves'
+    coordinates depend on delta_6 and their rates on delta_6 and its rate as well."""
+    _, W = forces_at_state(S, C, U)
+    w1, _ = phase_rates(S[S_Y:S_Y + N_Y], C, U)
+    teeth_per_radius = C[C_ZB] * C[C_INV_RB]
+    inv_cb = 1.0 / C[C_COSB]
+    for i, half in ((0, A1), (2, C1)):
+        phi[4, half] += inv_cb * W[W_ES, i] * teeth_per_radius
+        phi[4, N_DOF + half] += inv_cb * W[W_ESS, i] * teeth_per_radius * w1
+        phi[9, N_DOF + half] += inv_cb * W[W_ES, i] * teeth_per_radius
 
 
 @njit(**JIT)
@@ -108,6 +131,36 @@ def _jacobian_terms(s, C, W, k_eff, k_phase):
 
 
 @njit(inline="always", **JIT)
+def _error_jacobian_terms(y, C, W, w_phase, k_eff, k_phase, c_phase, f_force):
+    """The transmission error's part of the Jacobian (see the module's docstring): in
+    rotation mode added to k_phase (dF_i/du_b) with c_phase = dF_i/dv_b; prescribed, the
+    explicit dF_i/df_mesh into f_force."""
+    teeth_per_radius = C[C_ZB] * C[C_INV_RB]
+    for i in range(N_MESH):
+        if C[C_SOURCE] != 0.0:
+            phase_rate = teeth_per_radius * y[N_DOF + PINION_HALF[i]]
+            k_phase[i] += teeth_per_radius * (-k_eff[i] * W[W_ES, i]
+                                              - C[C_CM + i] * W[W_ESS, i] * phase_rate)
+            c_phase[i] = -C[C_CM + i] * W[W_ES, i] * teeth_per_radius
+            f_force[i] = 0.0
+        else:
+            c_phase[i] = 0.0
+            f_force[i] = -C[C_CM + i] * W[W_ES, i] * TWO_PI
+
+
+@njit(inline="always", **JIT)
+def _add_mesh_forces(KP, stage, v, C, F0, F1, F2, F3):
+    """Add the accelerations of extra mesh forces F0..F3 to KP[stage, v + x]."""
+    cb = C[C_COSB]
+    KP[stage, v + A1] -= F0 * cb * C[C_INV_MASS + A1]
+    KP[stage, v + A2] -= F1 * cb * C[C_INV_MASS + A2]
+    KP[stage, v + B1] -= (F0 + F2) * cb * C[C_INV_MASS + B1]
+    KP[stage, v + B2] -= (F1 + F3) * cb * C[C_INV_MASS + B2]
+    KP[stage, v + C1] -= F2 * cb * C[C_INV_MASS + C1]
+    KP[stage, v + C2] -= F3 * cb * C[C_INV_MASS + C2]
+
+
+@njit(inline="always", **JIT)
 def _linear_rhs(Z, at, C, k_eff, k_phase, KP, stage):
     """J z into KP[stage, at:at + 12] for z = Z[at:at + 12]: physics.rhs linearized (no
     loads, the forces' differentials). Offsets, not views (see _jit)."""
@@ -140,13 +193,15 @@ def _linear_rhs(Z, at, C, k_eff, k_phase, KP, stage):
 
 @njit(**JIT)
 def sensitivity_step(y, y_new, K, s, C, U, phase0, w_phase, h, PH, PH_new, KP, ys, Z, W,
-                     k_eff, k_phase):
+                     k_eff, k_phase, c_phase, f_force):
     """The sensitivities over the trial step of size h from y to y_new, whose stages are
     K[0..6] (rk.rk_step): PH_new (N_SENS rows of 12, flat) from PH, and the error estimate
     of the embedded formula in the norm of sensitivity_error(). The stage states again by
     the step's sums, their stiffnesses from mesh_forces (into the scratch W), the
     Dormand-Prince weights on J z (and -dy/dt / f_mesh for the f_mesh sensitivity in
-    prescribed mode). Flat rows, so the stage sums run over 132 contiguous values."""
+    prescribed mode), and the transmission error's terms after (c_phase, f_force: scratch).
+    Flat rows, so the stage sums run over 132 contiguous values."""
+    with_error = C[C_N_STE] > 0.0
     prescribed = C[C_SOURCE] == 0.0
     inv_f = 1.0 / U[U_F_MESH] if prescribed and U[U_F_MESH] > 0.0 else 0.0
     n_all = N_SENS * N_Y
@@ -164,7 +219,7 @@ def sensitivity_step(y, y_new, K, s, C, U, phase0, w_phase, h, PH, PH_new, KP, y
                 a = h * RK_A[stage, j]
                 for n in range(n_all):
                     Z[n] += a * KP[j, n]
-            mesh_forces(ys, s, C, phase0 + w_phase * RK_C[stage] * h, W)
+            mesh_forces(ys, s, C, phase0 + w_phase * RK_C[stage] * h, w_phase, W)
         else:                                   # the last stage: at the step's end
             for n in range(n_all):
                 total = PH[n]
@@ -172,12 +227,24 @@ def sensitivity_step(y, y_new, K, s, C, U, phase0, w_phase, h, PH, PH_new, KP, y
                     total += (h * RK_B[j]) * KP[j, n]
                 PH_new[n] = total
                 Z[n] = total
-            mesh_forces(y_new, s, C, phase0 + w_phase * h, W)
+            mesh_forces(y_new, s, C, phase0 + w_phase * h, w_phase, W)
         _jacobian_terms(s, C, W, k_eff, k_phase)
+        if with_error:
+            _error_jacobian_terms(ys if stage < N_STAGES else y_new, C, W, w_phase, k_eff,
+                                  k_phase, c_phase, f_force)
         for c in range(N_SENS):
             _linear_rhs(Z, c * N_Y, C, k_eff, k_phase, KP, stage)
         for n in range(N_Y):
             KP[stage, f_at + n] -= K[stage, n] * inv_f
+        if with_error:
+            for c in range(N_SENS):
+                v = c * N_Y + N_DOF
+                _add_mesh_forces(KP, stage, v, C, c_phase[0] * Z[v + PINION_HALF[0]],
+                                 c_phase[1] * Z[v + PINION_HALF[1]],
+                                 c_phase[2] * Z[v + PINION_HALF[2]],
+                                 c_phase[3] * Z[v + PINION_HALF[3]])
+            _add_mesh_forces(KP, stage, f_at + N_DOF, C, f_force[0], f_force[1], f_force[2],
+                             f_force[3])
     return sensitivity_error(PH, PH_new, KP, h, C, Z)
 
 
