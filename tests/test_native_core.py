@@ -43,6 +43,22 @@ CASES = {
                                "variational": True},
                               {"tau_in": -50.0, "tau_load1": 20.0, "tau_load2": 20.0}, 20,
                               1e-3),
+    # the static transmission error (docs/model.md §2.9): in the forces, the events, the
+    # statistics' interpolant, the energy bookkeeping and the variational equations
+    "error, separating, energy": ({"mesh_phase_source": 0, "start_state": 0, "ste[1]": 3e-6,
+                                   "ste[2]": 1e-6, "ste_phase[2]": 0.7},
+                                  {"f_mesh": 1650.0}, 40, 2e-3),
+    "error, rotation": ({"mesh_phase_source": 1, "start_state": 1, "ste[1]": 2e-6,
+                         "ste_phase[1]": 1.1}, {"tau_in": 300.0, "tau_load1": 20.0,
+                                                "tau_load2": 20.0}, 30, 2e-3),
+    "error, variational, prescribed": ({"mesh_phase_source": 0, "start_state": 1,
+                                        "variational": True, "ste[1]": 1e-6},
+                                       {"f_mesh": 1200.0}, 20, 1e-3),
+    "error, variational, rotation": ({"mesh_phase_source": 1, "start_state": 2,
+                                      "variational": True, "ste[1]": 1e-6, "ste[3]": 2e-7,
+                                      "start_mesh[1]": 2e-5, "start_mesh[2]": 2e-5,
+                                      "start_mesh[3]": 2e-5, "start_mesh[4]": 2e-5},
+                                     {}, 20, 1e-3),
 }
 
 

@@ -28,6 +28,11 @@ PARAMETER_SETS = {
     "unequal": {"J_a1": 0.05, "J_c2": 0.2, "k_mean[3]": 2e8, "k_twist[2]": 5e9, "b[2]": 0.0,
                 "beta": 0.6, "zeta_mesh": 0.1, "rtol": 1e-10, "variational": True},
     "other pitch": {"z_a": 80, "r_a": 0.1 * 80 / 55, "z_c": 30, "r_c": 0.1 * 30 / 55},
+    # the static transmission error (docs/model.md §2.9): its start phases in both sources
+    "transmission error": {"mesh_phase_source": 0, "ste[1]": 2e-6, "ste[2]": 5e-7,
+                           "ste_phase[2]": 1.2, "phi0[3]": 0.4, "kappa[1]": 0.3},
+    "transmission error, rotation": {"mesh_phase_source": 1, "ste[1]": 2e-6, "ste[3]": 3e-7,
+                                     "ste_phase[1]": -0.8, "kappa[1]": 0.3},
 }
 INPUTS = {
     "balanced": {},
@@ -49,9 +54,10 @@ def core(tmp_path_factory):
     lib.quasi_static_state.argtypes = [array, array, ctypes.c_double, ctypes.c_double, array,
                                        modes]
     lib.quasi_static_state.restype = ctypes.c_int
-    lib.given_state.argtypes = [array, array, array, modes, ctypes.POINTER(ctypes.c_double)]
+    lib.given_state.argtypes = [array, array, ctypes.c_double, array, modes,
+                                ctypes.POINTER(ctypes.c_double)]
     lib.given_state.restype = None
-    lib.start_sensitivities.argtypes = [array, array]
+    lib.start_sensitivities.argtypes = [array, array, array]
     lib.start_sensitivities.restype = None
     return lib
 
@@ -130,9 +136,11 @@ def test_no_equilibrium_is_refused_where_the_python_refuses(core):
     assert core.quasi_static_state(C, U, w, U[L.U_F_MESH], y, modes) == 0
 
 
+@pytest.mark.parametrize("ste", [0.0, 2e-6])
 @pytest.mark.parametrize("source", [0, 1])
-def test_the_given_start_and_its_sensitivities_are_the_pythons_bit_for_bit(core, source):
-    values = {"mesh_phase_source": source, "start_state": 2, "start_mesh[1]": 3e-5,
+def test_the_given_start_and_its_sensitivities_are_the_pythons_bit_for_bit(core, source, ste):
+    values = {"mesh_phase_source": source, "start_state": 2, "ste[1]": ste, "ste[2]": ste / 4,
+              "ste_phase[2]": 0.9, "start_mesh[1]": 3e-5,
               "start_mesh[2]": -1e-5, "start_mesh[3]": 7e-5, "start_mesh[4]": 2e-6,
               "start_twist": 1e-6, "start_mesh_rate[1]": 0.01, "start_mesh_rate[3]": -0.02,
               "start_twist_rate": 0.003, "start_phase": 5.0, "w_in_start": 80.0,
@@ -140,11 +148,16 @@ def test_the_given_start_and_its_sensitivities_are_the_pythons_bit_for_bit(core,
     P = _parameters(values)
     C = constants.derive_constants(P)
     y, modes, phase = np.zeros(L.N_Y), np.zeros(L.N_MESH, dtype=np.int64), ctypes.c_double()
-    core.given_state(C, P, y, modes, ctypes.byref(phase))
-    y_py, modes_py, phase_py = equilibrium.given_state(C, P)
+    U = _inputs({"f_mesh": 900.0})
+    core.given_state(C, P, U[L.U_F_MESH], y, modes, ctypes.byref(phase))
+    y_py, modes_py, phase_py = equilibrium.given_state(C, P, U[L.U_F_MESH])
     assert np.array_equal(y, y_py) and np.array_equal(modes, modes_py)
     assert phase.value == phase_py
     S, S_py = np.zeros(L.N_S), np.zeros(L.N_S)
-    core.start_sensitivities(S, C)
-    variational.start_sensitivities(S_py, C)
+    for state in (S, S_py):                 # the error's start terms read the state
+        state[L.S_Y:L.S_Y + L.N_Y] = y_py
+        state[L.S_MODE:L.S_MODE + L.N_MESH] = modes_py
+        state[L.S_PHASE] = phase_py
+    core.start_sensitivities(S, C, U)
+    variational.start_sensitivities(S_py, C, U)
     assert np.array_equal(S, S_py) and S.any()

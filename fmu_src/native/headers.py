@@ -66,7 +66,8 @@ def text() -> str:
               f"#define N_OUTPUTS {variables.N_OUTPUTS}", "",
               "/* physics.py */",
               f"#define TWO_PI {_number(physics.TWO_PI)}"]
-    lines += _ints(physics, ["W_D", "W_DD", "W_F", "W_K", "W_KS", "N_W"])
+    lines += _ints(physics, ["W_D", "W_DD", "W_F", "W_K", "W_KS", "W_E", "W_ES", "W_ESS",
+                                "N_W"])
     lines += [f"static const int PINION_HALF[4] = {{{', '.join(map(str, physics.PINION_HALF))}}};",
               "", "/* rk.py: Dormand-Prince 5(4) and its dense output */"]
     lines += _ints(rk, ["N_STAGES", "N_DENSE", "N_NORM"])
@@ -77,6 +78,7 @@ def text() -> str:
               f"#define NO_EVENT {_number(events.NO_EVENT)}",
               f"#define ROOT_TIME_TOL {_number(events.ROOT_TIME_TOL)}",
               f"#define MAX_ROOT_ITER {events.MAX_ROOT_ITER}",
+              f"#define N_ERROR_SAMPLES {events.N_ERROR_SAMPLES}",
               f"#define HYSTERESIS {_number(events.HYSTERESIS)}",
               f"static const int GEAR_HALF[4] = {{{', '.join(map(str, events.GEAR_HALF))}}};",
               "", "/* integrator.py */"]
@@ -91,7 +93,8 @@ def text() -> str:
               f"#define PEAK_PROBE {_number(statistics.PEAK_PROBE)}",
               f"#define N_COEF {statistics.N_COEF}",
               _array("MEAN_OF_POWER", statistics.MEAN_OF_POWER),
-              _array("MEAN_OF_PRODUCT", statistics.MEAN_OF_PRODUCT), "",
+              _array("MEAN_OF_PRODUCT", statistics.MEAN_OF_PRODUCT),
+              _array("QUARTER_POINT_INTERPOLANT", statistics.QUARTER_POINT_INTERPOLANT), "",
               "/* variational.py */",
               f"#define F_COLUMN {variational.F_COLUMN}",
               f"#define CONTROL_LIMIT {_number(variational.CONTROL_LIMIT)}",

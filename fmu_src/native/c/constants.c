@@ -104,5 +104,16 @@ int derive_constants(const double *P, double *C, char *why, size_t size)
     C[C_ATOL] = P[P_ATOL];
     C[C_ATOL_V] = P[P_ATOL] * w_n;
     C[C_VARIATIONAL] = P[P_VARIATIONAL] != 0.0 ? 1.0 : 0.0;
+    int n_ste = 0;
+    for (int j = 0; j < N_HARM; j++) {
+        double ste = P[P_STE[j]], chi = P[P_STE_PHASE[j]];
+        C[C_STE + j] = ste;
+        C[C_STE_PHASE + j] = chi;
+        C[C_COS_STE + j] = cos(chi);
+        C[C_SIN_STE + j] = sin(chi);
+        if (ste != 0.0)
+            n_ste = j + 1;
+    }
+    C[C_N_STE] = n_ste;
     return 1;
 }

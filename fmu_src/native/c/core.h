@@ -54,13 +54,16 @@ static inline double x87_extended_pow(double x, double y) {
 /* physics.c */
 void relative(const double *y, const double *C, double *R);
 void mesh_forces(const double *y, const int64_t *s, const double *C, double base_phase,
-                 double *W);
+                 double w_phase, double *W);
 void rhs(const double *y, const int64_t *s, const double *C, const double *U,
          double base_phase, double *K, int row, double *W);
 int power_flow_mode(int64_t s1, int64_t s2, int64_t s3, int64_t s4);
 double backlash(double delta, int64_t s, double b);
 void phase_rates(const double *y, const double *C, const double *U, double *w1, double *w2);
-void forces_at_state(const double *S, const double *C, int64_t *s, double *W);
+void forces_at_state(const double *S, const double *C, const double *U, int64_t *s,
+                     double *W);
+double error_at_phase(const double *C, int i, double pinion_phase);
+double prescribed_rate(const double *C, const double *U);
 
 /* rk.c */
 void rk_step(const double *y, const int64_t *s, const double *C, const double *U,
@@ -70,24 +73,28 @@ double error_norm(const double *y, const double *y_new, const double *K, double 
                   const double *C, double *e, double *R0, double *R1, double *RE);
 void dense_coefficients(const double *K, double *Q);
 void dense_eval(const double *y, const double *Q, double h, double theta, double *out);
-double prescribed_rate(const double *C, const double *U);
 
 /* events.c */
 double hysteresis(const double *C, int i);
-void sample_deltas(const double *y0, const double *Q, double h, const double *C, double *G);
+void error_samples(const double *y0, const double *Q, double h, const double *C, double phase0,
+                   double w_phase, double *E);
+void sample_deltas(const double *y0, const double *Q, double h, const double *C,
+                   const double *E, double *G);
 int may_leave(int64_t s_i, double b, double eps, double d0, double d_mid, double d1);
 double mesh_event(const double *y0, const double *Q, double h, const double *C, int i,
-                  int64_t s_i, int64_t *new_state);
+                  int64_t s_i, double phase0, double w_phase, int64_t *new_state);
 
 /* statistics.c */
-void reset_statistics(double *S, const double *C);
+void error_polynomial(const double *E, double h, double *P, double *V);
+void reset_statistics(double *S, const double *C, const double *U);
 void force_rates(const double *y, const double *K, int row, const int64_t *s, const double *C,
                  const double *U, const double *W, double *F_out, double *rate_out,
                  double *R, double *dy);
 void accumulate(double *S, const double *C, const double *U, const double *y0,
                 const double *Q, double h, const int64_t *s, int mode, const double *F0,
-                const double *dF0, const double *F1, const double *dF1, double *coef,
-                double *vcoef, double *buf, double *R, double *peak_theta);
+                const double *dF0, const double *F1, const double *dF1, const double *EP,
+                const double *EV, double *coef, double *vcoef, double *buf, double *R,
+                double *peak_theta);
 double refined_peak(const double *C, const double *y0, const double *Q, double h,
                     const int64_t *s, double phase0, double w_phase, int i, double theta,
                     double *buf, double *W);
@@ -101,7 +108,7 @@ double sensitivity_step(const double *y, const double *y_new, const double *K,
                         const int64_t *s, const double *C, const double *U, double phase0,
                         double w_phase, double h, const double *PH, double *PH_new,
                         double *KP, double *ys, double *Z, double *W, double *k_eff,
-                        double *k_phase);
+                        double *k_phase, double *c_phase, double *f_force);
 
 /* integrator.c: the one entry point of a communication step */
 int advance(double *S, const double *C, const double *U, double t_end);

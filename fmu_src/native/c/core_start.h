@@ -16,8 +16,9 @@ int static_state(const double *C, const double *U, double w_in_start, double *y,
                  int64_t *modes);
 int quasi_static_state(const double *C, const double *U, double w_in_start, double f_mesh,
                        double *y, int64_t *modes);
-void given_state(const double *C, const double *P, double *y, int64_t *modes, double *phase);
+void given_state(const double *C, const double *P, double f_mesh, double *y, int64_t *modes,
+                 double *phase);
 /* the sensitivities at the start: the columns of dy(0)/dx(0), the f_mesh one 0 */
-void start_sensitivities(double *S, const double *C);
+void start_sensitivities(double *S, const double *C, const double *U);
 
 #endif

@@ -6,7 +6,8 @@
  * partial pivoting written here, where the Python core calls numpy (OpenBLAS's dgesv and
  * dgemv, with their own blocking and fused multiply-adds): the start deflections agree to
  * the last bits, not in them (tests/test_native_start.py), and so do the runs that start
- * there, within the integrator's tolerance. */
+ * there, within the integrator's tolerance. With a static transmission error (docs/model.md
+ * §2.9) the meshes' deflections are d = delta - e, e at the start phases. */
 #include <math.h>
 #include <string.h>
 
@@ -102,10 +103,32 @@ static int solve_constrained(double K[N_DOF][N_DOF], const double *rhs, double *
     return 1;
 }
 
+static int has_error(const double *C) { return C[C_N_STE] > 0.0; }
+
+/* e_i(phi_i) and its first and second phase derivatives: equilibrium._error_at_phase. */
+static void start_errors(const double *C, const double *phase, double *e, double *de,
+                         double *d2e)
+{
+    for (int i = 0; i < N_MESH; i++) {
+        double value = 0.0, slope = 0.0, curvature = 0.0;
+        for (int j = 0; j < N_HARM; j++) {
+            double arg = phase[i] * (double)(j + 1) + C[C_STE_PHASE + j];
+            double amplitude = C[C_STE + j];
+            value += amplitude * cos(arg);
+            slope -= (double)(j + 1) * amplitude * sin(arg);
+            curvature -= (double)(j + 1) * (double)(j + 1) * amplitude * cos(arg);
+        }
+        e[i] = value;
+        de[i] = slope;
+        d2e[i] = curvature;
+    }
+}
+
 /* Static deflections u (u_b2 = 0) and flanks under the start torques with mesh stiffnesses
- * k_mesh: equilibrium._equilibrium (d'Alembert in an accelerating train, the active set). */
-static int equilibrium(const double *C, const double *U, const double *k_mesh, double *u,
-                       int64_t *modes)
+ * k_mesh and the meshes' transmission errors `error` (NULL: none): equilibrium._equilibrium
+ * (d'Alembert in an accelerating train, the active set). */
+static int equilibrium(const double *C, const double *U, const double *k_mesh,
+                       const double *error, double *u, int64_t *modes)
 {
     double Q[N_DOF] = {0};
     Q[A1] = U[U_TAU_L1] / C[C_RA];
@@ -126,7 +149,10 @@ static int equilibrium(const double *C, const double *U, const double *k_mesh, d
         stiffness(C, modes, k_mesh, K);
         memcpy(rhs, Q_rel, sizeof rhs);
         for (int i = 0; i < N_MESH; i++) {
-            double f = k_mesh[i] * (modes[i] != 0 ? 1.0 : 0.0) * (double)modes[i] * C[C_B + i];
+            double shift = (double)modes[i] * C[C_B + i];
+            if (error)
+                shift += error[i];
+            double f = k_mesh[i] * (modes[i] != 0 ? 1.0 : 0.0) * shift;
             rhs[MESH_HALVES[i][0]] += C[C_COSB] * f;
             rhs[MESH_HALVES[i][1]] += C[C_COSB] * f;
         }
@@ -134,6 +160,9 @@ static int equilibrium(const double *C, const double *U, const double *k_mesh, d
             return 0;
         double delta[N_MESH];
         mesh_deltas(C, u, delta);
+        if (error)
+            for (int i = 0; i < N_MESH; i++)
+                delta[i] = delta[i] - error[i];
         int same = 1;
         int64_t consistent[N_MESH];
         for (int i = 0; i < N_MESH; i++) {
@@ -152,12 +181,51 @@ static int equilibrium(const double *C, const double *U, const double *k_mesh, d
     return 1;
 }
 
+static void start_phases(const double *C, const double *u, double *phase);
+static void stiffness_at_phase(const double *C, const double *phase, double *k,
+                               double *dk_dphi);
+
+/* u, modes and the start phases: equilibrium() with the mean stiffness (modulated = 0) or
+ * the stiffness at the start phases, and the transmission error there; in rotation mode the
+ * phases depend on the deflections they produce: the fixed point of
+ * equilibrium._equilibrium_at_start_phases. 0: no equilibrium, or no convergence. */
+static int equilibrium_at_start_phases(const double *C, const double *U, int modulated,
+                                       double *u, int64_t *modes, double *phase)
+{
+    double zero[N_DOF] = {0}, k[N_MESH], dk[N_MESH], e[N_MESH], de[N_MESH], d2e[N_MESH];
+    int with_error = has_error(C);
+    start_phases(C, zero, phase);
+    for (int it = 0; it < PHASE_ITERATIONS; it++) {
+        if (modulated)
+            stiffness_at_phase(C, phase, k, dk);
+        else
+            memcpy(k, C + C_K, sizeof k);
+        if (with_error)
+            start_errors(C, phase, e, de, d2e);
+        if (!equilibrium(C, U, k, with_error ? e : NULL, u, modes))
+            return 0;
+        double fresh[N_MESH], change = 0.0;
+        start_phases(C, u, fresh);
+        for (int i = 0; i < N_MESH; i++) {
+            change = py_max(change, fabs(fresh[i] - phase[i]));
+            phase[i] = fresh[i];
+        }
+        if (change <= PHASE_TOL)
+            return 1;
+    }
+    return 0;
+}
+
 int static_state(const double *C, const double *U, double w_in_start, double *y,
                  int64_t *modes)
 {
-    double u[N_DOF];
-    if (!equilibrium(C, U, C + C_K, u, modes))
+    double u[N_DOF], phase[N_MESH];
+    if (has_error(C)) {
+        if (!equilibrium_at_start_phases(C, U, 0, u, modes, phase))
+            return 0;
+    } else if (!equilibrium(C, U, C + C_K, NULL, u, modes)) {
         return 0;
+    }
     for (int x = 0; x < N_DOF; x++) {
         y[x] = u[x];
         y[N_DOF + x] = -RIGID_MODE[x] * w_in_start * C[C_RB];
@@ -193,30 +261,26 @@ static void start_phases(const double *C, const double *u, double *phase)
 int quasi_static_state(const double *C, const double *U, double w_in_start, double f_mesh,
                        double *y, int64_t *modes)
 {
-    double zero[N_DOF] = {0}, phase[N_MESH], k[N_MESH], dk[N_MESH], u[N_DOF];
-    start_phases(C, zero, phase);
-    int converged = 0;
-    for (int it = 0; it < PHASE_ITERATIONS && !converged; it++) {
-        stiffness_at_phase(C, phase, k, dk);
-        if (!equilibrium(C, U, k, u, modes))
-            return 0;
-        double fresh[N_MESH], change = 0.0;
-        start_phases(C, u, fresh);
-        for (int i = 0; i < N_MESH; i++) {
-            change = py_max(change, fabs(fresh[i] - phase[i]));
-            phase[i] = fresh[i];
-        }
-        converged = change <= PHASE_TOL;
-    }
-    if (!converged)
+    double phase[N_MESH], k[N_MESH], dk[N_MESH], u[N_DOF];
+    if (!equilibrium_at_start_phases(C, U, 1, u, modes, phase))
         return 0;
     stiffness_at_phase(C, phase, k, dk);
     double rate = C[C_SOURCE] == 0.0 ? TWO_PI * f_mesh : C[C_ZB] * w_in_start;
     double delta[N_MESH], rhs[N_DOF] = {0}, u_rate[N_DOF], K[N_DOF][N_DOF];
+    double e[N_MESH], de[N_MESH], d2e[N_MESH];
+    int with_error = has_error(C);
     mesh_deltas(C, u, delta);
+    if (with_error) {       /* K u' = -N^T diag(dk/dt) f + N^T diag(k) e' (in contact) */
+        start_errors(C, phase, e, de, d2e);
+        for (int i = 0; i < N_MESH; i++)
+            delta[i] = delta[i] - e[i];
+    }
     for (int i = 0; i < N_MESH; i++) {
+        double touching = modes[i] != 0 ? 1.0 : 0.0;
         double f = modes[i] != 0 ? delta[i] - (double)modes[i] * C[C_B + i] : 0.0;
-        double load = -(dk[i] * rate * (modes[i] != 0 ? 1.0 : 0.0) * f);
+        double load = -(dk[i] * rate * touching * f);
+        if (with_error)
+            load += k[i] * touching * de[i] * rate;
         rhs[MESH_HALVES[i][0]] += C[C_COSB] * load;
         rhs[MESH_HALVES[i][1]] += C[C_COSB] * load;
     }
@@ -230,19 +294,22 @@ int quasi_static_state(const double *C, const double *U, double w_in_start, doub
     return 1;
 }
 
-void given_state(const double *C, const double *P, double *y, int64_t *modes, double *phase)
+/* (y, base phase) of given_state() with the meshes' relative displacements d and rates
+ * d_rate: equilibrium._given_coordinates. */
+static double given_coordinates(const double *C, const double *P, const double *d,
+                                const double *d_rate, double *y)
 {
     double cb = C[C_COSB];
     for (int o = 0; o < 2; o++) {
         int offset = o == 0 ? 0 : N_DOF;
-        const int *mesh = o == 0 ? P_START_MESH : P_START_MESH_RATE;
+        const double *mesh = o == 0 ? d : d_rate;
         double d6 = P[o == 0 ? P_START_TWIST : P_START_TWIST_RATE];
-        y[offset + A1] = P[mesh[0]] / cb - d6;
-        y[offset + A2] = P[mesh[1]] / cb;
+        y[offset + A1] = mesh[0] / cb - d6;
+        y[offset + A2] = mesh[1] / cb;
         y[offset + B1] = d6;
         y[offset + B2] = 0.0;
-        y[offset + C1] = P[mesh[2]] / cb - d6;
-        y[offset + C2] = P[mesh[3]] / cb;
+        y[offset + C1] = mesh[2] / cb - d6;
+        y[offset + C2] = mesh[3] / cb;
     }
     for (int x = 0; x < N_DOF; x++)
         y[N_DOF + x] -= RIGID_MODE[x] * P[P_W_START] * C[C_RB];
@@ -254,16 +321,70 @@ void given_state(const double *C, const double *P, double *y, int64_t *modes, do
             y[x] -= RIGID_MODE[x] * (ph * C[C_RB] / C[C_ZB]);
         ph = 0.0;
     }
-    *phase = ph;
-    double delta[N_MESH];
+    return ph;
+}
+
+void given_state(const double *C, const double *P, double f_mesh, double *y, int64_t *modes,
+                 double *phase)
+{
+    double d[N_MESH], d_rate[N_MESH], delta[N_MESH];
+    for (int i = 0; i < N_MESH; i++) {
+        d[i] = P[P_START_MESH[i]];
+        d_rate[i] = P[P_START_MESH_RATE[i]];
+    }
+    *phase = given_coordinates(C, P, d, d_rate, y);
     mesh_deltas(C, y, delta);
+    if (has_error(C)) {
+        /* the pinion halves' coordinates do not depend on the meshes': their phases, and so
+         * e, come from the first placement */
+        double pinion_phase[2], rate[2], mesh_phase[N_MESH];
+        double e[N_MESH], de[N_MESH], d2e[N_MESH];
+        for (int k = 0; k < 2; k++) {
+            int x = k == 0 ? B1 : B2;
+            pinion_phase[k] = C[C_SOURCE] == 0.0 ? *phase : C[C_ZB] / C[C_RB] * y[x];
+            rate[k] = C[C_SOURCE] == 0.0 ? TWO_PI * f_mesh
+                                         : C[C_ZB] / C[C_RB] * y[N_DOF + x];
+        }
+        for (int i = 0; i < N_MESH; i++)
+            mesh_phase[i] = pinion_phase[i % 2] + C[C_PHI0 + i];
+        start_errors(C, mesh_phase, e, de, d2e);
+        for (int i = 0; i < N_MESH; i++) {
+            d[i] = P[P_START_MESH[i]] + e[i];
+            d_rate[i] = P[P_START_MESH_RATE[i]] + de[i] * rate[i % 2];
+        }
+        *phase = given_coordinates(C, P, d, d_rate, y);
+        mesh_deltas(C, y, delta);
+        for (int i = 0; i < N_MESH; i++)
+            delta[i] = delta[i] - e[i];
+    }
     for (int i = 0; i < N_MESH; i++) {
         double b = C[C_B + i];
         modes[i] = delta[i] > b ? 1 : (delta[i] < -b ? -1 : 0);
     }
 }
 
-void start_sensitivities(double *S, const double *C)
+/* Rotation mode with a transmission error: delta_i = d_i + e_i(phi_i) and the phase of
+ * meshes 1 and 3 moves with u_b1 = delta_6, so their gear halves' coordinates depend on
+ * delta_6 and their rates on delta_6 and its rate: variational._error_start_terms. */
+static void error_start_terms(const double *S, const double *C, const double *U, double *phi)
+{
+    int64_t s[N_MESH];
+    double W[N_W * N_REL], w1, w2;
+    forces_at_state(S, C, U, s, W);
+    phase_rates(S + S_Y, C, U, &w1, &w2);
+    double teeth_per_radius = C[C_ZB] * C[C_INV_RB];
+    double inv_cb = 1.0 / C[C_COSB];
+    static const int MESHES[2][2] = {{0, A1}, {2, C1}};
+    for (int k = 0; k < 2; k++) {
+        int i = MESHES[k][0], half = MESHES[k][1];
+        phi[4 * N_Y + half] += inv_cb * W[IDX(W_ES, i, N_REL)] * teeth_per_radius;
+        phi[4 * N_Y + N_DOF + half] += inv_cb * W[IDX(W_ESS, i, N_REL)] * teeth_per_radius
+                                       * w1;
+        phi[9 * N_Y + N_DOF + half] += inv_cb * W[IDX(W_ES, i, N_REL)] * teeth_per_radius;
+    }
+}
+
+void start_sensitivities(double *S, const double *C, const double *U)
 {
     double cb = C[C_COSB];
     double *phi = S + S_PHI;
@@ -278,4 +399,6 @@ void start_sensitivities(double *S, const double *C)
         phi[twist * N_Y + offset + A1] = -1.0;
         phi[twist * N_Y + offset + C1] = -1.0;
     }
+    if (C[C_N_STE] > 0.0 && C[C_SOURCE] != 0.0)
+        error_start_terms(S, C, U, phi);
 }

@@ -66,7 +66,7 @@ bool model_initialize(Model *m, char why[MESSAGE_SIZE]) {
     else if (P[P_START_STATE] == 1)
         found = quasi_static_state(C, U, P[P_W_START], U[U_F_MESH], y, modes);
     else
-        given_state(C, P, y, modes, &phase);
+        given_state(C, P, U[U_F_MESH], y, modes, &phase);
     if (!found) {
         explain(why, "no static start equilibrium under tau_in = %g, tau_load1 = %g, "
                 "tau_load2 = %g N.m: a gear would be held by no mesh (every mesh of it "
@@ -77,8 +77,8 @@ bool model_initialize(Model *m, char why[MESSAGE_SIZE]) {
     memcpy(S + S_Y, y, sizeof y);
     for (int i = 0; i < N_MESH; i++) S[S_MODE + i] = (double)modes[i];
     S[S_PHASE] = phase;
-    if (C[C_VARIATIONAL] != 0.0) start_sensitivities(S, C);
-    reset_statistics(S, C);
+    if (C[C_VARIATIONAL] != 0.0) start_sensitivities(S, C, U);
+    reset_statistics(S, C, U);
     memcpy(m->x + X_START_U, U, sizeof U);
     m->x[X_CHECK_START] = 1.0;
     m->t = S[S_T];
@@ -154,7 +154,7 @@ StepResult model_do_step(Model *m, double t, double h, char why[MESSAGE_SIZE]) {
         m->x[X_CHECK_START] = 0.0;
         warned = start_inputs_changed(m, U, why);
     }
-    if (U[U_RESET] != 0.0) reset_statistics(S, C);
+    if (U[U_RESET] != 0.0) reset_statistics(S, C, U);
     double before[N_S];
     memcpy(before, S, sizeof before);
     /* to the master's t + h, not now + h: the model's time then follows the master's

@@ -20,14 +20,14 @@ static void rebase(double *y, double *S, double pitch)
 
 static void switch_contacts(double *S, const double *C, const double *y, int64_t *s,
                             const double *theta_mesh, const int64_t *next_state,
-                            double theta_limit)
+                            double theta_limit, double phase)
 {
     double no_step[N_DENSE * N_Y];
     memset(no_step, 0, sizeof no_step);
     for (int i = 0; i < N_MESH; i++) {
         int64_t new_state = next_state[i];
         if (theta_mesh[i] > theta_limit) {
-            double theta_i = mesh_event(y, no_step, 1.0, C, i, s[i], &new_state);
+            double theta_i = mesh_event(y, no_step, 1.0, C, i, s[i], phase, 0.0, &new_state);
             if (theta_i != 0.0)
                 continue;
         }
@@ -63,10 +63,17 @@ int advance(double *S, const double *C, const double *U, double t_end)
     for (int i = 0; i < N_MESH; i++)
         eps[i] = hysteresis(C, i);
     int energy = C[C_ENERGY_BOOKKEEPING] != 0.0;
+    /* the transmission error on the dense output (events, statistics): zeros without one */
+    int with_error = C[C_N_STE] > 0.0;
+    double E[N_ERROR_SAMPLES * N_MESH], EP[N_COEF * N_REL], EV[N_COEF * N_REL];
+    memset(E, 0, sizeof E);
+    memset(EP, 0, sizeof EP);
+    memset(EV, 0, sizeof EV);
     int variational = C[C_VARIATIONAL] != 0.0;
     enum { N_ALL = N_SENS * N_Y };
     double PH[N_ALL], PH_new[N_ALL], KP[(N_STAGES + 1) * N_ALL], z_sens[N_ALL];
     double k_eff[N_MESH], k_phase[N_MESH], w_sens[N_W * N_REL];
+    double c_phase[N_MESH] = {0.0}, f_force[N_MESH] = {0.0};
     double err_sens = 0.0;
     memset(w_sens, 0, sizeof w_sens);
     if (variational)
@@ -106,7 +113,8 @@ int advance(double *S, const double *C, const double *U, double t_end)
         n_rhs += N_STAGES;
         if (variational)
             err_sens = sensitivity_step(y, y_new, K, s, C, U, phase, w_phase, h_try, PH,
-                                        PH_new, KP, y_stage, z_sens, w_sens, k_eff, k_phase);
+                                        PH_new, KP, y_stage, z_sens, w_sens, k_eff, k_phase,
+                                        c_phase, f_force);
         if (!landing) {
             double err = error_norm(y, y_new, K, h_try, C, e, R0, R1, RE);
             if (variational)
@@ -128,15 +136,18 @@ int advance(double *S, const double *C, const double *U, double t_end)
         }
 
         dense_coefficients(K, Q);
+        if (with_error)
+            error_samples(y, Q, h_try, C, phase, w_phase, E);
         if (!landing) {
-            sample_deltas(y, Q, h_try, C, G);
+            sample_deltas(y, Q, h_try, C, E, G);
             theta_event = NO_EVENT;
             for (int i = 0; i < N_MESH; i++) {
                 theta_mesh[i] = NO_EVENT;
                 next_state[i] = s[i] == 0 ? 1 : 0;
                 if (may_leave(s[i], C[C_B + i], eps[i], G[IDX(0, i, N_MESH)],
                               G[IDX(1, i, N_MESH)], G[IDX(2, i, N_MESH)]))
-                    theta_mesh[i] = mesh_event(y, Q, h_try, C, i, s[i], &next_state[i]);
+                    theta_mesh[i] = mesh_event(y, Q, h_try, C, i, s[i], phase, w_phase,
+                                               &next_state[i]);
                 theta_event = py_min(theta_event, theta_mesh[i]);
             }
             if (theta_event != NO_EVENT) {
@@ -149,8 +160,10 @@ int advance(double *S, const double *C, const double *U, double t_end)
         }
         double h_taken = (theta_event == NO_EVENT || landing) ? h_try : 0.0;
         if (h_taken > 0.0) {
-            accumulate(S, C, U, y, Q, h_taken, s, mode, F0, dF0, F1, dF1, coef, vcoef, buf,
-                       R0, peak_theta);
+            if (with_error)
+                error_polynomial(E, h_taken, EP, EV);
+            accumulate(S, C, U, y, Q, h_taken, s, mode, F0, dF0, F1, dF1, EP, EV, coef, vcoef,
+                       buf, R0, peak_theta);
             for (int i = 0; i < N_MESH; i++)
                 if (peak_theta[i] > 0.0)
                     S[S_ST_FMAX + i] = py_max(S[S_ST_FMAX + i], refined_peak(
@@ -170,7 +183,8 @@ int advance(double *S, const double *C, const double *U, double t_end)
         }
         landing = 0;
         if (theta_event != NO_EVENT) {
-            switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit);
+            switch_contacts(S, C, y, s, theta_mesh, next_state, theta_limit,
+                            phase + w_phase * h_taken);
             mode = power_flow_mode(s[0], s[1], s[2], s[3]);
             S[S_N_EVENTS] += 1.0;
         }

@@ -74,7 +74,7 @@ void fill_outputs(const double *S, const double *C, const double *U, double *O)
     const double *y = S + S_Y;
     int64_t s[N_MESH];
     double W[N_W * N_REL];
-    forces_at_state(S, C, s, W);
+    forces_at_state(S, C, U, s, W);
     double r_a = C[C_RA], r_b = C[C_RB], r_c = C[C_RC];
     double turned = S[S_PITCHES] * C[C_PITCH];
 
@@ -89,6 +89,7 @@ void fill_outputs(const double *S, const double *C, const double *U, double *O)
         O[O_K_MESH + i] = W[IDX(W_K, i, N_REL)];
         O[O_CONTACT + i] = (double)s[i];
         O[O_P_MESH + i] = W[IDX(W_F, i, N_REL)] * C[C_COSB] * y[N_DOF + PINION_HALF[i]];
+        O[O_STE_MESH + i] = W[IDX(W_E, i, N_REL)];   /* 0 without an error */
     }
     for (int i = 0; i < N_REL; i++) {
         O[O_U + i] = W[IDX(W_D, i, N_REL)];

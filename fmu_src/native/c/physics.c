@@ -1,6 +1,6 @@
 /* docs/model.md §2: relative displacements, backlash, time-varying mesh stiffness, forces and
  * the equations of motion in absolute 6-DOF base-circle coordinates: physics.py, operation for
- * operation (core.h). */
+ * operation (core.h); the static transmission error of §2.9 in the four meshes. */
 #include <math.h>
 
 #include "core.h"
@@ -87,20 +87,74 @@ double backlash(double delta, int64_t s, double b)
     return delta - (double)s * b;
 }
 
+/* e = sum_j ste_j cos(j phi + chi_j), de/dphi and d2e/dphi2 (docs/model.md §2.9), the
+ * harmonics by the recurrence as in mesh_stiffness(). */
+static void transmission_error(const double *C, double cos_phi, double sin_phi,
+                               double *e, double *e_slope, double *e_curvature)
+{
+    double value = 0.0, slope = 0.0, curvature = 0.0, cj = cos_phi, sj = sin_phi;
+    int n = (int)C[C_N_STE];
+    for (int j = 0; j < n; j++) {
+        double amplitude = C[C_STE + j];
+        double cx = C[C_COS_STE + j], sx = C[C_SIN_STE + j];
+        double c = cj * cx - sj * sx;
+        double order = (double)j + 1.0;
+        value += amplitude * c;
+        slope -= order * amplitude * (sj * cx + cj * sx);
+        curvature -= order * order * amplitude * c;
+        double cn = cj * cos_phi - sj * sin_phi, sn = sj * cos_phi + cj * sin_phi;
+        cj = cn;
+        sj = sn;
+    }
+    *e = value;
+    *e_slope = slope;
+    *e_curvature = curvature;
+}
+
+double error_at_phase(const double *C, int i, double pinion_phase)
+{
+    double c = cos(pinion_phase), s = sin(pinion_phase);
+    double c0 = C[C_COS_PHI0 + i], s0 = C[C_SIN_PHI0 + i];
+    double e, e_slope, e_curvature;
+    transmission_error(C, c * c0 - s * s0, s * c0 + c * s0, &e, &e_slope, &e_curvature);
+    return e;
+}
+
+double prescribed_rate(const double *C, const double *U)
+{
+    return C[C_SOURCE] == 0.0 ? TWO_PI * U[U_F_MESH] : 0.0;
+}
+
 void mesh_forces(const double *y, const int64_t *s, const double *C, double base_phase,
-                 double *W)
+                 double w_phase, double *W)
 {
     double c1, s1, c2, s2;
     relative(y, C, W);
-    pinion_trig(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], base_phase, y[B1], y[B2],
-                &c1, &s1, &c2, &s2);
+    double source = C[C_SOURCE], teeth_per_radius = C[C_ZB] * C[C_INV_RB];
+    pinion_trig(source, teeth_per_radius, base_phase, y[B1], y[B2], &c1, &s1, &c2, &s2);
+    int with_error = C[C_N_STE] > 0.0;
+    double w1 = w_phase, w2 = w_phase;          /* phase_rate_pair() */
+    if (source != 0.0) {
+        w1 = teeth_per_radius * y[N_DOF + B1];
+        w2 = teeth_per_radius * y[N_DOF + B2];
+    }
     for (int i = 0; i < N_MESH; i++) {
         double cb = (i == 0 || i == 2) ? c1 : c2, sb = (i == 0 || i == 2) ? s1 : s2;
         double c0 = C[C_COS_PHI0 + i], s0 = C[C_SIN_PHI0 + i];
+        double cos_phi = cb * c0 - sb * s0, sin_phi = sb * c0 + cb * s0;
         double k, k_slope;
-        mesh_stiffness(C, i, cb * c0 - sb * s0, sb * c0 + cb * s0, &k, &k_slope);
+        mesh_stiffness(C, i, cos_phi, sin_phi, &k, &k_slope);
         W[IDX(W_K, i, N_REL)] = k;
         W[IDX(W_KS, i, N_REL)] = k_slope;
+        if (with_error) {
+            double e, e_slope, e_curvature;
+            transmission_error(C, cos_phi, sin_phi, &e, &e_slope, &e_curvature);
+            W[IDX(W_E, i, N_REL)] = e;
+            W[IDX(W_ES, i, N_REL)] = e_slope;
+            W[IDX(W_ESS, i, N_REL)] = e_curvature;
+            W[IDX(W_D, i, N_REL)] -= e;
+            W[IDX(W_DD, i, N_REL)] -= e_slope * ((i == 0 || i == 2) ? w1 : w2);
+        }
         W[IDX(W_F, i, N_REL)] = k * backlash(W[IDX(W_D, i, N_REL)], s[i], C[C_B + i])
                                 + C[C_CM + i] * W[IDX(W_DD, i, N_REL)];
     }
@@ -109,7 +163,7 @@ void mesh_forces(const double *y, const int64_t *s, const double *C, double base
 void rhs(const double *y, const int64_t *s, const double *C, const double *U,
          double base_phase, double *K, int row, double *W)
 {
-    mesh_forces(y, s, C, base_phase, W);
+    mesh_forces(y, s, C, base_phase, prescribed_rate(C, U), W);
     double cb = C[C_COSB];
     double g1 = C[C_KU] * W[IDX(W_D, 4, N_REL)] + C[C_CU] * W[IDX(W_DD, 4, N_REL)];
     double g2 = C[C_KU + 1] * W[IDX(W_D, 5, N_REL)] + C[C_CU + 1] * W[IDX(W_DD, 5, N_REL)];
@@ -146,11 +200,12 @@ int power_flow_mode(int64_t s1, int64_t s2, int64_t s3, int64_t s4)
     return 5;
 }
 
-void forces_at_state(const double *S, const double *C, int64_t *s, double *W)
+void forces_at_state(const double *S, const double *C, const double *U, int64_t *s,
+                     double *W)
 {
     for (int i = 0; i < N_MESH; i++)
         s[i] = (int64_t)S[S_MODE + i];
     for (int n = 0; n < N_W * N_REL; n++)
         W[n] = 0.0;
-    mesh_forces(S + S_Y, s, C, S[S_PHASE], W);
+    mesh_forces(S + S_Y, s, C, S[S_PHASE], prescribed_rate(C, U), W);
 }

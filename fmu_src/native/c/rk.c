@@ -74,8 +74,3 @@ void dense_eval(const double *y, const double *Q, double h, double theta, double
         out[n] = y[n] + h * theta * (Q[IDX(0, n, N_Y)] + theta * (Q[IDX(1, n, N_Y)] + theta * (
             Q[IDX(2, n, N_Y)] + theta * Q[IDX(3, n, N_Y)])));
 }
-
-double prescribed_rate(const double *C, const double *U)
-{
-    return C[C_SOURCE] == 0.0 ? TWO_PI * U[U_F_MESH] : 0.0;
-}

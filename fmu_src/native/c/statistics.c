@@ -1,22 +1,56 @@
 /* docs/model.md §5.5 statistics over every accepted step: statistics.py, operation for
- * operation (core.h). */
+ * operation (core.h); with a static transmission error, of d_i = delta_i - e_i (§2.9). */
 #include <math.h>
 
 #include "core.h"
 
-void reset_statistics(double *S, const double *C)
+/* The quartic interpolant of e_i over the step (error_samples' E, 5 x 4) as coefficients in
+ * theta (P, N_COEF x N_REL: the meshes' columns) and that of its rate (V, degree 3). */
+void error_polynomial(const double *E, double h, double *P, double *V)
+{
+    for (int i = 0; i < N_MESH; i++) {
+        for (int m = 0; m < N_COEF; m++) {
+            double total = 0.0;
+            for (int k = 0; k < N_COEF; k++)
+                total += QUARTER_POINT_INTERPOLANT[m][k] * E[IDX(k, i, N_MESH)];
+            P[IDX(m, i, N_REL)] = total;
+        }
+        for (int m = 0; m < N_COEF - 1; m++)
+            V[IDX(m, i, N_REL)] = (double)(m + 1) * P[IDX(m + 1, i, N_REL)] / h;
+    }
+}
+
+void reset_statistics(double *S, const double *C, const double *U)
 {
     int64_t s[N_MESH];
     double W[N_W * N_REL];
     for (int n = S_ST_TIME; n < S_ST_PARAM + 1; n++)
         S[n] = 0.0;
-    forces_at_state(S, C, s, W);
+    S[S_ST_ERROR_WORK] = 0.0;
+    forces_at_state(S, C, U, s, W);
     for (int i = 0; i < N_REL; i++)
         S[S_ST_REF + i] = W[IDX(W_D, i, N_REL)];
     for (int i = 0; i < N_MESH; i++) {
         S[S_ST_FMAX + i] = W[IDX(W_F, i, N_REL)];
         S[S_ST_DMIN + i] = W[IDX(W_D, i, N_REL)];
         S[S_ST_DMAX + i] = W[IDX(W_D, i, N_REL)];
+    }
+}
+
+/* R's mesh rates and accelerations made those of d_i = delta_i - e_i: d(d)/dt is W_DD,
+ * d2e/dt2 = e'' phi'^2 + e' phi'' (phi'' from the pinion half's acceleration in rotation
+ * mode, 0 prescribed). */
+static void error_rates(const double *C, double *R, const double *W, const double *dy,
+                        double w1, double w2)
+{
+    int rotation = C[C_SOURCE] != 0.0;
+    double teeth_per_radius = C[C_ZB] * C[C_INV_RB];
+    for (int i = 0; i < N_MESH; i++) {
+        double phase_rate = (i == 0 || i == 2) ? w1 : w2;
+        double phase_accel = rotation ? teeth_per_radius * dy[N_DOF + PINION_HALF[i]] : 0.0;
+        R[IDX(0, i, N_REL)] = W[IDX(W_DD, i, N_REL)];
+        R[IDX(1, i, N_REL)] -= W[IDX(W_ESS, i, N_REL)] * phase_rate * phase_rate
+                               + W[IDX(W_ES, i, N_REL)] * phase_accel;
     }
 }
 
@@ -29,6 +63,8 @@ void force_rates(const double *y, const double *K, int row, const int64_t *s, co
     relative(dy, C, R);
     double w1, w2;
     phase_rates(y, C, U, &w1, &w2);
+    if (C[C_N_STE] > 0.0)
+        error_rates(C, R, W, dy, w1, w2);
     for (int i = 0; i < N_MESH; i++) {
         double phase_rate = (i == 0 || i == 2) ? w1 : w2;
         double f = backlash(W[IDX(W_D, i, N_REL)], s[i], C[C_B + i]);
@@ -67,21 +103,22 @@ static double mean_of(const double *y0, const double *Q, double h, int n)
 }
 
 static void polynomial_integrals(double *S, const double *C, const double *U, const double *y0,
-                                 const double *Q, double h, double *coef, double *vcoef,
-                                 double *R, double *buf)
+                                 const double *Q, double h, const double *EP,
+                                 const double *EV, double *coef, double *vcoef, double *R,
+                                 double *buf)
 {
     relative(y0, C, R);
     for (int i = 0; i < N_REL; i++) {
-        coef[IDX(0, i, N_REL)] = R[IDX(0, i, N_REL)] - S[S_ST_REF + i];
-        vcoef[IDX(0, i, N_REL)] = R[IDX(1, i, N_REL)];
+        coef[IDX(0, i, N_REL)] = R[IDX(0, i, N_REL)] - S[S_ST_REF + i] - EP[IDX(0, i, N_REL)];
+        vcoef[IDX(0, i, N_REL)] = R[IDX(1, i, N_REL)] - EV[IDX(0, i, N_REL)];
     }
     for (int m = 0; m < N_DENSE; m++) {
         for (int n = 0; n < N_Y; n++)
             buf[n] = Q[IDX(m, n, N_Y)];
         relative(buf, C, R);
         for (int i = 0; i < N_REL; i++) {
-            coef[IDX(m + 1, i, N_REL)] = h * R[IDX(0, i, N_REL)];
-            vcoef[IDX(m + 1, i, N_REL)] = h * R[IDX(1, i, N_REL)];
+            coef[IDX(m + 1, i, N_REL)] = h * R[IDX(0, i, N_REL)] - EP[IDX(m + 1, i, N_REL)];
+            vcoef[IDX(m + 1, i, N_REL)] = h * R[IDX(1, i, N_REL)] - EV[IDX(m + 1, i, N_REL)];
         }
     }
     for (int i = 0; i < N_REL; i++) {
@@ -153,10 +190,11 @@ static double hermite_peak(double f0, double g0, double f1, double g1)
 
 void accumulate(double *S, const double *C, const double *U, const double *y0,
                 const double *Q, double h, const int64_t *s, int mode, const double *F0,
-                const double *dF0, const double *F1, const double *dF1, double *coef,
-                double *vcoef, double *buf, double *R, double *peak_theta)
+                const double *dF0, const double *F1, const double *dF1, const double *EP,
+                const double *EV, double *coef, double *vcoef, double *buf, double *R,
+                double *peak_theta)
 {
-    polynomial_integrals(S, C, U, y0, Q, h, coef, vcoef, R, buf);
+    polynomial_integrals(S, C, U, y0, Q, h, EP, EV, coef, vcoef, R, buf);
     for (int i = 0; i < N_MESH; i++) {
         double ref = S[S_ST_REF + i], lo, hi;
         step_extremes(coef[IDX(0, i, N_REL)], coef[IDX(1, i, N_REL)], coef[IDX(2, i, N_REL)],
@@ -184,7 +222,7 @@ static double force_at(const double *C, const double *y0, const double *Q, doubl
                        double *buf, double *W)
 {
     dense_eval(y0, Q, h, theta, buf);
-    mesh_forces(buf, s, C, phase0 + w_phase * theta * h, W);
+    mesh_forces(buf, s, C, phase0 + w_phase * theta * h, w_phase, W);
     return W[IDX(W_F, i, N_REL)];
 }
 
@@ -218,17 +256,21 @@ void energy_bookkeeping(double *S, const double *C, const double *U, const doubl
         damp += damping * mean_of_square(vcoef, i);
     }
     S[S_ST_DAMP] += h * damp;
-    double total = 0.0;
+    double total = 0.0, error_work = 0.0;
     for (int g = 0; g < 2; g++) {
         double theta = GAUSS2_THETA[g];
         dense_eval(y0, Q, h, theta, buf);
-        mesh_forces(buf, s, C, phase0 + w_phase * theta * h, W);
+        mesh_forces(buf, s, C, phase0 + w_phase * theta * h, w_phase, W);
         double w1, w2;
         phase_rates(buf, C, U, &w1, &w2);
         for (int i = 0; i < N_MESH; i++) {
             double f = backlash(W[IDX(W_D, i, N_REL)], s[i], C[C_B + i]);
-            total += 0.25 * W[IDX(W_KS, i, N_REL)] * ((i == 0 || i == 2) ? w1 : w2) * f * f;
+            double phase_rate = (i == 0 || i == 2) ? w1 : w2;
+            total += 0.25 * W[IDX(W_KS, i, N_REL)] * phase_rate * f * f;
+            if (C[C_N_STE] > 0.0)
+                error_work += 0.5 * W[IDX(W_F, i, N_REL)] * W[IDX(W_ES, i, N_REL)] * phase_rate;
         }
     }
     S[S_ST_PARAM] += h * total;
+    S[S_ST_ERROR_WORK] += h * error_work;
 }

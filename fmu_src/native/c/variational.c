@@ -50,6 +50,42 @@ static void jacobian_terms(const int64_t *s, const double *C, const double *W, d
     }
 }
 
+/* The transmission error's part of the Jacobian (variational.py): in rotation mode added to
+ * k_phase (dF_i/du_b) with c_phase = dF_i/dv_b; prescribed, the explicit dF_i/df_mesh into
+ * f_force. */
+static void error_jacobian_terms(const double *y, const double *C, const double *W,
+                                 const double *k_eff, double *k_phase, double *c_phase,
+                                 double *f_force)
+{
+    double teeth_per_radius = C[C_ZB] * C[C_INV_RB];
+    for (int i = 0; i < N_MESH; i++) {
+        if (C[C_SOURCE] != 0.0) {
+            double phase_rate = teeth_per_radius * y[N_DOF + PINION_HALF[i]];
+            k_phase[i] += teeth_per_radius * (-k_eff[i] * W[IDX(W_ES, i, N_REL)]
+                                              - C[C_CM + i] * W[IDX(W_ESS, i, N_REL)]
+                                                * phase_rate);
+            c_phase[i] = -C[C_CM + i] * W[IDX(W_ES, i, N_REL)] * teeth_per_radius;
+            f_force[i] = 0.0;
+        } else {
+            c_phase[i] = 0.0;
+            f_force[i] = -C[C_CM + i] * W[IDX(W_ES, i, N_REL)] * TWO_PI;
+        }
+    }
+}
+
+/* Add the accelerations of extra mesh forces F0..F3 to KP[stage, v + x]. */
+static void add_mesh_forces(double *KP, int stage, int v, int n_all, const double *C,
+                            double F0, double F1, double F2, double F3)
+{
+    double cb = C[C_COSB];
+    KP[IDX(stage, v + A1, n_all)] -= F0 * cb * C[C_INV_MASS + A1];
+    KP[IDX(stage, v + A2, n_all)] -= F1 * cb * C[C_INV_MASS + A2];
+    KP[IDX(stage, v + B1, n_all)] -= (F0 + F2) * cb * C[C_INV_MASS + B1];
+    KP[IDX(stage, v + B2, n_all)] -= (F1 + F3) * cb * C[C_INV_MASS + B2];
+    KP[IDX(stage, v + C1, n_all)] -= F2 * cb * C[C_INV_MASS + C1];
+    KP[IDX(stage, v + C2, n_all)] -= F3 * cb * C[C_INV_MASS + C2];
+}
+
 static void linear_rhs(const double *Z, int at, const double *C, const double *k_eff,
                        const double *k_phase, double *KP, int stage, int n_all)
 {
@@ -129,8 +165,9 @@ double sensitivity_step(const double *y, const double *y_new, const double *K,
                         const int64_t *s, const double *C, const double *U, double phase0,
                         double w_phase, double h, const double *PH, double *PH_new,
                         double *KP, double *ys, double *Z, double *W, double *k_eff,
-                        double *k_phase)
+                        double *k_phase, double *c_phase, double *f_force)
 {
+    int with_error = C[C_N_STE] > 0.0;
     int prescribed = C[C_SOURCE] == 0.0;
     double inv_f = (prescribed && U[U_F_MESH] > 0.0) ? 1.0 / U[U_F_MESH] : 0.0;
     int n_all = N_SENS * N_Y;
@@ -150,7 +187,7 @@ double sensitivity_step(const double *y, const double *y_new, const double *K,
                 for (int n = 0; n < n_all; n++)
                     Z[n] += a * KP[IDX(j, n, n_all)];
             }
-            mesh_forces(ys, s, C, phase0 + w_phase * RK_C[stage] * h, W);
+            mesh_forces(ys, s, C, phase0 + w_phase * RK_C[stage] * h, w_phase, W);
         } else {
             for (int n = 0; n < n_all; n++) {
                 double total = PH[n];
@@ -159,13 +196,27 @@ double sensitivity_step(const double *y, const double *y_new, const double *K,
                 PH_new[n] = total;
                 Z[n] = total;
             }
-            mesh_forces(y_new, s, C, phase0 + w_phase * h, W);
+            mesh_forces(y_new, s, C, phase0 + w_phase * h, w_phase, W);
         }
         jacobian_terms(s, C, W, k_eff, k_phase);
+        if (with_error)
+            error_jacobian_terms(stage < N_STAGES ? ys : y_new, C, W, k_eff, k_phase, c_phase,
+                                 f_force);
         for (int c = 0; c < N_SENS; c++)
             linear_rhs(Z, c * N_Y, C, k_eff, k_phase, KP, stage, n_all);
         for (int n = 0; n < N_Y; n++)
             KP[IDX(stage, f_at + n, n_all)] -= K[IDX(stage, n, N_Y)] * inv_f;
+        if (with_error) {
+            for (int c = 0; c < N_SENS; c++) {
+                int v = c * N_Y + N_DOF;
+                add_mesh_forces(KP, stage, v, n_all, C, c_phase[0] * Z[v + PINION_HALF[0]],
+                                c_phase[1] * Z[v + PINION_HALF[1]],
+                                c_phase[2] * Z[v + PINION_HALF[2]],
+                                c_phase[3] * Z[v + PINION_HALF[3]]);
+            }
+            add_mesh_forces(KP, stage, f_at + N_DOF, n_all, C, f_force[0], f_force[1],
+                            f_force[2], f_force[3]);
+        }
     }
     return sensitivity_error(PH, PH_new, KP, h, C, Z, n_all);
 }
