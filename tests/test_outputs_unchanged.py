@@ -42,11 +42,12 @@ DROPPED = {"seconds", "wall_seconds", "started", "versions", "fmu", "model", "st
 CHECKED = ("sweep.csv", "verify/verify.json", "reproduce/claims.json",
            "reproduce/powerflow/powerflow.json", "reproduce/nonlinear/nonlinear.json",
            "reproduce/bifurcation/bifurcation.json", "reproduce/verify/verify.json")
-# Verification cases added after the fingerprints were taken (the run-up in rotation mode):
+# Verification cases added after the fingerprints were taken (the run-up in rotation mode, the
+# static transmission error's cases):
 # their checks, case entries and tolerances are left out of a verify.json, so the
 # numbers of every case that existed are still held bit for bit.
-ADDED_CASES = ("runup ",)
-ADDED_TOLERANCES = ("runup_",)
+ADDED_CASES = ("runup ", "ste_")
+ADDED_TOLERANCES = ("runup_", "ste_")
 # What the claims cite of the periodic-orbit branches (the orbits stage), measured
 # keys added beside the sweeps' numbers: left out, the sweeps' numbers and verdicts held.
 ADDED_KEYS = ("orbits_",)

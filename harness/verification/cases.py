@@ -113,9 +113,11 @@ def _tol_for(pb: Problem, q: str, want: dict, base: float) -> float:
 TIGHT = {"rtol": 1e-10, "atol": 1e-14}       # the FMU's tolerances in periodic_tight
 
 
-def case_periodic(pb: Problem, f: float, settle=200, record=100) -> list[Check]:
+def case_periodic(pb: Problem, f: float, settle=200, record=100,
+                  label: str = "periodic") -> list[Check]:
     """A steady periodic point, the FMU at its default tolerances (RMS to 1e-5, peaks by the
-    peak_force rule) and at TIGHT ones (everything to the required 1e-5), one reference run."""
+    peak_force rule) and at TIGHT ones (everything to the required 1e-5), one reference run;
+    `label` names the checks' case ("periodic 550 Hz", "periodic_tight 550 Hz")."""
     run = ref.simulate(pb.params, pb.inputs, f, (settle + record) / f, record_from=settle / f)
     want = ref_stats(run.stats)
     sep = max(want[f"sep_frac[{i}]"] for i in range(1, N_MESH + 1))
@@ -127,12 +129,12 @@ def case_periodic(pb: Problem, f: float, settle=200, record=100) -> list[Check]:
     (got,) = fmu_sweep(pb, [f], settle, record)
     base = pb.tol["periodic"].value
     for q in quantities:
-        checks.append(check(f"periodic {f:g} Hz", q, rel(got[q], want[q]),
+        checks.append(check(f"{label} {f:g} Hz", q, rel(got[q], want[q]),
                              _tol_for(pb, q, want, base), "rel", note))
     (tight,) = fmu_sweep(pb, [f], settle, record, extra=TIGHT)
     note_tight = f"{note}; FMU at rtol {TIGHT['rtol']:g}, atol {TIGHT['atol']:g} m"
     for q in quantities:
-        checks.append(check(f"periodic_tight {f:g} Hz", q, rel(tight[q], want[q]),
+        checks.append(check(f"{label}_tight {f:g} Hz", q, rel(tight[q], want[q]),
                              pb.tol["periodic_tight"].value, "rel", note_tight))
     return checks
 

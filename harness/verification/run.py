@@ -24,6 +24,7 @@ from harness.verification.problem import Problem, make_problem
 from harness.verification.resume import Resume, fingerprint
 from harness.verification.runup import (RUNUP, RUNUP_SEPARATING, case_runup,
                                         case_runup_separating)
+from harness.verification.ste import SEPARATING, case_ste_linear, case_ste_separating, with_values
 from harness.verification.tolerances import TOLERANCES, Report, Tolerance
 
 # Mesh periods of a chaotic point's statistics: over 8 FMU runs 1e-6 apart the mean of the
@@ -54,6 +55,12 @@ FULL_SWEEP = FullSweep()
 
 def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
     """The (name, function) cases of a level."""
+    runup = (f"runup {RUNUP.w_start_rpm:g}-{RUNUP.w_end_rpm:g} rpm", case_runup)
+    # the static transmission error (docs/model.md §2.9): after the cases that existed, which
+    # keep their order and numbers
+    ste = [*[(f"ste_linear {f:g} Hz", lambda pb, f=f: case_ste_linear(pb, f))
+             for f in (550.0, 1000.0, 1500.0)],
+           ("ste_periodic 1000 Hz", lambda pb: case_ste_separating(pb, 1000.0))]
     quick = [
         ("static forces", case_static),
         ("modes", case_modes),
@@ -65,7 +72,8 @@ def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
         ("periodic 1000 Hz", lambda pb: case_periodic(pb, 1000.0)),
         ("sweep 600-1200 Hz", lambda pb: case_sweep(pb, [600.0, 800.0, 1000.0, 1200.0],
                                                     50, 30)),
-        (f"runup {RUNUP.w_start_rpm:g}-{RUNUP.w_end_rpm:g} rpm", case_runup),
+        runup,
+        *ste,
     ]
     if level == "quick":
         return quick
@@ -75,10 +83,14 @@ def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
         ("periodic 300 Hz", lambda pb: case_periodic(pb, 300.0)),
         ("periodic 550 Hz", lambda pb: case_periodic(pb, 550.0)),
         ("periodic 1000 Hz", lambda pb: case_periodic(pb, 1000.0)),
-        quick[-1],
+        runup,
         (f"runup separating {RUNUP_SEPARATING.w_start_rpm:g}-"
          f"{RUNUP_SEPARATING.w_end_rpm:g} rpm", case_runup_separating),
         ("sweep default, chaotic points, exit spread", _full_sweep),
+        *ste,
+        ("ste sweep 800-1400 Hz", lambda pb: case_sweep(
+            with_values(pb, SEPARATING), [800.0, 900.0, 1000.0, 1100.0, 1200.0, 1300.0,
+                                          1400.0], 50, 30)),
     ]
 
 

@@ -54,6 +54,16 @@ TOLERANCES: dict[str, Tolerance] = {
         100.0, "abs",
         "the same 100 x (atol + rtol*max|delta|) rule at the FMU's rtol 1e-10, atol 1e-16 "
         "(5e-13 m): the difference must shrink with the FMU's tolerances"),
+    "ste_linear": Tolerance(
+        2e-3, "rel",
+        "required: 2e-3 relative on the dynamic part of F_max (F_max less the static mesh "
+        "force), against the exact steady response of the linear train (kappa = 0, in "
+        "contact) to 5e-8 m of first-harmonic transmission error. After 200 settle periods the "
+        "start transient is below 1e-13 of itself (time constant 11 ms, >= 0.36 s); the "
+        "FMU's F_max is located on its dense output to ~k*1e-11 m = 1e-3 N, and its periodic "
+        "statistics agree with the reference's to ~1e-6 of F_max: against a dynamic part of 2 N "
+        "(550 Hz) to 33 N (1500 Hz) that is ~1e-4, the bound met 15x over (measured 1.3e-4 at "
+        "550 Hz, 2e-5 at 1000 and 1500 Hz)"),
     "periodic": Tolerance(
         1e-5, "rel",
         "required: 1e-5 relative. After 200 settle periods the start transient has decayed "
