@@ -7,9 +7,10 @@ A model file maps FMU variable names (fmu_src/crossgear_core/variables.py) to va
     "kappa[1]" = 0.3                   # one element of an indexed variable
     w_in_start_rpm = 600.0             # suffix _rpm: rev/min, stored as rad/s
     b_mm = [0.05, 0.05, 0.05, 0.05]    # suffix _mm: millimetres, stored as m
+    "ste_um[1]" = 1.0                  # suffix _um: micrometres, stored as m
 
 Values are in the variable's SI unit unless a suffix converts them; a suffix is allowed only on
-a variable of the matching unit (_deg on rad, _rpm on rad/s, _mm on m). TOML tables only group
+a variable of the matching unit (_deg on rad, _rpm on rad/s, _mm and _um on m). TOML tables only group
 keys ([geometry], [stiffness], ...): the key names are what count, and a name may be set once.
 
 Checks, each raising ModelFileError whose message starts with the file path and names the key:
@@ -41,6 +42,7 @@ SUFFIXES = {
     "deg": ("rad", lambda x: x * variables.DEG),
     "rpm": ("rad/s", lambda x: x * variables.RPM),
     "mm": ("m", lambda x: x / 1000.0),
+    "um": ("m", lambda x: x / 1e6),        # micrometres: transmission errors (ste_um[1])
 }
 
 _SETTABLE = {v.name: v for v in variables.VARIABLES

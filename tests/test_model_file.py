@@ -172,7 +172,9 @@ def test_studies_protocol_equals_spec():
     assert protocol.overrides == {"mesh_phase_source": 0, "start_state": 0, "phi0[3]": 1e-9}
     f = protocol.frequencies()
     assert len(f) == 281 and f[0] == 200.0 and f[-1] == pytest.approx(3000.0)
-    assert [s.name for s in studies] == ["backlash", "kappa", "twist", "helix", "torque"]
+    # the paper's five, then the static transmission error's (docs/model.md §2.9)
+    assert [s.name for s in studies] == ["backlash", "kappa", "twist", "helix", "torque",
+                                         "ste", "torque_ste", "backlash_ste"]
     assert all(s.label for s in studies)
 
 
@@ -188,6 +190,13 @@ def test_studies_cases_equal_spec():
         pytest.approx([math.radians(d) for d in (10, 15, 20, 25)])
     for case, tau in zip(by["torque"].cases, (50.0, 100.0, 200.0, 400.0), strict=True):
         assert case == {"tau_in": tau, "tau_load1": tau / 2, "tau_load2": tau / 2}
+    assert [c for c in by["ste"].cases] == [{"ste[1]": e * 1e-6} for e in (0, 0.5, 1, 2)]
+    for case, tau in zip(by["torque_ste"].cases, (50.0, 100.0, 200.0, 400.0), strict=True):
+        assert case == {"tau_in": tau, "tau_load1": tau / 2, "tau_load2": tau / 2,
+                        "ste[1]": 1e-6}
+    for case, b in zip(by["backlash_ste"].cases, (0.04, 0.08, 0.12), strict=True):
+        assert [case[f"b[{i}]"] for i in (1, 2, 3, 4)] == pytest.approx([b * 1e-3] * 4)
+        assert case["ste[1]"] == 1e-6
     for s in studies:
         assert len(s.values) == len(s.cases)
 
