@@ -47,6 +47,15 @@ STUDY_TEXT = {
                "responses for several load torques: separation suppressed at low frequency, "
                "nonlinear at high frequency, higher overall amplitude, double-sided impacts "
                "(Figure 10)"),
+    # the static transmission error (docs/model.md §2.9): not in the paper
+    "ste": ("§2.9 (ours)", "no figure",
+            "nothing: the paper's model has no transmission error. Ours: the first harmonic "
+            "at 0, 0.5, 1 and 2 µm at the baseline load"),
+    "torque_ste": ("§2.5 with STE (ours)", "Figures 9 and 10",
+                   "the load study; ours again at 1 µm of transmission error, where the "
+                   "static deflection against the error decides the regime"),
+    "backlash_ste": ("§2.1 with STE (ours)", "Figure 4",
+                     "the backlash study; ours again at 1 µm of transmission error"),
 }
 STUDY_FIGURES = (
     ("mesh", "RMS (including the mean) of x1..x4"),
@@ -117,10 +126,11 @@ def _claims(page: Page, claims: Sequence[Mapping]) -> None:
              "(the dynamic part) unless the rule says RMS. Table 3 and the conclusions "
              "combine the detailed records they name.</p>")
     def rows(chosen):
-        return [[c["id"], c["source"], c["claim"],
+        return [[c["id"], c["source"], c.get("model", cl.PAPER_MODEL), c["claim"],
                  (c["verdict"], verdict_class(c["verdict"])), _claim_record(c)]
                 for c in chosen]
-    header = ("id", "source", "claim (paper)", "verdict", "how we measure, our numbers")
+    header = ("id", "source", "model", "claim (paper)", "verdict",
+              "how we measure, our numbers")
     page.add(table(header, rows([c for c in claims if not c.get("derived_from")])))
     page.add("<h3>Table 3 and the conclusions</h3><p>Each restates detailed claims above; its "
              "verdict combines theirs: all hold → holds, none holds or holds partly → does "

@@ -567,3 +567,18 @@ def test_the_default_range_explains_the_default_sweeps(fmu_path):
     assert any(j["direction"] == "forward" and j["f_to"] == 2710.0 for j in delayed)
     for j in delayed:
         assert j["delayed"]["bifurcations"] and j["delayed"]["log10_growth"] > 3
+
+
+def test_with_a_transmission_error_a_load_case_is_not_derived_but_a_backlash_one_is():
+    """docs/model.md §2.9: the error enters the meshes as d = delta - e, so b still drops out
+    of d - b (a backlash shift maps), but e does not scale with the torques (a load factor
+    does not)."""
+    base = {"tau_in": 100.0, "tau_load1": 50.0, "tau_load2": 50.0, "ste[1]": 1e-6,
+            **{f"b[{i}]": 5e-5 for i in range(1, 5)}}
+    loaded = {**base, "tau_in": 400.0, "tau_load1": 200.0, "tau_load2": 200.0}
+    wider = {**base, **{f"b[{i}]": 1.2e-4 for i in range(1, 5)}}
+    assert hg.scaling(base, loaded) is None
+    assert hg.scaling({**base, "ste[1]": 0.0}, {**loaded, "ste[1]": 0.0}).factor == 4.0
+    shifted = hg.scaling(base, wider)
+    assert shifted is not None and shifted.factor == 1.0
+    assert shifted.shift == pytest.approx(7e-5)

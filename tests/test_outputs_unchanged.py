@@ -51,6 +51,11 @@ ADDED_TOLERANCES = ("runup_", "ste_")
 # What the claims cite of the periodic-orbit branches (the orbits stage), measured
 # keys added beside the sweeps' numbers: left out, the sweeps' numbers and verdicts held.
 ADDED_KEYS = ("orbits_",)
+# The static transmission error's studies and the claims judged again on them (claims/ste.py):
+# left out, with the verdict counts (they count those claims too; every verdict they count is
+# checked one by one).
+ADDED_STUDIES = ("ste", "torque_ste", "backlash_ste")
+ADDED_CLAIM_SUFFIX = "+ste"
 
 
 def _reduced(x):
@@ -63,6 +68,10 @@ def _reduced(x):
                 v = [c for c in v if not str(c.get("case", "")).startswith(ADDED_CASES)]
             elif k == "cases" and isinstance(v, dict):
                 v = {name: c for name, c in v.items() if not name.startswith(ADDED_CASES)}
+            elif k == "claims" and isinstance(v, list):
+                v = [c for c in v if not str(c.get("id", "")).endswith(ADDED_CLAIM_SUFFIX)]
+            elif k == "counts" and isinstance(v, dict) and "holds" in v:
+                continue
             elif k == "_tolerances" and isinstance(v, dict):
                 v = {name: t for name, t in v.items() if not name.startswith(ADDED_TOLERANCES)}
             out[k] = _reduced(v)
@@ -83,7 +92,8 @@ def fingerprints(out: Path) -> dict[str, str]:
     """{file: digest} of the checked outputs under `out` (sweep.csv, verify/, reproduce/)."""
     names = list(CHECKED) + sorted(str(p.relative_to(out))
                                    for p in (out / "reproduce" / "studies").glob("*/*")
-                                   if p.suffix in (".csv", ".json"))
+                                   if p.suffix in (".csv", ".json")
+                                   and p.parent.name not in ADDED_STUDIES)
     return {name: digest(out / name) for name in names}
 
 

@@ -41,7 +41,8 @@ themselves in SPECS as their modules are imported, in this order.
 """
 from .core import (ALL_DOFS, BASELINE_CASES, BRANCHES, Claim, DRAMATIC_FACTOR, EQUAL_TOL, FAILS,
                    HOLDS, KD_FACTOR, LARGE_FLUCTUATION, MESH_DOFS, MINOR_FRACTION, MODE_MIN_SHARE,
-                   MODE_NAMES, Missing, N_MESH, N_U, PARTLY, PREDOMINANT, Rule, SPECS, STUDIES,
+                   MODE_NAMES, Missing, N_MESH, N_U, PAPER_MODEL, PARTLY, PREDOMINANT, Rule,
+                   SPECS, STUDIES,
                    Spec, TREND_EPS, TWIST_DOFS, UNMEASURED, VERDICTS, WILD_FLUCTUATION, combine,
                    rule)
 from .loading import load_results
@@ -51,3 +52,4 @@ from .studies import LOAD_HOMOGENEOUS, NO_BACK_FLANK
 from . import powerflow  # noqa: F401  (its rules register themselves)
 from .combined import DERIVED
 from .evaluation import evaluate, write_claims
+from .ste import ERROR_MODEL, TWIN_SUFFIX

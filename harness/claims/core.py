@@ -15,7 +15,9 @@ N_MESH, N_U = 4, 7
 MESH_DOFS, TWIST_DOFS, ALL_DOFS = (1, 2, 3, 4), (5, 6, 7), tuple(range(1, N_U + 1))
 MODE_NAMES = ("0", "I", "II", "III", "IV", "V")
 BRANCHES = DIRECTIONS                  # a sweep direction is the branch it reaches
-STUDIES = ("backlash", "kappa", "twist", "helix", "torque")
+STUDIES = ("backlash", "kappa", "twist", "helix", "torque",
+           # the static transmission error's (docs/model.md §2.9; claims/ste.py)
+           "ste", "torque_ste", "backlash_ste")
 
 
 # A trend ("increases", "reduces") must move the amplitude by more than 5% from one case to
@@ -54,6 +56,10 @@ PREDOMINANT = 0.5
 BASELINE_CASES = (("torque", 100.0), ("kappa", 0.2), ("helix", 15.0), ("twist", 1e8))
 
 
+# the model a verdict is for: the paper's, or (claims/ste.py) the one with a transmission error
+PAPER_MODEL = "no STE (the paper's)"
+
+
 class Missing(LookupError):
     """The results a rule needs are not there; the message says which."""
 
@@ -68,6 +74,7 @@ class Claim:
     verdict: str = UNMEASURED
     note: str = ""
     derived_from: tuple = ()
+    model: str = PAPER_MODEL    # the model the verdict is for (claims/ste.py)
 
     def as_dict(self) -> dict:
         return {**asdict(self), "derived_from": list(self.derived_from)}

@@ -10,27 +10,49 @@ from . import core
 from .core import Claim, Missing, SPECS, UNMEASURED, VERDICTS
 from .features import _rounded
 from .combined import DERIVED, combine
+from .ste import (DERIVED_TWINNED, ERROR_MODEL, TWINNED, twin_cite, twin_id, twin_rule)
 
 
 def evaluate(results: Mapping) -> list[Claim]:
-    """Every claim record: the detailed ones (SPECS order), then Table 3 and conclusions."""
+    """Every claim record: the detailed ones (SPECS order), then Table 3 and conclusions;
+    each load and backlash record followed by its twin on the model with a transmission
+    error (ste.py)."""
     claims: list[Claim] = []
     for spec in SPECS:
-        c = Claim(spec.id, spec.source, spec.claim, spec.method)
-        try:
-            measured, c.verdict, c.note = spec.rule(results)
-            c.measured = _rounded(measured)
-            if spec.cite is not None:      # already to 0.01 Hz (cites._hz): not to 4 digits
-                c.measured.update(spec.cite(results))
-        except Missing as exc:
-            c.verdict, c.note = UNMEASURED, f"missing: {exc}"
-        claims.append(c)
+        claims.append(_detailed(spec, spec.id, spec.rule, spec.cite, results))
+        if spec.id in TWINNED:
+            claims.append(_detailed(spec, twin_id(spec.id), twin_rule(spec), twin_cite(spec),
+                                    results, ERROR_MODEL))
     by_id = {c.id: c for c in claims}
     for cid, source, text, parts in DERIVED:
-        verdicts = {p: by_id[p].verdict for p in parts}
-        claims.append(Claim(cid, source, text, "combines " + ", ".join(parts),
-                            {"parts": verdicts}, combine(verdicts.values()), "", tuple(parts)))
+        claims.append(_derived(cid, source, text, parts, by_id))
+        if cid in DERIVED_TWINNED:
+            twins = tuple(twin_id(p) if p in TWINNED else p for p in parts)
+            claims.append(_derived(twin_id(cid), source, text, twins, by_id, ERROR_MODEL))
     return claims
+
+
+def _detailed(spec, cid, rule, cite, results, model=None) -> Claim:
+    c = Claim(cid, spec.source, spec.claim, spec.method)
+    if model is not None:
+        c.model = model
+    try:
+        measured, c.verdict, c.note = rule(results)
+        c.measured = _rounded(measured)
+        if cite is not None:      # already to 0.01 Hz (cites._hz): not to 4 digits
+            c.measured.update(cite(results))
+    except Missing as exc:
+        c.verdict, c.note = UNMEASURED, f"missing: {exc}"
+    return c
+
+
+def _derived(cid, source, text, parts, by_id, model=None) -> Claim:
+    verdicts = {p: by_id[p].verdict for p in parts}
+    c = Claim(cid, source, text, "combines " + ", ".join(parts), {"parts": verdicts},
+              combine(verdicts.values()), "", tuple(parts))
+    if model is not None:
+        c.model = model
+    return c
 
 
 def write_claims(claims: Sequence[Claim], path: str | Path) -> Path:

@@ -16,7 +16,9 @@ mapped by
 and their rates times the factor: the same frequencies, multipliers, contact shares, impacts
 and Kd (F_max and F_nom both scale), so the same bifurcations. A uniform shift keeps the
 twists (delta_5 + delta_6 = (delta_1 - delta_2) / cos beta); different shifts per mesh would
-not, and are not derived.
+not, and are not derived. A static transmission error (docs/model.md §2.9) keeps the shift
+(the meshes' d = delta - e enter as d - b) but not the factor: e does not scale with the
+torques, so with an error a load case is traced in full.
 
 The map holds only while neither train touches a back flank: the back-flank boundary sits at
 y = -2 b, which does not move with the factor, and moves with the shift. holds() checks it on
@@ -39,6 +41,7 @@ from harness.protocol import B_C
 
 B_NAMES = tuple(f"b[{i}]" for i in range(1, 5))
 TORQUE_NAMES = ("tau_in", "tau_load1", "tau_load2")
+STE_NAMES = tuple(f"ste[{j}]" for j in range(1, 6))
 N_MESH = 4
 
 
@@ -79,6 +82,8 @@ def scaling(base: Mapping[str, Any], case: Mapping[str, Any]) -> Optional[Scalin
                 max(ratios) - min(ratios) > 1e-12 * max(ratios):
             return None
         factor = ratios[0]
+        if any(float(base.get(n) or 0.0) != 0.0 for n in STE_NAMES):
+            return None           # a transmission error does not scale with the torques
     shift = (b1[0] - b0[0]) if (b1 is not None and differ & set(B_NAMES)) else 0.0
     return Scaling(shift, factor, b0[0])
 
