@@ -67,31 +67,46 @@ def _scaled(m):
 # may be large and the error is the noise (atol 1e-17 m, ~2e-13 of x) over it: ~1e-8. Across
 # contact boundaries the map is smooth only within the orbit's distance to them, so the step
 # is 1e-6: noise over it ~2e-7, truncation ~1e-12 / 1e-6 ... ~1e-6 near a boundary.
-@pytest.mark.parametrize("case, f, source, h, tol", [
-    ("contact", 550.0, 0, 1e-4, 3e-8),
-    ("separating", 1900.0, 0, 1e-6, 2e-6),
-    ("rotation", 550.0, 1, 1e-4, 3e-8),
+# With a static transmission error (docs/model.md §2.9) the map gains the error's terms: its
+# rate in the damper, and in rotation mode its dependence on the pinion angle (the start
+# sensitivities too: d = delta - e with e moving with delta_6). 2e-8 m of error keeps the
+# contact cases in contact; 1 um separates at 1000 Hz (single-sided impacts).
+STE = {"ste[1]": 2e-8, "ste[2]": 1e-8, "ste_phase[2]": 0.6}
+STE_SEPARATING = {"ste[1]": 1e-6}
+
+
+@pytest.mark.parametrize("case, f, source, h, tol, values", [
+    ("contact", 550.0, 0, 1e-4, 3e-8, {}),
+    ("separating", 1900.0, 0, 1e-6, 2e-6, {}),
+    ("rotation", 550.0, 1, 1e-4, 3e-8, {}),
+    ("contact, error", 550.0, 0, 1e-4, 3e-8, STE),
+    ("rotation, error", 550.0, 1, 1e-4, 3e-8, STE),
+    ("separating, error", 1000.0, 0, 1e-6, 2e-6, STE_SEPARATING),
+    ("separating, rotation, error", 1000.0, 1, 1e-6, 2e-6,     # the speed of 1000 Hz
+     {**STE_SEPARATING, "w_in_start": 2 * np.pi * 1000.0 / 55}),
 ])
-def test_transition_matrix_is_the_derivative_of_the_flow(case, f, source, h, tol):
-    x = _settled(f, source)
-    end, m, p, model = _run(x, f, 1, True, source)
-    if case == "separating":
+def test_transition_matrix_is_the_derivative_of_the_flow(case, f, source, h, tol, values):
+    x = _settled(f, source, **values)
+    end, m, p, model = _run(x, f, 1, True, source, **values)
+    if case.startswith("separating"):
         assert model.S[L.S_N_EVENTS] > 0              # contact events inside the period
-    fd = _differences(x, f, 1, h, source)
+    fd = _differences(x, f, 1, h, source, **values)
     assert np.abs(_scaled(m - fd)).max() < tol
     if source == 1:                                   # no f_mesh in rotation mode
         assert np.all(p == 0.0)
 
 
-def test_the_f_mesh_derivative_is_at_the_same_elapsed_mesh_phase():
+@pytest.mark.parametrize("values", [{}, STE_SEPARATING], ids=["", "error"])
+def test_the_f_mesh_derivative_is_at_the_same_elapsed_mesh_phase(values):
     """d(state after n mesh periods) / d f_mesh, the horizon n / f_mesh moving with f: central
     differences of 1e-4 f (truncation ~(1e-4)^2 relative, noise 2e-13 of x over 0.19 Hz) to
-    1e-5 of it."""
-    f, n = 1900.0, 2
-    x = _settled(f)
-    _, _, p, _ = _run(x, f, n, True)
+    1e-5 of it. With an error its rate carries f_mesh too (the explicit -c e' 2 pi term)."""
+    f, n = (1900.0, 2) if not values else (1000.0, 2)
+    x = _settled(f, **values)
+    _, _, p, _ = _run(x, f, n, True, **values)
     df = 1e-4 * f
-    fd = (_run(x, f + df, n, False)[0] - _run(x, f - df, n, False)[0]) / (2 * df)
+    fd = (_run(x, f + df, n, False, **values)[0]
+          - _run(x, f - df, n, False, **values)[0]) / (2 * df)
     assert np.abs((p - fd) / SCALE).max() < 1e-5 * np.abs(fd / SCALE).max()
 
 

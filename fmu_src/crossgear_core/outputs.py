@@ -55,7 +55,7 @@ def fill_outputs(S, C, U, O):
     O[O_P_OUT2] = U[U_TAU_L2] * O[O_W_OUT2]
     _fill_mesh_phase(S, C, U, O)
     _fill_statistics(S, C, U, O, s, W)
-    fill_transition(S, C, O, O_TRANSITION, O_TRANSITION_F)
+    fill_transition(S, C, W, O, O_TRANSITION, O_TRANSITION_F)
 
 
 @njit(**JIT)

@@ -88,11 +88,12 @@ def _error_start_terms(S, C, U, phi) -> None:
 
 
 @njit(**JIT)
-def fill_transition(S, C, O, at, at_f) -> None:
+def fill_transition(S, C, W, O, at, at_f) -> None:
     """The vibration-state rows of the sensitivities into the outputs O: from slot `at` the
     transition matrix (N_X x N_X, row by row: d x_r / d x_c(0)), from `at_f` d x_r / d f_mesh;
     zeros with variational off (a state restored or reset from an instance that had it on
-    must not show its matrix)."""
+    must not show its matrix). W: the force evaluation at S (forces_at_state), for the
+    transmission error's terms."""
     if C[C_VARIATIONAL] == 0.0:
         for k in range(N_X * N_X):
             O[at + k] = 0.0
@@ -114,6 +115,26 @@ def fill_transition(S, C, O, at, at_f) -> None:
                     O[at + (first + k) * N_X + c] = rows[k]
                 else:
                     O[at_f + first + k] = rows[k]
+    if C[C_N_STE] > 0.0 and C[C_SOURCE] != 0.0:
+        _error_output_terms(S, C, W, O, at)
+
+
+@njit(inline="always", **JIT)
+def _error_output_terms(S, C, W, O, at):
+    """The outputs u[1..4], v[1..4] are d_i = delta_i - e_i(phi_i) and its rate; in rotation
+    mode phi_i moves with the pinion half's u_b, so their rows lose e_i' (z_b/r_b) du_b/dx(0)
+    and e_i'' (z_b/r_b) phi_i' du_b/dx(0) + e_i' (z_b/r_b) du_b'/dx(0). (Prescribed, e is a
+    function of time alone: nothing to subtract.)"""
+    teeth_per_radius = C[C_ZB] * C[C_INV_RB]
+    for c in range(N_X):
+        base = S_PHI + c * N_Y
+        for i in range(N_MESH):
+            z = PINION_HALF[i]
+            du, dv = S[base + z], S[base + N_DOF + z]
+            phase_rate = teeth_per_radius * S[S_Y + N_DOF + z]
+            O[at + i * N_X + c] -= W[W_ES, i] * teeth_per_radius * du
+            O[at + (5 + i) * N_X + c] -= (W[W_ESS, i] * teeth_per_radius * phase_rate * du
+                                          + W[W_ES, i] * teeth_per_radius * dv)
 
 
 @njit(inline="always", **JIT)

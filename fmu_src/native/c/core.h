@@ -103,7 +103,8 @@ void energy_bookkeeping(double *S, const double *C, const double *U, const doubl
                         double w_phase, const double *vcoef, double *buf, double *W);
 
 /* variational.c */
-void fill_transition(const double *S, const double *C, double *O, int at, int at_f);
+void fill_transition(const double *S, const double *C, const double *W, double *O, int at,
+                     int at_f);
 double sensitivity_step(const double *y, const double *y_new, const double *K,
                         const int64_t *s, const double *C, const double *U, double phase0,
                         double w_phase, double h, const double *PH, double *PH_new,

@@ -101,5 +101,5 @@ void fill_outputs(const double *S, const double *C, const double *U, double *O)
     O[O_P_OUT2] = U[U_TAU_L2] * O[O_W_OUT2];
     fill_mesh_phase(S, C, U, O);
     fill_statistics(S, C, U, O, s, W);
-    fill_transition(S, C, O, O_TRANSITION, O_TRANSITION_F);
+    fill_transition(S, C, W, O, O_TRANSITION, O_TRANSITION_F);
 }

@@ -4,7 +4,28 @@
 
 #include "core.h"
 
-void fill_transition(const double *S, const double *C, double *O, int at, int at_f)
+/* The outputs u[1..4], v[1..4] are d_i = delta_i - e_i(phi_i) and its rate; in rotation mode
+ * phi_i moves with the pinion half's u_b: variational._error_output_terms. */
+static void error_output_terms(const double *S, const double *C, const double *W, double *O,
+                               int at)
+{
+    double teeth_per_radius = C[C_ZB] * C[C_INV_RB];
+    for (int c = 0; c < N_X; c++) {
+        int base = S_PHI + c * N_Y;
+        for (int i = 0; i < N_MESH; i++) {
+            int z = PINION_HALF[i];
+            double du = S[base + z], dv = S[base + N_DOF + z];
+            double phase_rate = teeth_per_radius * S[S_Y + N_DOF + z];
+            O[at + i * N_X + c] -= W[IDX(W_ES, i, N_REL)] * teeth_per_radius * du;
+            O[at + (5 + i) * N_X + c] -= (W[IDX(W_ESS, i, N_REL)] * teeth_per_radius
+                                          * phase_rate * du
+                                          + W[IDX(W_ES, i, N_REL)] * teeth_per_radius * dv);
+        }
+    }
+}
+
+void fill_transition(const double *S, const double *C, const double *W, double *O, int at,
+                     int at_f)
 {
     if (C[C_VARIATIONAL] == 0.0) {
         for (int k = 0; k < N_X * N_X; k++)
@@ -33,6 +54,8 @@ void fill_transition(const double *S, const double *C, double *O, int at, int at
             }
         }
     }
+    if (C[C_N_STE] > 0.0 && C[C_SOURCE] != 0.0)
+        error_output_terms(S, C, W, O, at);
 }
 
 static void jacobian_terms(const int64_t *s, const double *C, const double *W, double *k_eff,
