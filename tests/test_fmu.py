@@ -191,3 +191,35 @@ def test_unknown_variable_lists_close_names(fmu_path):
     with pytest.raises(fmi.UnknownVariable, match=r"k_mean\[1\]"):
         with fmi.instance(fmu_path, {"k_mean1": 5e8}, echo=_quiet):
             pass
+
+
+@pytest.mark.parametrize("name, value, words", [
+    ("ste[1]", -1e-6, "allowed [0, 0.0001] m"),
+    ("ste[4]", float("inf"), "finite"),
+    ("ste_phase[2]", -7.0, "allowed [-6.28319, 6.28319] rad"),
+])
+def test_a_bad_transmission_error_is_refused_by_the_pythonfmu_slave(fmu_path, name, value,
+                                                                    words):
+    """docs/model.md §2.9: amplitude in [0, 1e-4] m, phase in [-2 pi, 2 pi], finite."""
+    with fmi.extracted(fmu_path) as folder:
+        with fmi.instance(folder, echo=_quiet, initialize=False) as inst:
+            inst.slave.setReal([inst.variables[name].valueReference], [value])
+            refused = [t for s, t in inst.messages if s == 3]
+            assert refused and name in refused[0] and words in refused[0], inst.messages
+
+
+def test_a_state_with_a_transmission_error_restores_it_in_another_instance(fmu_path):
+    """The state carries the parameters: an instance made without an error continues one's
+    run with it, bit for bit (the error's output included)."""
+    watch = [*WATCH, "ste_mesh[1]", "ste_mesh[4]"]
+    with fmi.extracted(fmu_path) as folder:
+        with fmi.instance(folder, {"ste[1]": 1e-6, "ste_phase[1]": 0.5}, echo=_quiet) as a:
+            fmi.do_steps(a, 15, H)
+            data = fmi.serialize_state(a, fmi.get_state(a))
+            fmi.do_steps(a, 10, H)
+            reference = fmi.get_values(a, watch)
+        assert reference["ste_mesh[1]"] != 0.0
+        with fmi.instance(folder, echo=_quiet) as b:
+            fmi.set_state(b, fmi.deserialize_state(b, data, time=15 * H))
+            fmi.do_steps(b, 10, H)
+            assert fmi.get_values(b, watch) == reference

@@ -263,6 +263,10 @@ STARTS = SEEN + '''
 s = raw(FMU["gear"], "gear")
 c = s.component
 seen("rpm", call(s, "fmi2SetReal", c, vrs(s.vr["w_in_start"]), 1, reals(3000.0)))
+seen("ste_negative", call(s, "fmi2SetReal", c, vrs(s.vr["ste[1]"]), 1, reals(-1e-6)))
+seen("ste_large", call(s, "fmi2SetReal", c, vrs(s.vr["ste[2]"]), 1, reals(2e-4)))
+seen("ste_nan", call(s, "fmi2SetReal", c, vrs(s.vr["ste[3]"]), 1, reals(float("nan"))))
+seen("ste_phase", call(s, "fmi2SetReal", c, vrs(s.vr["ste_phase[1]"]), 1, reals(7.0)))
 call(s, "fmi2Reset", c)
 seen("no_equilibrium_set", call(s, "fmi2SetReal", c, vrs(s.vr["tau_in"]), 1,
                                 reals(-39.0625)))
@@ -288,6 +292,12 @@ def test_starts_refused_or_warned_in_the_pythonfmu_slaves_words(native_fmu_path)
     expect(r, "rpm", ERROR, "refused: w_in_start = 3000.0 rad/s is out of range: allowed "
                          "[-2000, 2000] rad/s (the unit is rad/s; if 3000.0 was meant in rpm, "
                          "give 314.159 rad/s)")
+    # the static transmission error's amplitudes and phases (docs/model.md §2.9)
+    expect(r, "ste_negative", ERROR, "ste[1] = -1e-06 m is out of range: allowed [0, 0.0001] m")
+    expect(r, "ste_large", ERROR, "ste[2] = 0.0002 m is out of range: allowed [0, 0.0001] m")
+    expect(r, "ste_nan", ERROR, "ste[3] = nan: expected a finite number in")
+    expect(r, "ste_phase", ERROR, "ste_phase[1] = 7.0 rad is out of range: allowed "
+                                  "[-6.28319, 6.28319] rad")
     expect(r, "no_equilibrium_set", OK)
     expect(r, "provisional", WARNING, "no static start equilibrium under tau_in = -39.0625")
     expect(r, "no_equilibrium", ERROR, "initialization failed: no static start equilibrium "
