@@ -62,6 +62,8 @@ STUDY_FIGURES = (
     ("mesh_std", "standard deviation (dynamic part) of x1..x4"),
     ("twist", "RMS (including the mean) of the twists x5..x7"),
     ("twist_std", "standard deviation of the twists x5..x7"),
+    ("regimes", "impact regimes (no impact, single-sided, double-sided) of each case, each "
+     "direction"),
 )
 NONLINEAR_FIGURES = (("time", "time history"), ("phase", "phase portrait"),
                      ("poincare", "Poincaré map"), ("spectrum", "amplitude spectrum"))

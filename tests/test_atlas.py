@@ -230,5 +230,19 @@ def test_maps_of_a_single_frequency_or_value_are_drawn(fmu_path, tmp_path):
     plan = at.plan_atlas(["b_mm=0.05:0.06:2"], model_values(), protocol_set(), grid,
                          ("forward",))
     atlas_store.build_atlas(plan, fmu_path, tmp_path)
-    (png,) = atlas_figures(atlas_store.load(tmp_path), tmp_path)
-    assert png.stat().st_size > 5_000
+    pngs = atlas_figures(atlas_store.load(tmp_path), tmp_path)
+    assert [p.name for p in pngs] == ["atlas.png", "atlas_regimes_b_mm.png"]
+    assert all(p.stat().st_size > 5_000 for p in pngs)
+
+
+def test_impact_regimes_of_the_four_meshes():
+    """The worst regime over the meshes: back-flank contact anywhere is double-sided, a
+    separation without it single-sided; a point not computed stays unknown."""
+    from harness.analysis.atlas import DOUBLE_SIDED, NO_IMPACT, SINGLE_SIDED, impact_regime
+    sep = np.array([[0.0, 0.2, 0.3, np.nan], [0.0, 0.0, 0.1, np.nan],
+                    [0.0, 0.0, 0.0, np.nan], [0.0, 0.0, 0.0, np.nan]])
+    back = np.array([[0.0, 0.0, 0.0, np.nan], [0.0, 0.0, 0.05, np.nan],
+                     [0.0, 0.0, 0.0, np.nan], [0.0, 0.0, 0.0, np.nan]])
+    got = impact_regime(sep, back)
+    assert got[:3].tolist() == [NO_IMPACT, SINGLE_SIDED, DOUBLE_SIDED]
+    assert np.isnan(got[3])

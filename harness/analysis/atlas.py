@@ -19,6 +19,22 @@ def separated(sep: np.ndarray) -> np.ndarray:
     return np.nanmax(np.where(np.isnan(sep), -1.0, sep), axis=0) > 0.0
 
 
+# The impact regimes of a gear mesh (Kahraman & Singh, J. Sound Vib. 142, 1990): the teeth stay
+# in contact, leave the drive flank and strike it again, or also strike the back flank.
+NO_IMPACT, SINGLE_SIDED, DOUBLE_SIDED = 0, 1, 2
+REGIME_NAMES = ("no impact", "single-sided impacts", "double-sided impacts")
+
+
+def impact_regime(sep: np.ndarray, back: np.ndarray) -> np.ndarray:
+    """The worst regime over the meshes: `sep`, `back` are (4, ...) of the sep1..4 and
+    back1..4 time shares; DOUBLE_SIDED where a mesh touches its back flank, SINGLE_SIDED where
+    one separates without, NO_IMPACT else; a point not computed (NaN) is NaN."""
+    known = ~np.isnan(sep).any(axis=0)
+    regime = np.where(separated(back), DOUBLE_SIDED,
+                      np.where(separated(sep), SINGLE_SIDED, NO_IMPACT)).astype(float)
+    return np.where(known, regime, np.nan)
+
+
 def safe_frequency(separates: np.ndarray, freqs: Sequence[float]) -> np.ndarray:
     """Per combination (all axes but the last), the highest grid frequency f such that no
     point at or below f separates: the start of the first separated point minus one grid

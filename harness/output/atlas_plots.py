@@ -1,7 +1,8 @@
 """The atlas's maps and DIR/safe_region.json.
 
     atlas_figures(ds, "out/atlas")    # atlas.png (first varied quantity), atlas_<name>.png
-                                      # per varied quantity, atlas_<a>_<b>.png per pair
+                                      # per varied quantity, atlas_<a>_<b>.png per pair,
+                                      # atlas_regimes_<name>.png per varied quantity
     write_safe_region(ds, "out/atlas")
 
 A map over mesh frequency × one varied quantity shows the largest Kd1 of the two directions
@@ -10,6 +11,8 @@ where the two directions differ (hatched: hysteresis, the multi-valued response)
 quantities vary too, each cell shows the worst case over them (largest Kd1, separation or
 hysteresis at any of their values). A pair map shows the safe mesh frequency (the highest
 below which no direction separates) over the two quantities, the lowest over the others.
+atlas_regimes_<name>.png shows, per direction, where no impact, single-sided and
+double-sided impacts lie over mesh frequency × each varied quantity (output/regimes.py).
 """
 from __future__ import annotations
 
@@ -25,13 +28,15 @@ import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
 from fmu_src.crossgear_core.variables import BY_NAME  # noqa: E402
-from harness.analysis.atlas import hysteresis, safe_frequency, separated  # noqa: E402
+from harness.analysis.atlas import (hysteresis, impact_regime, safe_frequency,  # noqa: E402
+                                    separated)
+from harness.output.regimes import regime_figure  # noqa: E402
 
 DPI = 110
 SAFE_NAME = "safe_region.json"
 
 
-SUFFIX_UNITS = {"mm": "mm", "deg": "°", "rpm": "rpm"}
+SUFFIX_UNITS = {"mm": "mm", "deg": "°", "rpm": "rpm", "um": "µm"}
 NAMED = {"load": "load: input torque τ_in (N·m), outputs τ_in/2 each"}
 
 
@@ -39,9 +44,10 @@ def label(name: str) -> str:
     """An axis label for a varied quantity: its name and unit."""
     if name in NAMED:
         return NAMED[name]
-    stem, _, suffix = name.rpartition("_")
+    base, bracket, index = name.partition("[")        # ste_um[1]: the suffix before [1]
+    stem, _, suffix = base.rpartition("_")
     if suffix in SUFFIX_UNITS:
-        return f"{stem} ({SUFFIX_UNITS[suffix]})"
+        return f"{stem}{bracket}{index} ({SUFFIX_UNITS[suffix]})"
     unit = getattr(BY_NAME.get(name) or BY_NAME.get(f"{name}[1]"), "unit", "")
     return f"{name} ({unit})" if unit else name
 
@@ -103,10 +109,32 @@ def pair_figure(ds: xr.Dataset, a: str, b: str, path: Path) -> Path:
     return path
 
 
+def regimes_array(ds: xr.Dataset) -> xr.DataArray:
+    """The impact regime (analysis/atlas.py impact_regime) per point, dims as sep1's."""
+    sep = np.stack([ds[f"sep{i}"].values for i in range(1, 5)])
+    back = np.stack([ds[f"back{i}"].values for i in range(1, 5)])
+    return xr.DataArray(impact_regime(sep, back), dims=ds["sep1"].dims)
+
+
+def regimes_figure(ds: xr.Dataset, name: str, path: Path) -> Path:
+    """Where no impact, single- and double-sided impacts lie over f_mesh x `name`, each
+    direction (the worst over the other varied quantities)."""
+    regimes = regimes_array(ds)
+    others = [d for d in varied(ds) if d != name]
+    if others:
+        regimes = regimes.max(others)
+    grid = regimes.transpose("direction", name, "f_mesh")
+    worst = f" (worst over {', '.join(others)})" if others else ""
+    return regime_figure(ds[name].values, ds["f_mesh"].values, grid.values,
+                         label(name), f"atlas{worst}", path,
+                         directions=[str(d) for d in ds["direction"].values])
+
+
 def atlas_figures(ds: xr.Dataset, folder: str | Path) -> list[Path]:
     folder = Path(folder)
     names = varied(ds)
     written = [map_figure(ds, names[0], folder / "atlas.png")]
+    written += [regimes_figure(ds, n, folder / f"atlas_regimes_{_slug(n)}.png") for n in names]
     if len(names) > 1:
         written += [map_figure(ds, n, folder / f"atlas_{_slug(n)}.png") for n in names]
         written += [pair_figure(ds, a, b, folder / f"atlas_{_slug(a)}_{_slug(b)}.png")

@@ -16,6 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 from harness.analysis.curves import split_directions  # noqa: E402
+from harness.output.regimes import study_regimes  # noqa: E402
 
 MESH_COLUMNS = tuple(f"x_rms{i}" for i in range(1, 5))
 TWIST_COLUMNS = tuple(f"x_rms{i}" for i in range(5, 8))
@@ -94,8 +95,9 @@ def curve_figure(curves: Sequence[tuple[Optional[float], Sequence[Mapping]]],
 def study_figures(name: str, label: str,
                   curves: Sequence[tuple[Optional[float], Sequence[Mapping]]],
                   folder: str | Path, std: bool = True) -> list[Path]:
-    """<folder>/<name>_mesh.png (RMS of x1..x4), <name>_twist.png (x5..x7) and, if `std`,
-    <name>_mesh_std.png and <name>_twist_std.png (their standard deviations)."""
+    """<folder>/<name>_mesh.png (RMS of x1..x4), <name>_twist.png (x5..x7), if `std`
+    <name>_mesh_std.png and <name>_twist_std.png (their standard deviations), and
+    <name>_regimes.png (where no impact, single- and double-sided impacts lie)."""
     folder = Path(folder)
     figures = {**FIGURES, **(STD_FIGURES if std else {})}
     out = []
@@ -104,4 +106,5 @@ def study_figures(name: str, label: str,
         out.append(curve_figure(curves, cols, label,
                                 f"{name}: {what} of x{cols[0][5:]}..x{cols[-1][5:]}",
                                 folder / f"{name}_{kind}.png"))
+    out.append(study_regimes(name, label, curves, folder))
     return out
