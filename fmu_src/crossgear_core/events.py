@@ -88,7 +88,7 @@ def hysteresis(C, i):
 def sample_deltas(y0, Q, h, C, E, G):
     """d_1..4 on the dense output at theta = 0, 1/2, 1 into the rows of G (3 x 4), by
     the same operations as mesh_delta() (so the same bits): the error from rows 0, 2, 4 of
-    error_samples()' E (zeros without an error: x - 0.0 is x). Straight-line, for the screen."""
+    error_samples()' E, subtracted only when there is one. Straight-line, for the screen."""
     cb = C[C_COSB]
     for row in range(3):
         theta = 0.5 * row
@@ -98,7 +98,11 @@ def sample_deltas(y0, Q, h, C, E, G):
                                                                              + theta * Q[3, x])))
             uz = y0[z] + h * theta * (Q[0, z] + theta * (Q[1, z] + theta * (Q[2, z]
                                                                              + theta * Q[3, z])))
-            G[row, i] = (ux + uz) * cb - E[2 * row, i]
+            G[row, i] = (ux + uz) * cb
+    if C[C_N_STE] > 0.0:
+        for row in range(3):
+            for i in range(N_MESH):
+                G[row, i] -= E[2 * row, i]
 
 
 @njit(inline="always", **JIT)

@@ -179,23 +179,35 @@ def mesh_forces(y, s, C, base_phase, w_phase, W):
     relative(y, C, W)
     source, teeth_per_radius = C[C_SOURCE], C[C_ZB] * C[C_INV_RB]
     c1, s1, c2, s2 = pinion_trig(source, teeth_per_radius, base_phase, y[B1], y[B2])
-    with_error = C[C_N_STE] > 0.0
-    w1, w2 = phase_rate_pair(source, teeth_per_radius, w_phase, y[N_DOF + B1], y[N_DOF + B2])
     for i in range(N_MESH):
         cb, sb = (c1, s1) if i == 0 or i == 2 else (c2, s2)
         c0, s0 = C[C_COS_PHI0 + i], C[C_SIN_PHI0 + i]
-        cos_phi, sin_phi = cb * c0 - sb * s0, sb * c0 + cb * s0
-        k, k_slope = mesh_stiffness(C, i, cos_phi, sin_phi)
+        k, k_slope = mesh_stiffness(C, i, cb * c0 - sb * s0, sb * c0 + cb * s0)
         W[W_K, i] = k
         W[W_KS, i] = k_slope
-        if with_error:
-            e, e_slope, e_curvature = transmission_error(C, cos_phi, sin_phi)
-            W[W_E, i] = e
-            W[W_ES, i] = e_slope
-            W[W_ESS, i] = e_curvature
-            W[W_D, i] -= e
-            W[W_DD, i] -= e_slope * (w1 if i == 0 or i == 2 else w2)
         W[W_F, i] = k * backlash(W[W_D, i], s[i], C[C_B + i]) + C[C_CM + i] * W[W_DD, i]
+    if C[C_N_STE] > 0.0:
+        _error_forces(y, s, C, w_phase, c1, s1, c2, s2, W)
+
+
+@njit(inline="always", **JIT)
+def _error_forces(y, s, C, w_phase, c1, s1, c2, s2, W):
+    """The transmission error's part of mesh_forces(): e_i and its phase derivatives into
+    W_E, W_ES, W_ESS, the deflections and rates made d_i and its rate, the forces evaluated
+    again on them (a loop of its own, as in the C core, where that keeps a model without an
+    error at the cost it had: benchmarks/transmission_error_cost.py)."""
+    w1, w2 = phase_rate_pair(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], w_phase, y[N_DOF + B1],
+                             y[N_DOF + B2])
+    for i in range(N_MESH):
+        cb, sb = (c1, s1) if i == 0 or i == 2 else (c2, s2)
+        c0, s0 = C[C_COS_PHI0 + i], C[C_SIN_PHI0 + i]
+        e, e_slope, e_curvature = transmission_error(C, cb * c0 - sb * s0, sb * c0 + cb * s0)
+        W[W_E, i] = e
+        W[W_ES, i] = e_slope
+        W[W_ESS, i] = e_curvature
+        W[W_D, i] -= e
+        W[W_DD, i] -= e_slope * (w1 if i == 0 or i == 2 else w2)
+        W[W_F, i] = W[W_K, i] * backlash(W[W_D, i], s[i], C[C_B + i]) + C[C_CM + i] * W[W_DD, i]
 
 
 @njit(inline="always", **JIT)

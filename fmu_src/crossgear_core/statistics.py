@@ -125,19 +125,24 @@ def _error_rates(C, R, W, dy, w1, w2):
 def _polynomial_integrals(S, C, U, y0, Q, h, EP, EV, coef, vcoef, R, buf):
     """Closed-form integrals of the deflection moments and shaft powers over the step; coef
     and vcoef are left holding the polynomials of d and its rate (energy_bookkeeping()):
-    delta's less the error's interpolant EP, EV (error_polynomial(); zeros without an error,
-    and x - 0.0 is x)."""
+    delta's less the error's interpolant EP, EV (error_polynomial()), subtracted only when
+    there is an error (C_N_STE > 0), so that a model without one pays nothing for it."""
     relative(y0, C, R)
     for i in range(N_REL):
-        coef[0, i] = R[0, i] - S[S_ST_REF + i] - EP[0, i]
-        vcoef[0, i] = R[1, i] - EV[0, i]
+        coef[0, i] = R[0, i] - S[S_ST_REF + i]
+        vcoef[0, i] = R[1, i]
     for m in range(N_DENSE):
         for n in range(N_Y):              # a copy, not the view Q[m] (see _jit)
             buf[n] = Q[m, n]
         relative(buf, C, R)
         for i in range(N_REL):
-            coef[m + 1, i] = h * R[0, i] - EP[m + 1, i]
-            vcoef[m + 1, i] = h * R[1, i] - EV[m + 1, i]
+            coef[m + 1, i] = h * R[0, i]
+            vcoef[m + 1, i] = h * R[1, i]
+    if C[C_N_STE] > 0.0:
+        for m in range(N_COEF):           # the meshes' columns: the twists see no error
+            for i in range(N_MESH):
+                coef[m, i] -= EP[m, i]
+                vcoef[m, i] -= EV[m, i]
     for i in range(N_REL):
         S[S_ST_D1 + i] += h * _mean_of_polynomial(coef, i)
         S[S_ST_D2 + i] += h * _mean_of_square(coef, i)

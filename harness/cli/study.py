@@ -24,10 +24,19 @@ from harness.progress import counter_bar
 from harness.protocol import DEFAULT_MODEL, DEFAULT_STUDIES, ProtocolError, load_protocol
 
 
+def _default_names() -> str:
+    """The default studies file's study names, for the help (what `crossgear study` takes)."""
+    from fmu_src.model_file import ModelFileError, load_studies
+    try:
+        return ", ".join(s.name for s in load_studies(DEFAULT_STUDIES)[1])
+    except (ModelFileError, OSError) as exc:
+        return f"unreadable: {exc}"
+
+
 def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("study", metavar="STUDY",
-                   help="a study of the studies file (backlash, kappa, twist, helix, torque "
-                        "alias load) or all")
+                   help="a study of the studies file (default: " + _default_names()
+                        + "; load is torque) or all")
     p.add_argument("--studies", metavar="TOML", default=str(DEFAULT_STUDIES),
                    help="the studies file (default models/studies.toml)")
     p.add_argument("--model", metavar="TOML", default=str(DEFAULT_MODEL),

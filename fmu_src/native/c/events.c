@@ -69,9 +69,13 @@ void sample_deltas(const double *y0, const double *Q, double h, const double *C,
                 + theta * (Q[IDX(2, x, N_Y)] + theta * Q[IDX(3, x, N_Y)])));
             double uz = y0[z] + h * theta * (Q[IDX(0, z, N_Y)] + theta * (Q[IDX(1, z, N_Y)]
                 + theta * (Q[IDX(2, z, N_Y)] + theta * Q[IDX(3, z, N_Y)])));
-            G[IDX(row, i, N_MESH)] = (ux + uz) * cb - E[IDX(2 * row, i, N_MESH)];
+            G[IDX(row, i, N_MESH)] = (ux + uz) * cb;
         }
     }
+    if (C[C_N_STE] > 0.0)
+        for (int row = 0; row < 3; row++)
+            for (int i = 0; i < N_MESH; i++)
+                G[IDX(row, i, N_MESH)] -= E[IDX(2 * row, i, N_MESH)];
 }
 
 static double min3(double a, double b, double c) { return py_min(py_min(a, b), c); }

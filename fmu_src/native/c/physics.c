@@ -125,6 +125,35 @@ double prescribed_rate(const double *C, const double *U)
     return C[C_SOURCE] == 0.0 ? TWO_PI * U[U_F_MESH] : 0.0;
 }
 
+/* The transmission error's part of mesh_forces(): e_i and its phase derivatives into W_E,
+ * W_ES, W_ESS, the deflections and rates made d_i = delta_i - e_i and its rate, the forces
+ * evaluated again on them (a loop of its own, so that a model without an error runs the
+ * loop it always ran). */
+static void error_forces(const double *y, const int64_t *s, const double *C, double w_phase,
+                         double c1, double s1, double c2, double s2, double *W)
+{
+    double w1 = w_phase, w2 = w_phase;          /* phase_rate_pair() */
+    if (C[C_SOURCE] != 0.0) {
+        double teeth_per_radius = C[C_ZB] * C[C_INV_RB];
+        w1 = teeth_per_radius * y[N_DOF + B1];
+        w2 = teeth_per_radius * y[N_DOF + B2];
+    }
+    for (int i = 0; i < N_MESH; i++) {
+        double cb = (i == 0 || i == 2) ? c1 : c2, sb = (i == 0 || i == 2) ? s1 : s2;
+        double c0 = C[C_COS_PHI0 + i], s0 = C[C_SIN_PHI0 + i];
+        double e, e_slope, e_curvature;
+        transmission_error(C, cb * c0 - sb * s0, sb * c0 + cb * s0, &e, &e_slope, &e_curvature);
+        W[IDX(W_E, i, N_REL)] = e;
+        W[IDX(W_ES, i, N_REL)] = e_slope;
+        W[IDX(W_ESS, i, N_REL)] = e_curvature;
+        W[IDX(W_D, i, N_REL)] -= e;
+        W[IDX(W_DD, i, N_REL)] -= e_slope * ((i == 0 || i == 2) ? w1 : w2);
+        W[IDX(W_F, i, N_REL)] = W[IDX(W_K, i, N_REL)]
+                                * backlash(W[IDX(W_D, i, N_REL)], s[i], C[C_B + i])
+                                + C[C_CM + i] * W[IDX(W_DD, i, N_REL)];
+    }
+}
+
 void mesh_forces(const double *y, const int64_t *s, const double *C, double base_phase,
                  double w_phase, double *W)
 {
@@ -132,32 +161,18 @@ void mesh_forces(const double *y, const int64_t *s, const double *C, double base
     relative(y, C, W);
     double source = C[C_SOURCE], teeth_per_radius = C[C_ZB] * C[C_INV_RB];
     pinion_trig(source, teeth_per_radius, base_phase, y[B1], y[B2], &c1, &s1, &c2, &s2);
-    int with_error = C[C_N_STE] > 0.0;
-    double w1 = w_phase, w2 = w_phase;          /* phase_rate_pair() */
-    if (source != 0.0) {
-        w1 = teeth_per_radius * y[N_DOF + B1];
-        w2 = teeth_per_radius * y[N_DOF + B2];
-    }
     for (int i = 0; i < N_MESH; i++) {
         double cb = (i == 0 || i == 2) ? c1 : c2, sb = (i == 0 || i == 2) ? s1 : s2;
         double c0 = C[C_COS_PHI0 + i], s0 = C[C_SIN_PHI0 + i];
-        double cos_phi = cb * c0 - sb * s0, sin_phi = sb * c0 + cb * s0;
         double k, k_slope;
-        mesh_stiffness(C, i, cos_phi, sin_phi, &k, &k_slope);
+        mesh_stiffness(C, i, cb * c0 - sb * s0, sb * c0 + cb * s0, &k, &k_slope);
         W[IDX(W_K, i, N_REL)] = k;
         W[IDX(W_KS, i, N_REL)] = k_slope;
-        if (with_error) {
-            double e, e_slope, e_curvature;
-            transmission_error(C, cos_phi, sin_phi, &e, &e_slope, &e_curvature);
-            W[IDX(W_E, i, N_REL)] = e;
-            W[IDX(W_ES, i, N_REL)] = e_slope;
-            W[IDX(W_ESS, i, N_REL)] = e_curvature;
-            W[IDX(W_D, i, N_REL)] -= e;
-            W[IDX(W_DD, i, N_REL)] -= e_slope * ((i == 0 || i == 2) ? w1 : w2);
-        }
         W[IDX(W_F, i, N_REL)] = k * backlash(W[IDX(W_D, i, N_REL)], s[i], C[C_B + i])
                                 + C[C_CM + i] * W[IDX(W_DD, i, N_REL)];
     }
+    if (C[C_N_STE] > 0.0)
+        error_forces(y, s, C, w_phase, c1, s1, c2, s2, W);
 }
 
 void rhs(const double *y, const int64_t *s, const double *C, const double *U,

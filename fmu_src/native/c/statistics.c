@@ -109,16 +109,24 @@ static void polynomial_integrals(double *S, const double *C, const double *U, co
 {
     relative(y0, C, R);
     for (int i = 0; i < N_REL; i++) {
-        coef[IDX(0, i, N_REL)] = R[IDX(0, i, N_REL)] - S[S_ST_REF + i] - EP[IDX(0, i, N_REL)];
-        vcoef[IDX(0, i, N_REL)] = R[IDX(1, i, N_REL)] - EV[IDX(0, i, N_REL)];
+        coef[IDX(0, i, N_REL)] = R[IDX(0, i, N_REL)] - S[S_ST_REF + i];
+        vcoef[IDX(0, i, N_REL)] = R[IDX(1, i, N_REL)];
     }
     for (int m = 0; m < N_DENSE; m++) {
         for (int n = 0; n < N_Y; n++)
             buf[n] = Q[IDX(m, n, N_Y)];
         relative(buf, C, R);
         for (int i = 0; i < N_REL; i++) {
-            coef[IDX(m + 1, i, N_REL)] = h * R[IDX(0, i, N_REL)] - EP[IDX(m + 1, i, N_REL)];
-            vcoef[IDX(m + 1, i, N_REL)] = h * R[IDX(1, i, N_REL)] - EV[IDX(m + 1, i, N_REL)];
+            coef[IDX(m + 1, i, N_REL)] = h * R[IDX(0, i, N_REL)];
+            vcoef[IDX(m + 1, i, N_REL)] = h * R[IDX(1, i, N_REL)];
+        }
+    }
+    if (C[C_N_STE] > 0.0) {
+        for (int m = 0; m < N_COEF; m++) {
+            for (int i = 0; i < N_MESH; i++) {
+                coef[IDX(m, i, N_REL)] -= EP[IDX(m, i, N_REL)];
+                vcoef[IDX(m, i, N_REL)] -= EV[IDX(m, i, N_REL)];
+            }
         }
     }
     for (int i = 0; i < N_REL; i++) {
