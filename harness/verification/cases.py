@@ -152,21 +152,23 @@ def loss_of_periodicity(freqs: Sequence[float], periods: Sequence[int]) -> Optio
     return None
 
 
-def case_sweep(pb: Problem, freqs, settle, record):
-    """Both directions, FMU and reference in this process: see compare_sweep."""
+def case_sweep(pb: Problem, freqs, settle, record, label: str = "sweep"):
+    """Both directions, FMU and reference in this process: see compare_sweep; `label` names
+    the checks' case ("sweep forward")."""
     checks, info = [], {}
     for direction in ("forward", "backward"):
         fs = sorted(freqs, reverse=(direction == "backward"))
         rows = fmu_sweep(pb, fs, settle, record)
         pts = ref.sweep(pb.params, pb.inputs, fs, settle, record,
                         poincare=record)
-        c, info[direction] = compare_sweep(pb, direction, fs, rows, pts)
+        c, info[direction] = compare_sweep(pb, direction, fs, rows, pts, label=label)
         checks += c
     return checks, info
 
 
 def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
-                  quantities=("rms_u[1]", "rms_u[2]", "Kd[1]", "Kd[2]")):
+                  quantities=("rms_u[1]", "rms_u[2]", "Kd[1]", "Kd[2]"),
+                  label: str = "sweep"):
     """One direction: point by point where both solvers find the same settled periodic
     motion on the Poincaré section (harness/analysis/poincare.py), with or without separation; the
     same classification of the points; the jump-up frequencies within a grid step."""
@@ -209,7 +211,7 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
                 worst[q] = (d, f, t)
     for q in quantities:
         d, f, t = worst[q]
-        checks.append(check(f"sweep {direction}", f"{q} worst point", d, t, "rel",
+        checks.append(check(f"{label} {direction}", f"{q} worst point", d, t, "rel",
                              f"{compared}/{len(fs)} periodic points compared"
                              + (f"; worst at {f:g} Hz" if f is not None else "")
                              + (f"; {len(other_orbit)} after a chaotic stretch on different "
@@ -217,7 +219,7 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
                                 if other_orbit else "")
                              + (f"; {len(unsettled)} periodic but not settled to {SETTLED:g} "
                                 f"({_span(unsettled)})" if unsettled else "")))
-    checks.append(check(f"sweep {direction}", "points classified differently",
+    checks.append(check(f"{label} {direction}", "points classified differently",
                          len(disagree),
                          pb.tol["classification"].value, "points",
                          "period 1..8 or none on the Poincaré section, before the first "
@@ -234,7 +236,7 @@ def compare_sweep(pb: Problem, direction: str, fs, rows, pts,
         measured, note = math.inf, f"lost only in one: FMU {jf}, reference {jr}"
     else:
         measured, note = abs(jf - jr) / df, f"FMU {jf:g} Hz, reference {jr:g} Hz"
-    checks.append(check(f"sweep {direction}", "jump frequency (periodic branch lost)",
+    checks.append(check(f"{label} {direction}", "jump frequency (periodic branch lost)",
                          measured, pb.tol["jump"].value, f"grid steps ({df:g} Hz)", note))
     info = {"freqs": list(fs), "fmu_rms_u1": [r["rms_u[1]"] for r in rows],
             "ref_rms_u1": [w["rms_u[1]"] for w in wants],

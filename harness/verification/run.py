@@ -90,7 +90,7 @@ def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
         *ste,
         ("ste sweep 800-1400 Hz", lambda pb: case_sweep(
             with_values(pb, SEPARATING), [800.0, 900.0, 1000.0, 1100.0, 1200.0, 1300.0,
-                                          1400.0], 50, 30)),
+                                          1400.0], 50, 30, label="ste_sweep")),
     ]
 
 
