@@ -10,8 +10,9 @@ A model file maps FMU variable names (fmu_src/crossgear_core/variables.py) to va
     "ste_um[1]" = 1.0                  # suffix _um: micrometres, stored as m
 
 Values are in the variable's SI unit unless a suffix converts them; a suffix is allowed only on
-a variable of the matching unit (_deg on rad, _rpm on rad/s, _mm and _um on m). TOML tables only group
-keys ([geometry], [stiffness], ...): the key names are what count, and a name may be set once.
+a variable of the matching unit (_deg on rad, _rpm on rad/s, _mm and _um on m). TOML tables
+only group keys ([geometry], [stiffness], ...): the key names are what count, and a name may be
+set once.
 
 Checks, each raising ModelFileError whose message starts with the file path and names the key:
 unknown name (with the closest names), wrong type, wrong array length, out of range

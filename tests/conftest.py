@@ -62,9 +62,16 @@ def quick_verification(native_fmu_path, tmp_path_factory):
 def short_full_sweep():
     """The full verification's whole default sweep (20 min) as a 3-point sweep in contact
     (settle 20, record 10; the chaotic point 1650 Hz over 20 periods in blocks of 10); every
-    other case of the level runs as it is."""
+    other case of the level runs as it is but the swept transmission error (short_ste_sweep)."""
     from harness.verification import run as verification
     return verification.FullSweep((1640.0, 1650.0, 1660.0), 20, 10, 1650.0, 20, 10, workers=1)
+
+
+def short_ste_sweep():
+    """The full verification's swept transmission-error case as two points (1000 Hz
+    separating, 1100 Hz), settle 20, record 10."""
+    from harness.verification import run as verification
+    return verification.SteSweep((1000.0, 1100.0), 20, 10)
 
 
 @pytest.fixture(scope="session")
@@ -78,6 +85,7 @@ def short_full_verification(native_fmu_path, tmp_path_factory):
     lines: list = []
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(verification, "FULL_SWEEP", short_full_sweep())
+        patch.setattr(verification, "STE_SWEEP", short_ste_sweep())
         record = rp.reproduce(out, quick=True, workers=1, fmu_path=native_fmu_path, bars=False,
                               verify_level="full", stages={"verify"}, progress=lines.append)
     return record, lines, out

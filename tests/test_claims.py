@@ -164,13 +164,31 @@ def verdicts(res) -> dict:
 
 def test_paper_like_results_bear_out_every_detailed_claim():
     v = verdicts(results())
-    bad = {k: x for k, x in v.items() if x != cl.HOLDS and k not in (
+    bad = {k: x for k, x in v.items()            # the twins: test below
+           if x != cl.HOLDS and not k.endswith(cl.TWIN_SUFFIX) and k not in (
         "S3.2.in_jump_region",   # our synthetic 1650 Hz separates on one branch only
         "S3.2.unsteady_power",   # the synthetic port powers fluctuate by 5e-4 only
         "S2.1.chaos")}           # no bifurcation diagram given; covered below
     assert bad == {"C8": cl.PARTLY}, bad
     assert v["S3.2.in_jump_region"] == cl.PARTLY
     assert v["S3.2.unsteady_power"] == cl.FAILS
+
+
+def test_the_twins_judge_the_error_studies_by_the_same_rules():
+    """claims/ste.py: each load and backlash record again on torque_ste and backlash_ste.
+    Paper-like results there bear them out as they do the plain ones; without them the twins
+    are not measured (and say which study is missing)."""
+    studies = paper_like_studies()
+    same = {**studies, "torque_ste": studies["torque"], "backlash_ste": studies["backlash"]}
+    v = verdicts(results(studies=same))
+    for cid in cl.ste.TWINNED + cl.ste.DERIVED_TWINNED:
+        assert v[cl.ste.twin_id(cid)] == v[cid], cid
+    flat = study("backlash", [0.04, 0.08, 0.12],
+                 [rows_for(rms=r, period_sep=1) for r in (0.8, 1.6, 2.4)])
+    v = verdicts(results(studies={**same, "backlash_ste": flat}))
+    assert v["T2.onset+ste"] == cl.FAILS and v["T2.onset"] == cl.HOLDS
+    v = verdicts(results(studies=studies))
+    assert {v[cl.ste.twin_id(c)] for c in cl.ste.TWINNED} == {cl.UNMEASURED}
 
 
 def test_backlash_rules_fail_on_curves_that_do_not_depend_on_b():

@@ -253,10 +253,11 @@ def test_an_interrupted_full_verification_resumes_to_the_same_checks(fmu_path, t
     # (no sweep runs) and its checks equal those of an uninterrupted run (the session's
     # shortened full verification, conftest.short_full_verification, of the study protocol)
     from harness.verification import run as verification
-    from tests.conftest import short_full_sweep
+    from tests.conftest import short_full_sweep, short_ste_sweep
     _, _, out = short_full_verification
     whole = json.loads((out / "verify" / "verify.json").read_text())["checks"]
     monkeypatch.setattr(verification, "FULL_SWEEP", short_full_sweep())
+    monkeypatch.setattr(verification, "STE_SWEEP", short_ste_sweep())
     original = vf.case_chaotic
 
     def interrupted(*args, **kwargs):

@@ -21,8 +21,9 @@ from ._jit import JIT
 
 from .layout import (A1, A2, B1, B2, C1, C2, C_B, C_COS_PHI0, C_COS_PSI, C_COSB, C_CM, C_CU,
                      C_COS_STE, C_INV_MASS, C_INV_RA, C_INV_RB, C_INV_RC, C_K, C_KAPPA, C_KU,
-                     C_N_HARM, C_N_STE, C_SIN_PHI0, C_SIN_PSI, C_SIN_STE, C_STE, C_SOURCE, C_ZB, N_DOF, N_MESH, N_REL, N_Y, S_MODE, S_PHASE, S_Y,
-                     U_F_MESH, U_TAU_IN, U_TAU_L1, U_TAU_L2)
+                     C_N_HARM, C_N_STE, C_SIN_PHI0, C_SIN_PSI, C_SIN_STE, C_STE, C_SOURCE, C_ZB,
+                     N_DOF, N_MESH, N_REL, N_Y, S_MODE, S_PHASE, S_Y, U_F_MESH, U_TAU_IN,
+                     U_TAU_L1, U_TAU_L2)
 
 TWO_PI = 2.0 * math.pi
 

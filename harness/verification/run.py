@@ -51,6 +51,19 @@ class FullSweep:
 FULL_SWEEP = FullSweep()
 
 
+@dataclass(frozen=True)
+class SteSweep:
+    """The full level's swept transmission-error case: 1 um of error (verification/ste.py
+    SEPARATING) swept both ways over `freqs`, where it separates from 1000 Hz on."""
+
+    freqs: tuple[float, ...] = (800.0, 900.0, 1000.0, 1100.0, 1200.0, 1300.0, 1400.0)
+    settle: int = 50
+    record: int = 30
+
+
+STE_SWEEP = SteSweep()
+
+
 # ---- levels -------------------------------------------------------------------------------------
 
 def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
@@ -88,10 +101,14 @@ def plan(level: str) -> list[tuple[str, Callable[[Problem], Any]]]:
          f"{RUNUP_SEPARATING.w_end_rpm:g} rpm", case_runup_separating),
         ("sweep default, chaotic points, exit spread", _full_sweep),
         *ste,
-        ("ste sweep 800-1400 Hz", lambda pb: case_sweep(
-            with_values(pb, SEPARATING), [800.0, 900.0, 1000.0, 1100.0, 1200.0, 1300.0,
-                                          1400.0], 50, 30, label="ste_sweep")),
+        (f"ste sweep {STE_SWEEP.freqs[0]:g}-{STE_SWEEP.freqs[-1]:g} Hz", _ste_sweep),
     ]
+
+
+def _ste_sweep(pb: Problem):
+    c = STE_SWEEP
+    return case_sweep(with_values(pb, SEPARATING), list(c.freqs), c.settle, c.record,
+                      label="ste_sweep")
 
 
 def _full_sweep(pb: Problem):
