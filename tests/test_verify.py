@@ -89,10 +89,11 @@ def test_quick_applies_the_protocol_to_both_solvers(quick):
 def test_case_values_reach_both_solvers(fmu_path, tmp_path):
     # a study case changes the model for both: the static forces still agree (a case given to
     # one solver only would fail, as test_perturbed_fmu_parameter_fails shows for --set)
-    report = verification.run_verify(fmu_path, "quick",
-                                     model_values={"tau_in": 400.0, "tau_load1": 200.0,
-                                                   "tau_load2": 200.0})
-    static = [c for c in report.checks if c.case == "static forces"]
+    # (the one case it reads, on its own: run_case is how reproduce runs a level's cases)
+    checks, _, _ = verification.run_case(fmu_path, "quick", "static forces",
+                                         model_values={"tau_in": 400.0, "tau_load1": 200.0,
+                                                       "tau_load2": 200.0})
+    static = [c for c in checks if c.case == "static forces"]
     assert len(static) == 4 and all(c.passed for c in static)
     assert "732" in static[1].note or "1337" in static[1].note   # ~4 x the baseline 334.3 N
 
