@@ -47,8 +47,11 @@ def test_static_forces_are_the_spec_values(fmu_path):
 
 
 def test_impossible_tolerance_fails(fmu_path, tmp_path):
+    # the three cases it reads (--only; the level's other cases are the quick run's)
     assert _main(["--fmu", str(fmu_path), "-o", str(tmp_path),
-                  "--tol", "static_forces=1e-20", "--tol", "transient=1e-3"]) == 1
+                  "--tol", "static_forces=1e-20", "--tol", "transient=1e-3",
+                  "--only", "static forces", "--only", "transient 550 Hz",
+                  "--only", "periodic 550 Hz"]) == 1
     data = json.loads((tmp_path / "verify.json").read_text())
     failed = {c["case"] for c in data["checks"] if c["verdict"] == "FAIL"}
     assert "static forces" in failed and "transient 550 Hz" in failed
@@ -57,7 +60,9 @@ def test_impossible_tolerance_fails(fmu_path, tmp_path):
 
 def test_perturbed_fmu_parameter_fails(fmu_path, tmp_path):
     # 1 % more mesh damping in the FMU only: the transients and the RMS must notice
-    assert _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--set", "zeta_mesh=0.0202"]) == 1
+    assert _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--set", "zeta_mesh=0.0202",
+                  *[a for case in ("static forces", "transient 550 Hz", "transient 1650 Hz",
+                                   "periodic 1000 Hz") for a in ("--only", case)]]) == 1
     data = json.loads((tmp_path / "verify.json").read_text())
     failed = {c["case"] for c in data["checks"] if c["verdict"] == "FAIL"}
     assert {"transient 550 Hz", "transient 1650 Hz", "periodic 1000 Hz"} <= failed
@@ -103,3 +108,16 @@ def test_bad_case_is_a_usage_error_naming_the_cases(fmu_path, tmp_path, case):
     from harness.cli.common import UsageError
     with pytest.raises(UsageError, match="backlash:1..3"):
         _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--case", case])
+
+
+def test_only_a_case_that_is_no_case_is_a_usage_error(fmu_path, tmp_path):
+    from harness.cli.common import UsageError
+    with pytest.raises(UsageError, match="'periodic 551 Hz': not a case of the quick level"):
+        _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--only", "periodic 551 Hz"])
+
+
+def test_only_runs_the_named_cases(fmu_path, tmp_path):
+    assert _main(["--fmu", str(fmu_path), "-o", str(tmp_path), "--only", "static forces",
+                  "--only", "ste_linear 1000 Hz"]) == 0
+    data = json.loads((tmp_path / "verify.json").read_text())
+    assert {c["case"] for c in data["checks"]} == {"static forces", "ste_linear 1000 Hz"}

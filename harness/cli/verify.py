@@ -7,13 +7,14 @@ import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Optional
 
 from harness.cli.common import (Command, UsageError, add_fmu_source, add_settings,
                                 fmu_from_args, settings_from_args)
 from harness.output import verify_files
 from harness.protocol import (DEFAULT_MODEL, DEFAULT_STUDIES, ProtocolError, protocol_set,
                               study_case)
-from harness.verification.run import run_verify
+from harness.verification.run import case_names, run_verify
 from harness.verification.tolerances import TOLERANCES
 
 RESUME_DIR = ".resume"     # DIR/.resume: what verify --full finished, while it runs
@@ -40,6 +41,9 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--tol", metavar="KEY=VALUE", action="append", default=[],
                    help="override a tolerance of harness/verification/tolerances.py "
                         "(repeatable)")
+    p.add_argument("--only", metavar="CASE", action="append", default=None,
+                   help="run only this case of the level, by its name in verify.md (e.g. "
+                        "'static forces', 'periodic 550 Hz'; repeatable)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="--full: run the two default sweeps on the Dask cluster at ADDRESS")
     p.add_argument("-o", "--out", metavar="DIR", default="out/verify",
@@ -88,8 +92,21 @@ def _progress(name, seconds, checks) -> None:
           file=sys.stderr, flush=True)
 
 
+def _only(level: str, names) -> Optional[list]:
+    """The --only case names, each checked against the level's."""
+    if names is None:
+        return None
+    known = case_names(level)
+    unknown = [n for n in names if n not in known]
+    if unknown:
+        raise UsageError(f"--only {unknown[0]!r}: not a case of the {level} level; its cases: "
+                         + ", ".join(known))
+    return list(names)
+
+
 def run(args: argparse.Namespace) -> int:
     tolerances = _tolerances(args.tol)
+    only = _only(args.level, args.only)
     both = model_values(args)
     started = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="crossgear-verify-") as tmp:
@@ -101,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
                   "finished are read back", file=sys.stderr)
         report = run_verify(path, args.level, values, tolerances, _progress,
                             model_values=both, bars=True, scheduler=args.scheduler,
-                            resume_dir=resume)
+                            resume_dir=resume, only=only)
     report.fmu = str(args.fmu or (args.model or DEFAULT_MODEL))
     print(verify_files.format_table(report.checks))
     json_path, md_path = verify_files.write_reports(report, args.out)

@@ -12,7 +12,7 @@ from __future__ import annotations
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Optional
+from typing import Any, Callable, Mapping, Optional, Sequence
 
 from harness import fmi
 from harness.jsondata import jsonable
@@ -160,6 +160,8 @@ def report(fmu_path: str | Path, level: str, results: Mapping[str, tuple],
     tol = _tolerances(tolerances)
     out = Report(level, str(fmu_path))
     for name in case_names(level):
+        if name not in results:          # a run of some cases only (run_verify's `only`)
+            continue
         checks, extra, took = results[name]
         out.checks += checks
         out.cases[name] = {"seconds": took, **({"data": extra} if extra else {})}
@@ -179,7 +181,8 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
                = None,
                model_values: Optional[Mapping[str, Any]] = None, bars: bool = False,
                scheduler: Optional[str] = None,
-               resume_dir: Optional[str | Path] = None) -> Report:
+               resume_dir: Optional[str | Path] = None,
+               only: Optional[Sequence[str]] = None) -> Report:
     """Run the cases of `level` ('quick' or 'full'); `fmu_start_values` go to the FMU only,
     `tolerances` override TOLERANCES values by case key (e.g. {'static_forces': 1e-20}),
     `model_values` (parameters by FMU name: the study protocol's imperfection, a study case)
@@ -187,9 +190,10 @@ def run_verify(fmu_path: str | Path, level: str = "quick",
     progress(message, None, None) for progress inside a long case. `scheduler`: the full
     level's two sweep directions run on the Dask cluster at that address. `resume_dir`: the
     full level keeps its long parts there as they finish and reads back what an interrupted
-    run of the same arguments kept (verification/resume.py); removed when the run ends."""
+    run of the same arguments kept (verification/resume.py); removed when the run ends.
+    `only`: the names of the level's cases to run (default all)."""
     tol = _tolerances(tolerances)
-    cases = plan(level)
+    cases = [(n, f) for n, f in plan(level) if only is None or n in only]
     started = time.perf_counter()
     results = {}
     with fmi.extracted(fmu_path) as folder:
