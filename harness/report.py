@@ -48,9 +48,9 @@ STUDY_TEXT = {
                "nonlinear at high frequency, higher overall amplitude, double-sided impacts "
                "(Figure 10)"),
     # the static transmission error (docs/model.md §2.9): not in the paper
-    "ste": ("§2.9 (ours)", "no figure",
-            "nothing: the paper's model has no transmission error. Ours: the first harmonic "
-            "at 0, 0.5, 1 and 2 µm at the baseline load"),
+    "ste": ("§2.9 (ours)", "(none)",
+            "the paper's model has no transmission error; this study adds its first "
+            "harmonic at 0, 0.5, 1 and 2 µm at the baseline load"),
     "torque_ste": ("§2.5 with STE (ours)", "Figures 9 and 10",
                    "the load study; ours again at 1 µm of transmission error, where the "
                    "static deflection against the error decides the regime"),
