@@ -251,10 +251,13 @@ def test_an_interrupted_full_verification_resumes_to_the_same_checks(fmu_path, t
                                                                      short_full_verification):
     # Ctrl-C in the chaotic case: the two sweeps are kept; the same run again reads them back
     # (no sweep runs) and its checks equal those of an uninterrupted run (the session's
-    # shortened full verification, conftest.short_full_verification, of the study protocol)
+    # shortened full verification, conftest.short_full_verification, of the study protocol).
+    # Only the case that keeps parts runs (`only`): the level's other cases are computed by
+    # that session run, and nothing of them is resumed.
     from harness.verification import run as verification
     from tests.conftest import short_full_sweep, short_ste_sweep
     _, _, out = short_full_verification
+    case = "sweep default, chaotic points, exit spread"
     whole = json.loads((out / "verify" / "verify.json").read_text())["checks"]
     monkeypatch.setattr(verification, "FULL_SWEEP", short_full_sweep())
     monkeypatch.setattr(verification, "STE_SWEEP", short_ste_sweep())
@@ -266,14 +269,17 @@ def test_an_interrupted_full_verification_resumes_to_the_same_checks(fmu_path, t
     monkeypatch.setattr(vf, "case_chaotic", interrupted)
     with pytest.raises(KeyboardInterrupt):
         verification.run_verify(fmu_path, "full", model_values=protocol_set(),
-                                resume_dir=resume)
+                                resume_dir=resume, only=[case])
     assert sorted(p.name for p in resume.glob("*.pickle")) == ["sweep_backward.pickle",
                                                               "sweep_forward.pickle"]
     monkeypatch.setattr(vf, "case_chaotic", original)
     swept = []
     monkeypatch.setattr(vf, "sweep_direction", lambda *a, **k: swept.append(a) or None)
     again = verification.run_verify(fmu_path, "full", model_values=protocol_set(),
-                                    resume_dir=resume)
+                                    resume_dir=resume, only=[case])
     assert swept == [] and not resume.exists()
+    names = {c.case for c in again.checks}          # the full sweep case's checks
+    assert len(again.checks) > 5 and any("chaotic" in n for n in names), names
     assert [(c.case, c.quantity, c.measured, c.passed) for c in again.checks] == \
-        [(c["case"], c["quantity"], c["measured"], c["passed"]) for c in whole]
+        [(c["case"], c["quantity"], c["measured"], c["passed"]) for c in whole
+         if c["case"] in names]

@@ -35,8 +35,8 @@ N_ERROR_SAMPLES = 5               # theta = 0, 1/4, 1/2, 3/4, 1: the dense outpu
 
 
 @njit(inline="always", **JIT)
-def _pinion_position(y0, Q, h, theta, z):
-    """u of the pinion half z on the dense output at theta."""
+def _position(y0, Q, h, theta, z):
+    """u of the gear half z on the dense output at theta (rk.dense_eval's one coordinate)."""
     return y0[z] + h * theta * (Q[0, z] + theta * (Q[1, z] + theta * (Q[2, z] + theta * Q[3, z])))
 
 
@@ -51,9 +51,8 @@ def _pinion_phase(C, phase0, w_phase, theta, h, u_pinion):
 @njit(inline="always", **JIT)
 def mesh_delta(y0, Q, h, theta, C, i, phase0, w_phase):
     """d_i = delta_i - e_i on the dense output at theta (only the two coordinates it needs)."""
-    x, z = GEAR_HALF[i], PINION_HALF[i]
-    ux = y0[x] + h * theta * (Q[0, x] + theta * (Q[1, x] + theta * (Q[2, x] + theta * Q[3, x])))
-    uz = _pinion_position(y0, Q, h, theta, z)
+    uz = _position(y0, Q, h, theta, PINION_HALF[i])
+    ux = _position(y0, Q, h, theta, GEAR_HALF[i])
     delta = (ux + uz) * C[C_COSB]
     if C[C_N_STE] > 0.0:
         delta -= error_at_phase(C, i, _pinion_phase(C, phase0, w_phase, theta, h, uz))
@@ -66,8 +65,8 @@ def error_samples(y0, Q, h, C, phase0, w_phase, E):
     mesh_delta() (so the same bits)."""
     for k in range(N_ERROR_SAMPLES):
         theta = 0.25 * k
-        u1 = _pinion_position(y0, Q, h, theta, B1)
-        u2 = _pinion_position(y0, Q, h, theta, B2)
+        u1 = _position(y0, Q, h, theta, B1)
+        u2 = _position(y0, Q, h, theta, B2)
         for i in range(N_MESH):
             u_pinion = u1 if i == 0 or i == 2 else u2
             E[k, i] = error_at_phase(C, i, _pinion_phase(C, phase0, w_phase, theta, h, u_pinion))
@@ -93,12 +92,8 @@ def sample_deltas(y0, Q, h, C, E, G):
     for row in range(3):
         theta = 0.5 * row
         for i in range(N_MESH):
-            x, z = GEAR_HALF[i], PINION_HALF[i]
-            ux = y0[x] + h * theta * (Q[0, x] + theta * (Q[1, x] + theta * (Q[2, x]
-                                                                             + theta * Q[3, x])))
-            uz = y0[z] + h * theta * (Q[0, z] + theta * (Q[1, z] + theta * (Q[2, z]
-                                                                             + theta * Q[3, z])))
-            G[row, i] = (ux + uz) * cb
+            G[row, i] = (_position(y0, Q, h, theta, GEAR_HALF[i])
+                         + _position(y0, Q, h, theta, PINION_HALF[i])) * cb
     if C[C_N_STE] > 0.0:
         for row in range(3):
             for i in range(N_MESH):

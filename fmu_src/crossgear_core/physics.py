@@ -84,12 +84,7 @@ def pinion_trig(source, teeth_per_radius, base_phase, u_b1, u_b2):
 @njit(inline="always", **JIT)
 def mesh_phase_rate(source, teeth_per_radius, f_mesh, v_b1, v_b2):
     """d(phi)/dt of the pinion halves (b1, b2): prescribed 2*pi*f_mesh or z_b*omega_b."""
-    if source == 0.0:
-        w1 = TWO_PI * f_mesh
-        w2 = w1
-    else:
-        w1, w2 = teeth_per_radius * v_b1, teeth_per_radius * v_b2
-    return w1, w2
+    return phase_rate_pair(source, teeth_per_radius, TWO_PI * f_mesh, v_b1, v_b2)
 
 
 @njit(inline="always", **JIT)
@@ -101,7 +96,7 @@ def prescribed_rate(C, U):
 @njit(inline="always", **JIT)
 def phase_rate_pair(source, teeth_per_radius, w_phase, v_b1, v_b2):
     """d(phi)/dt of the pinion halves (b1, b2) from the prescribed rate w_phase (source 0)
-    or the pinion's speeds: mesh_phase_rate() with the rate 2*pi*f_mesh already formed."""
+    or the pinion's speeds (mesh_phase_rate() forms w_phase from f_mesh)."""
     if source == 0.0:
         return w_phase, w_phase
     return teeth_per_radius * v_b1, teeth_per_radius * v_b2

@@ -152,7 +152,7 @@ def _jacobian_terms(s, C, W, k_eff, k_phase):
 
 
 @njit(inline="always", **JIT)
-def _error_jacobian_terms(y, C, W, w_phase, k_eff, k_phase, c_phase, f_force):
+def _error_jacobian_terms(y, C, W, k_eff, k_phase, c_phase, f_force):
     """The transmission error's part of the Jacobian (see the module's docstring): in
     rotation mode added to k_phase (dF_i/du_b) with c_phase = dF_i/dv_b; prescribed, the
     explicit dF_i/df_mesh into f_force."""
@@ -251,8 +251,8 @@ def sensitivity_step(y, y_new, K, s, C, U, phase0, w_phase, h, PH, PH_new, KP, y
             mesh_forces(y_new, s, C, phase0 + w_phase * h, w_phase, W)
         _jacobian_terms(s, C, W, k_eff, k_phase)
         if with_error:
-            _error_jacobian_terms(ys if stage < N_STAGES else y_new, C, W, w_phase, k_eff,
-                                  k_phase, c_phase, f_force)
+            _error_jacobian_terms(ys if stage < N_STAGES else y_new, C, W, k_eff, k_phase,
+                                  c_phase, f_force)
         for c in range(N_SENS):
             _linear_rhs(Z, c * N_Y, C, k_eff, k_phase, KP, stage)
         for n in range(N_Y):

@@ -2,7 +2,8 @@
  * dense output: events.py, operation for operation (core.h). */
 #include "core.h"
 
-static double pinion_position(const double *y0, const double *Q, double h, double theta, int z)
+/* u of the gear half z on the dense output at theta (dense_eval's one coordinate) */
+static double position(const double *y0, const double *Q, double h, double theta, int z)
 {
     return y0[z] + h * theta * (Q[IDX(0, z, N_Y)] + theta * (Q[IDX(1, z, N_Y)] + theta * (
         Q[IDX(2, z, N_Y)] + theta * Q[IDX(3, z, N_Y)])));
@@ -19,10 +20,8 @@ static double pinion_phase(const double *C, double phase0, double w_phase, doubl
 static double mesh_delta(const double *y0, const double *Q, double h, double theta,
                          const double *C, int i, double phase0, double w_phase)
 {
-    int x = GEAR_HALF[i], z = PINION_HALF[i];
-    double ux = y0[x] + h * theta * (Q[IDX(0, x, N_Y)] + theta * (Q[IDX(1, x, N_Y)] + theta * (
-        Q[IDX(2, x, N_Y)] + theta * Q[IDX(3, x, N_Y)])));
-    double uz = pinion_position(y0, Q, h, theta, z);
+    double uz = position(y0, Q, h, theta, PINION_HALF[i]);
+    double ux = position(y0, Q, h, theta, GEAR_HALF[i]);
     double delta = (ux + uz) * C[C_COSB];
     if (C[C_N_STE] > 0.0)
         delta -= error_at_phase(C, i, pinion_phase(C, phase0, w_phase, theta, h, uz));
@@ -34,8 +33,8 @@ void error_samples(const double *y0, const double *Q, double h, const double *C,
 {
     for (int k = 0; k < N_ERROR_SAMPLES; k++) {
         double theta = 0.25 * (double)k;
-        double u1 = pinion_position(y0, Q, h, theta, B1);
-        double u2 = pinion_position(y0, Q, h, theta, B2);
+        double u1 = position(y0, Q, h, theta, B1);
+        double u2 = position(y0, Q, h, theta, B2);
         for (int i = 0; i < N_MESH; i++) {
             double u_pinion = (i == 0 || i == 2) ? u1 : u2;
             E[IDX(k, i, N_MESH)] = error_at_phase(C, i, pinion_phase(C, phase0, w_phase, theta,
@@ -63,14 +62,9 @@ void sample_deltas(const double *y0, const double *Q, double h, const double *C,
     double cb = C[C_COSB];
     for (int row = 0; row < 3; row++) {
         double theta = 0.5 * (double)row;
-        for (int i = 0; i < N_MESH; i++) {
-            int x = GEAR_HALF[i], z = PINION_HALF[i];
-            double ux = y0[x] + h * theta * (Q[IDX(0, x, N_Y)] + theta * (Q[IDX(1, x, N_Y)]
-                + theta * (Q[IDX(2, x, N_Y)] + theta * Q[IDX(3, x, N_Y)])));
-            double uz = y0[z] + h * theta * (Q[IDX(0, z, N_Y)] + theta * (Q[IDX(1, z, N_Y)]
-                + theta * (Q[IDX(2, z, N_Y)] + theta * Q[IDX(3, z, N_Y)])));
-            G[IDX(row, i, N_MESH)] = (ux + uz) * cb;
-        }
+        for (int i = 0; i < N_MESH; i++)
+            G[IDX(row, i, N_MESH)] = (position(y0, Q, h, theta, GEAR_HALF[i])
+                                      + position(y0, Q, h, theta, PINION_HALF[i])) * cb;
     }
     if (C[C_N_STE] > 0.0)
         for (int row = 0; row < 3; row++)

@@ -42,16 +42,23 @@ static void pinion_trig(double source, double teeth_per_radius, double base_phas
     }
 }
 
-static void mesh_phase_rate(double source, double teeth_per_radius, double f_mesh,
+/* d(phi)/dt of the pinion halves from the prescribed rate w_phase (source 0) or the speeds */
+static void phase_rate_pair(double source, double teeth_per_radius, double w_phase,
                             double v_b1, double v_b2, double *w1, double *w2)
 {
     if (source == 0.0) {
-        *w1 = TWO_PI * f_mesh;
-        *w2 = *w1;
+        *w1 = w_phase;
+        *w2 = w_phase;
     } else {
         *w1 = teeth_per_radius * v_b1;
         *w2 = teeth_per_radius * v_b2;
     }
+}
+
+static void mesh_phase_rate(double source, double teeth_per_radius, double f_mesh,
+                            double v_b1, double v_b2, double *w1, double *w2)
+{
+    phase_rate_pair(source, teeth_per_radius, TWO_PI * f_mesh, v_b1, v_b2, w1, w2);
 }
 
 void phase_rates(const double *y, const double *C, const double *U, double *w1, double *w2)
@@ -132,12 +139,9 @@ double prescribed_rate(const double *C, const double *U)
 static void error_forces(const double *y, const int64_t *s, const double *C, double w_phase,
                          double c1, double s1, double c2, double s2, double *W)
 {
-    double w1 = w_phase, w2 = w_phase;          /* phase_rate_pair() */
-    if (C[C_SOURCE] != 0.0) {
-        double teeth_per_radius = C[C_ZB] * C[C_INV_RB];
-        w1 = teeth_per_radius * y[N_DOF + B1];
-        w2 = teeth_per_radius * y[N_DOF + B2];
-    }
+    double w1, w2;
+    phase_rate_pair(C[C_SOURCE], C[C_ZB] * C[C_INV_RB], w_phase, y[N_DOF + B1], y[N_DOF + B2],
+                    &w1, &w2);
     for (int i = 0; i < N_MESH; i++) {
         double cb = (i == 0 || i == 2) ? c1 : c2, sb = (i == 0 || i == 2) ? s1 : s2;
         double c0 = C[C_COS_PHI0 + i], s0 = C[C_SIN_PHI0 + i];
