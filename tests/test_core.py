@@ -131,6 +131,34 @@ def test_energy_balance_over_a_parametric_run():
     assert abs(balance) < 1e-6 * S[L.S_ST_W_IN]
 
 
+def test_energy_balance_with_a_transmission_error():
+    """docs/model.md §2.9: the error is a prescribed displacement between the teeth, so the
+    balance gains its work, d(T + V)/dt = P_in - P_out - D + 1/2 sum k' phi' f^2 - sum F_i
+    de_i/dt, with V of d = delta - e (1 um at 1000 Hz: single-sided impacts). The same bound
+    as without it: every term is integrated to the solver's relative tolerance."""
+    model = new_model(energy_bookkeeping=True, mesh_phase_source=0, **{"ste[1]": 1e-6})
+    model.set_input("f_mesh", 1000.0)
+    model.initialize()
+    run(model, 0.05)
+
+    def energy():
+        y = model.S[L.S_Y:L.S_Y + 12]
+        modes = model.S[L.S_MODE:L.S_MODE + 4]
+        k_now = np.array([out(model, f"k_mesh[{i}]") for i in (1, 2, 3, 4)])
+        e_now = np.array([out(model, f"ste_mesh[{i}]") for i in (1, 2, 3, 4)])
+        return equilibrium.energy(model.C, y, modes, k_now, e_now)
+
+    model.reset_statistics()
+    e0 = energy()
+    run(model, 0.1)
+    S = model.S
+    # the error's work is 1e-5 of the input work here, ten times the bound: it must be in it
+    assert out(model, "sep_frac[1]") > 0.0 and abs(S[L.S_ST_ERROR_WORK]) > 5e-6 * S[L.S_ST_W_IN]
+    balance = (S[L.S_ST_W_IN] - S[L.S_ST_W_OUT1] - S[L.S_ST_W_OUT2] - S[L.S_ST_DAMP]
+               + S[L.S_ST_PARAM] - S[L.S_ST_ERROR_WORK] - (energy() - e0))
+    assert abs(balance) < 1e-6 * S[L.S_ST_W_IN]
+
+
 def test_one_long_step_equals_many_short_steps():
     """100 mesh periods in one doStep or in 10 000 equal steps (docs/model.md §5: the result must not
     depend on how time is cut into communication steps beyond the tolerance)."""

@@ -390,11 +390,14 @@ def static_mesh_forces(C: np.ndarray, U: np.ndarray) -> np.ndarray:
     return C[L.C_K:L.C_K + L.N_MESH] * np.where(modes != 0, delta - modes * b, 0.0)
 
 
-def energy(C: np.ndarray, y: np.ndarray, modes, k_now: np.ndarray) -> float:
-    """Kinetic plus strain energy at state y with the present mesh stiffnesses k_now."""
+def energy(C: np.ndarray, y: np.ndarray, modes, k_now: np.ndarray, error=None) -> float:
+    """Kinetic plus strain energy at state y with the present mesh stiffnesses k_now and the
+    meshes' transmission errors `error` now (the springs then hold d = delta - e)."""
     m = C[L.C_MASS:L.C_MASS + L.N_DOF]
     kinetic = 0.5 * np.sum(m * y[L.N_DOF:] ** 2)
     delta = mesh_directions(C) @ y[:L.N_DOF]
+    if error is not None:
+        delta = delta - np.asarray(error)
     b = C[L.C_B:L.C_B + L.N_MESH]
     f = np.where(np.asarray(modes) != 0, delta - np.asarray(modes) * b, 0.0)
     twist = twist_directions() @ y[:L.N_DOF]
