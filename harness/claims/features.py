@@ -19,6 +19,13 @@ def _study(results: Mapping, name: str) -> dict:
     return study
 
 
+def _has_transmission_error(study: Mapping) -> bool:
+    """A case of the study sets a static transmission error (docs/model.md §2.9): then the
+    equations are no longer homogeneous in the torques."""
+    return any(float(v) != 0.0 for case in study["summary"].get("cases", [])
+               for k, v in (case.get("start_values") or {}).items() if k.startswith("ste["))
+
+
 def _df(study: Mapping) -> float:
     return float(study["summary"]["grid"]["df"])
 

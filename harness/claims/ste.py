@@ -7,10 +7,10 @@ until a back flank is reached (docs/model.md §6.4), so load and backlash cannot
 separation band and those claims mostly fail for a reason of the model, not of the paper.
 With it the ratio of the static deflection to the error decides the regime, as the paper's
 discussion assumes. Each twin runs its claim's own rule on the results with the studies
-swapped (and their periodic orbits), so both verdicts come from one rule. The note that
-explains a load claim's failure by the homogeneity in the torques is left off the twin, where
-it does not hold; the backlash note stays: the error shifts d = delta - e, and the equations
-of d - b still contain no b until a back flank is reached.
+swapped (and their periodic orbits), so both verdicts come from one rule. A load rule gives
+its homogeneity note only for a study without an error (features._has_transmission_error);
+the backlash note holds with one too: the error shifts d = delta - e, and the equations of
+d - b still contain no b until a back flank is reached.
 """
 from __future__ import annotations
 
@@ -53,14 +53,8 @@ def with_error(results: Mapping) -> dict:
 
 
 def twin_rule(spec: Spec):
-    """spec's rule on the results with the error, the load-homogeneity note left off."""
-    from .studies import LOAD_HOMOGENEOUS
-
-    def rule(results):
-        measured, verdict, note = spec.rule(with_error(results))
-        return measured, verdict, note.replace(f"; {LOAD_HOMOGENEOUS}", "").replace(
-            LOAD_HOMOGENEOUS, "")
-    return rule
+    """spec's rule on the results with the error."""
+    return lambda results: spec.rule(with_error(results))
 
 
 def twin_cite(spec: Spec):

@@ -11,8 +11,9 @@ from harness.analysis.curves import split_directions
 
 from .core import (ALL_DOFS, BRANCHES, DRAMATIC_FACTOR, FAILS, HOLDS, MESH_DOFS, MINOR_FRACTION,
                    Missing, PARTLY, PREDOMINANT, TWIST_DOFS, combine, rule)
-from .features import (_baseline, _df, _per_case, _region_keys, _separated_freqs, _separates,
-                       _study, case_features, freq_trend, median_ratio, step_ratios, trend)
+from .features import (_baseline, _df, _has_transmission_error, _per_case, _region_keys,
+                       _separated_freqs, _separates, _study, case_features, freq_trend,
+                       median_ratio, step_ratios, trend)
 from .cites import cite_jumps, cite_onsets, cite_separation, cite_width
 
 
@@ -441,7 +442,8 @@ def _load_suppress(results):
     measured = {"lowest_separated_hz": _per_case(feats, "lowest_separated"),
                 "onset_forward_hz": _per_case(feats, "onset_forward")}
     verdict = freq_trend([f["lowest_separated"] for f in feats], +1, _df(study))
-    if verdict != HOLDS and not any(f.get("back_frac_max", 0.0) > 0 for f in feats):
+    if verdict != HOLDS and not any(f.get("back_frac_max", 0.0) > 0 for f in feats) \
+            and not _has_transmission_error(study):
         return measured, verdict, LOAD_HOMOGENEOUS
     return measured, verdict, ""
 
