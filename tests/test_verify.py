@@ -121,3 +121,32 @@ def test_only_runs_the_named_cases(fmu_path, tmp_path):
                   "--only", "ste_linear 1000 Hz"]) == 0
     data = json.loads((tmp_path / "verify.json").read_text())
     assert {c["case"] for c in data["checks"]} == {"static forces", "ste_linear 1000 Hz"}
+
+
+def test_the_modal_check_gives_the_fmu_no_cause_to_warn(native_fmu_path, monkeypatch):
+    """The modal check's torque pulse is an input at initialization, not a change before the
+    first doStep, so the FMU logs no warning of a start out of equilibrium (every message of
+    the case's instances is read; a warning is status fmi2Warning = 1 or worse)."""
+    opened = []
+    real = cases.fmi.instance
+
+    def recording(*args, **kwargs):
+        context = real(*args, **kwargs)
+
+        class Recorded:
+            def __enter__(self):
+                inst = context.__enter__()
+                opened.append(inst)
+                return inst
+
+            def __exit__(self, *exc):
+                return context.__exit__(*exc)
+        return Recorded()
+
+    monkeypatch.setattr(cases.fmi, "instance", recording)
+    with fmi.extracted(native_fmu_path) as folder:
+        pb = verification.make_problem(folder, fmi.model_description(folder))
+        checks = cases.case_modes(pb, duration=0.05)
+    assert opened and checks
+    warnings = [text for inst in opened for status, text in inst.messages if status >= 1]
+    assert not warnings, warnings
