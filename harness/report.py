@@ -23,7 +23,8 @@ from typing import Mapping, Optional, Sequence
 
 from harness import claims as cl
 from harness.analysis import curves
-from harness.report_html import Page, details, esc, fmt, table, verdict_class
+from harness.report_claims import claims_beside, claims_table
+from harness.report_html import Page, esc, fmt, table, verdict_class
 
 REPORT_NAME = "report.html"
 
@@ -119,33 +120,6 @@ def _summary(page: Page, run: Optional[Mapping], claims: Sequence[Mapping],
         page.add("<p class=\"missing\">no verification results.</p>")
 
 
-def _claims(page: Page, claims: Sequence[Mapping]) -> None:
-    page.section("claims", "Claims of the paper, checked")
-    page.add("<p>Every claim of the paper as an automated check (harness/claims/): the "
-             "paper's words, how we measure them, our numbers and a verdict computed from "
-             "them by the rule stated (thresholds and what each word was taken to mean are "
-             "written in harness/claims/core.py). Amplitudes are standard deviations of x = δ/b_c "
-             "(the dynamic part) unless the rule says RMS. Table 3 and the conclusions "
-             "combine the detailed records they name.</p>")
-    def rows(chosen):
-        return [[c["id"], c["source"], c.get("model", cl.PAPER_MODEL), c["claim"],
-                 (c["verdict"], verdict_class(c["verdict"])), _claim_record(c)]
-                for c in chosen]
-    header = ("id", "source", "model", "claim (paper)", "verdict",
-              "how we measure, our numbers")
-    page.add(table(header, rows([c for c in claims if not c.get("derived_from")])))
-    page.add("<h3>Table 3 and the conclusions</h3><p>Each restates detailed claims above; its "
-             "verdict combines theirs: all hold → holds, none holds or holds partly → does "
-             "not hold, otherwise partly (also when a part is not measured).</p>")
-    page.add(table(header, rows([c for c in claims if c.get("derived_from")])))
-
-
-def _claim_record(c: Mapping):
-    """A claim's record behind a <details>: how we measure it, the numbers, the note."""
-    return details(c["method"], (("measured:", fmt(c.get("measured") or {})),
-                                 ("note:", c.get("note") or "")))
-
-
 def _study_table(study: Mapping) -> str:
     feats = cl.case_features(study)
     label = study["summary"]["label"]
@@ -161,7 +135,7 @@ def _study_table(study: Mapping) -> str:
                   "max back_frac"), rows)
 
 
-def _studies(page: Page, results: Mapping) -> None:
+def _studies(page: Page, results: Mapping, claims: Sequence[Mapping]) -> None:
     page.section("studies", "Parameter studies (§2.1–§2.5)")
     page.add("<p>Frequency sweeps forward (solid) and backward (dashed) with continuation "
              "(docs/model.md §6); x = δ/b_c with b_c = 0.05 mm for every study. The RMS includes the "
@@ -175,6 +149,7 @@ def _studies(page: Page, results: Mapping) -> None:
         study = studies.get(name)
         if not study:
             page.add(f"<p class=\"missing\">no results for the {esc(name)} study.</p>")
+            claims_beside(page, claims, f"study-{name}")
             continue
         summ = study["summary"]
         grid = summ["grid"]
@@ -196,9 +171,11 @@ def _studies(page: Page, results: Mapping) -> None:
             page.figure(folder / f"{name}_{kind}.png",
                         f"Paper {fig_no}: {paper}. Ours: {what} against the mesh frequency "
                         f"(Ω on the top axis), one colour per {summ['label']}; {ours}.")
+        claims_beside(page, claims, f"study-{name}")
 
 
-def _bifurcation(page: Page, root: Path, results: Mapping) -> None:
+def _bifurcation(page: Page, root: Path, results: Mapping,
+                 claims: Sequence[Mapping]) -> None:
     page.section("bifurcation", "Bifurcation diagram (§2.1: sub-harmonic and chaotic motion)")
     bif = results.get("bifurcation")
     if not bif:
@@ -222,6 +199,7 @@ def _bifurcation(page: Page, root: Path, results: Mapping) -> None:
                 "sub-harmonic and chaotic motion in the jump region. Ours: Poincaré samples "
                 "(once per mesh period) of x1 = δ1/b_c against the mesh frequency along the "
                 f"forward and backward sweeps ({fmt(grid)}).")
+    claims_beside(page, claims, "bifurcation")
 
 
 def _hz(x) -> str:
@@ -259,12 +237,13 @@ def _orbit_cases_table(studies: Mapping) -> str:
                   "Neimark–Sacker (Hz)", "sweep jumps named"), rows)
 
 
-def _orbits(page: Page, root: Path, results: Mapping) -> None:
+def _orbits(page: Page, root: Path, results: Mapping, claims: Sequence[Mapping]) -> None:
     page.section("orbits", "Periodic orbits and stability")
     summary = results.get("orbits")
     if not summary:
         page.add("<p class=\"missing\">no periodic-orbit results (orbits stage failed or not "
                  "run).</p>")
+        claims_beside(page, claims, "orbits")
         return
     page.add("<p>Periodic orbits by shooting through the FMU (Newton on the stroboscopic map "
              "over n mesh periods), their Floquet multipliers, and pseudo-arclength branches "
@@ -305,6 +284,7 @@ def _orbits(page: Page, root: Path, results: Mapping) -> None:
                     "Baseline: Kd1 and the RMS of x1 along the periodic-orbit branches "
                     "(stable solid, unstable dashed; colour = period), bifurcations marked, "
                     "the forward and backward sweep points overlaid.")
+        claims_beside(page, claims, "orbits")
     page.add("<h3>How the bifurcations move across the five studies</h3>")
     page.add("<p>Per case, on the period-1 branch: the grazing onset, where its stable contact "
              "stretch ends, its multi-valued band, its period doublings and Neimark–Sacker "
@@ -359,7 +339,8 @@ def _nonlinear(page: Page, root: Path, results: Mapping) -> None:
         page.add(f"<p class=\"small\">settings: {esc(fmt(nl['settings']))}</p>")
 
 
-def _powerflow(page: Page, root: Path, results: Mapping) -> None:
+def _powerflow(page: Page, root: Path, results: Mapping,
+               claims: Sequence[Mapping]) -> None:
     page.section("powerflow", "Power flow (§3.1, §3.2, Table 4)")
     pf = results.get("powerflow")
     if not pf:
@@ -390,6 +371,7 @@ def _powerflow(page: Page, root: Path, results: Mapping) -> None:
             page.figure(_figure_path(root, folder, (p.get("figures") or {}).get(key)),
                         f"{paper}. Ours: {what}, {title}; Kd = {fmt(p['Kd'])}.")
         page.add("</div>")
+    claims_beside(page, claims, "powerflow")
 
 
 def _verify(page: Page, root: Path, verify: Optional[Mapping]) -> None:
@@ -509,12 +491,12 @@ def write_report(out_dir: str | Path, results: Optional[Mapping] = None,
     run = results.get("reproduce")
     page = Page(root)
     _summary(page, run, claims, results.get("verify"))
-    _claims(page, claims)
-    _studies(page, results)
-    _bifurcation(page, root, results)
-    _orbits(page, root, results)
+    claims_table(page, claims)
+    _studies(page, results, claims)
+    _bifurcation(page, root, results, claims)
+    _orbits(page, root, results, claims)
     _nonlinear(page, root, results)
-    _powerflow(page, root, results)
+    _powerflow(page, root, results, claims)
     _verify(page, root, results.get("verify"))
     _verify_full(page, root)
     _settings(page, run)

@@ -36,7 +36,7 @@ LAYERS = [
     ("crosscheck", ("harness.crosscheck",)),    # the FMI Cross-Check kit and its masters
     ("output", ("harness.output",)),
     ("claims", ("harness.claims",)),
-    ("report", ("harness.report", "harness.report_html")),
+    ("report", ("harness.report", "harness.report_html", "harness.report_claims")),
     ("reproduction", ("harness.reproduction", "harness.reproduction_stages")),
     ("cli", ("harness.cli",)),
     ("api", ("harness",)),          # harness/__init__.py: the public API, loaded lazily

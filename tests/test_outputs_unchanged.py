@@ -36,6 +36,9 @@ from harness import cli
 DATA = Path(__file__).resolve().parent / "data" / "outputs_before_engine.json"
 DROPPED = {"seconds", "wall_seconds", "started", "versions", "fmu", "model", "studies", "out",
            "why", "method", "notes",
+           # a claim's line of deciding numbers: written from its measured numbers, which
+           # are held here
+           "decides",
            # the settings record [protocol.set]'s start_state = 0 since the parameter exists:
            # the reference's only start, so the value changes nothing
            "start_state"}

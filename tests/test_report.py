@@ -17,7 +17,7 @@ import pytest
 
 from harness import cli
 from harness import claims as cl
-from harness import report
+from harness import report, report_claims, report_html
 from harness import reproduction as rp
 from harness.output.sweep_csv import read_csv, write_csv
 from harness.verification import run as verification
@@ -140,6 +140,53 @@ def test_report_is_well_formed_html_with_every_claim(synthetic):
     assert "<script" not in text                      # no JavaScript needed
 
 
+def test_each_claim_is_one_line_with_the_numbers_that_decide_it(synthetic):
+    # one table row per claim; a measured claim's line carries its deciding numbers (a
+    # figure, not prose: it has a digit) and a combined record names its parts; the record
+    # (method, measured, note) stays behind a <details>
+    root, path = synthetic
+    text = path.read_text()
+    claims = json.loads((root / "claims.json").read_text())["claims"]
+    start, end = text.index('id="claims"'), text.index('id="studies"')
+    table_html = text[start:end]
+    assert table_html.count("<tr>") == len(claims) + 2          # two header rows
+    for c in claims:
+        if c["verdict"] == cl.UNMEASURED:
+            continue
+        assert any(ch.isdigit() for ch in c["decides"]) or c.get("derived_from"), c["id"]
+        assert f"<td>{report_html.esc(c['decides'])}</td>" in table_html, c["id"]
+        for part in c.get("derived_from") or ():
+            assert part in c["decides"], c["id"]
+    assert table_html.count("<details><summary>record</summary>") == len(claims)
+
+
+def test_claims_stand_beside_the_figure_they_are_read_from(synthetic):
+    # every detailed claim links to a figure's anchor present on the page, and its line is
+    # repeated in that section, after the section's figures and before the next section
+    root, path = synthetic
+    text = path.read_text()
+    page = parse(path)
+    claims = json.loads((root / "claims.json").read_text())["claims"]
+    anchors = [h[1:] for h in page.hrefs if h.startswith("#")]
+    for c in claims:
+        home = report_claims.claim_figure(c["id"])
+        if c.get("derived_from"):
+            assert home is None
+            continue
+        assert home is not None, c["id"]
+        anchor = home[0]
+        assert anchor in anchors and f'id="{anchor}"' in text, c["id"]
+        if c["id"].endswith(cl.TWIN_SUFFIX) and anchor not in text:
+            continue
+        at = text.index(f'id="{anchor}"')
+        nxt = min([i for i in (text.find('<h3 id="', at + 1), text.find('<h2 id="', at + 1))
+                   if i > 0] or [len(text)])
+        section = text[at:nxt]
+        assert f"<td>{c['id']}</td>" in section, (c["id"], anchor)
+        if "<figure>" in section:             # the synthetic results have no orbits
+            assert section.index("<figure>") < section.index(f"<td>{c['id']}</td>"), c["id"]
+
+
 def test_every_figure_exists_and_is_linked_relatively(synthetic):
     root, path = synthetic
     page = parse(path)
@@ -255,6 +302,8 @@ def test_reproduce_quick_end_to_end(quick_run):
     assert all(s["status"] == "ok" for s in doc["stages"] if s["name"] != "fmu")
     claims = json.loads((out / "claims.json").read_text())["claims"]
     assert not [c["id"] for c in claims if c["verdict"] == cl.UNMEASURED]
+    assert not [c["id"] for c in claims if not any(ch.isdigit() for ch in c["decides"])
+                and not c["derived_from"]]
     page = parse(out / "report.html")
     assert page.errors == []
     assert len(page.srcs) >= 20 + 1 + 3 + 12

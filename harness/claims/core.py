@@ -75,6 +75,7 @@ class Claim:
     note: str = ""
     derived_from: tuple = ()
     model: str = PAPER_MODEL    # the model the verdict is for (claims/ste.py)
+    decides: str = ""           # the numbers that decide the verdict, one line (the report's)
 
     def as_dict(self) -> dict:
         return {**asdict(self), "derived_from": list(self.derived_from)}
@@ -83,6 +84,7 @@ class Claim:
 # ---- the rules ------------------------------------------------------------------------------
 
 Rule = Callable[[Mapping], tuple[dict, str, str]]   # results -> (measured, verdict, note)
+Decides = Callable[[Mapping], str]                  # measured -> the line that decides
 
 
 @dataclass(frozen=True)
@@ -94,16 +96,19 @@ class Spec:
     claim: str
     method: str
     rule: Rule
+    decides: Decides
     cite: Optional[Callable[[Mapping], dict]] = None
 
 
 SPECS: list[Spec] = []
 
 
-def rule(id: str, source: str, claim: str, method: str,
+def rule(id: str, source: str, claim: str, method: str, *, decides: Decides,
          cite: Optional[Callable[[Mapping], dict]] = None):
+    """Register a claim's rule; `decides` writes, from the rule's measured numbers, the one
+    line of the report's claims table that carries the figure deciding the verdict."""
     def add(func: Rule) -> Rule:
-        SPECS.append(Spec(id, source, claim, method, func, cite))
+        SPECS.append(Spec(id, source, claim, method, func, decides, cite))
         return func
     return add
 

@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 from typing import Mapping, Sequence
 
-from . import core
+from . import core, lines
 from .core import Claim, Missing, SPECS, UNMEASURED, VERDICTS
 from .features import _rounded
 from .combined import DERIVED, combine
@@ -39,6 +39,8 @@ def _detailed(spec, cid, rule, cite, results, model=None) -> Claim:
     try:
         measured, c.verdict, c.note = rule(results)
         c.measured = _rounded(measured)
+        # a rule that found nothing to measure says why in its note
+        c.decides = spec.decides(c.measured) if c.measured else c.note
         if cite is not None:      # already to 0.01 Hz (cites._hz): not to 4 digits
             c.measured.update(cite(results))
     except Missing as exc:
@@ -49,7 +51,7 @@ def _detailed(spec, cid, rule, cite, results, model=None) -> Claim:
 def _derived(cid, source, text, parts, by_id, model=None) -> Claim:
     verdicts = {p: by_id[p].verdict for p in parts}
     c = Claim(cid, source, text, "combines " + ", ".join(parts), {"parts": verdicts},
-              combine(verdicts.values()), "", tuple(parts))
+              combine(verdicts.values()), "", tuple(parts), decides=lines.parts(verdicts))
     if model is not None:
         c.model = model
     return c

@@ -10,6 +10,7 @@ from .core import (BRANCHES, EQUAL_TOL, FAILS, HOLDS, KD_FACTOR, LARGE_FLUCTUATI
                    MODE_MIN_SHARE, MODE_NAMES, Missing, N_MESH, PARTLY, WILD_FLUCTUATION, combine,
                    rule)
 from .cites import cite_1650
+from .lines import num, pct, slashed
 
 
 # -- §3.1 periodic regime (550 Hz) -----------------------------------------------------------------
@@ -42,7 +43,12 @@ def _rel(a: float, b: float) -> float:
       "below the nonlinear threshold (600 rpm, 550 Hz) the system exhibits steady periodic "
       "vibration",
       "nonlinear classification of 550 Hz (forward branch): periodic; the power flow point is "
-      "in contact throughout (no separation)")
+      "in contact throughout (no separation)",
+      decides=lambda m: (
+          f"{m['kind']}, period {m['period']}, Lyapunov exponent "
+          f"{num(m['lyapunov_per_period'])} per period"
+          + (f", max sep_frac {num(max(m['sep_frac']))}" if "sep_frac" in m else
+             " (no power-flow point)")))
 def _periodic(results):
     nl = _nl_point(results, 550.0, "forward")
     measured = {"kind": nl["kind"], "period": nl.get("period"),
@@ -57,7 +63,10 @@ def _periodic(results):
 
 @rule("S3.1.Kd_equal", "§3.1",
       "the dynamic load factors of meshes 1 and 3 are equal, and of meshes 2 and 4",
-      "Kd at 550 Hz, both branches: |Kd1 - Kd3| and |Kd2 - Kd4| within 1e-3 relative")
+      "Kd at 550 Hz, both branches: |Kd1 - Kd3| and |Kd2 - Kd4| within 1e-3 relative",
+      decides=lambda m: "; ".join(
+          f"{d}: Kd {slashed(v['Kd'])}, 1 vs 3 to {num(v['rel_diff_13'])}, 2 vs 4 to "
+          f"{num(v['rel_diff_24'])}" for d, v in m.items()))
 def _kd_equal(results):
     measured, ok = {}, []
     for b in BRANCHES:
@@ -70,7 +79,9 @@ def _kd_equal(results):
 
 @rule("S3.1.Kd2_gt_Kd1", "§3.1",
       "the input pinion's halves do not share equally: K_d,2 > K_d,1",
-      "Kd at 550 Hz, both branches: Kd2 / Kd1 > 1 + 1e-3")
+      "Kd at 550 Hz, both branches: Kd2 / Kd1 > 1 + 1e-3",
+      decides=lambda m: "; ".join(
+          f"{d}: Kd2/Kd1 = {num(v['Kd2_over_Kd1'])}" for d, v in m.items()))
 def _kd_unequal(results):
     measured, ok = {}, []
     for b in BRANCHES:
@@ -82,7 +93,10 @@ def _kd_unequal(results):
 
 @rule("S3.1.P_out_equal", "§3.1",
       "the input power is split evenly between the two outputs: P_o1 ≈ P_o2",
-      "mean output powers over the window at 550 Hz, both branches: within 1e-3 relative")
+      "mean output powers over the window at 550 Hz, both branches: within 1e-3 relative",
+      decides=lambda m: "; ".join(
+          f"{d}: P_out {num(v['P_out1_W'])} / {num(v['P_out2_W'])} W, to {num(v['rel_diff'])}"
+          for d, v in m.items()))
 def _pout_equal(results):
     measured, ok = {}, []
     for b in BRANCHES:
@@ -96,7 +110,10 @@ def _pout_equal(results):
 @rule("S3.1.path_power", "§3.1",
       "P1 ≈ P3 and P2 ≈ P4, but P1 ≠ P2",
       "mean path powers at 550 Hz (forward): P1, P3 and P2, P4 within 1e-3 relative, P1 and "
-      "P2 apart by more than that")
+      "P2 apart by more than that",
+      decides=lambda m: (
+          f"P2/P1 = {num(m['P2_over_P1'])}; P1 vs P3 to {num(m['rel_diff_13'])}, P2 vs P4 "
+          f"to {num(m['rel_diff_24'])}"))
 def _path_power(results):
     p = _pf_point(results, 550.0, "forward")["P"]["mesh"]["mean"]
     r13, r24, r12 = _rel(p[0], p[2]), _rel(p[1], p[3]), _rel(p[0], p[1])
@@ -119,7 +136,9 @@ def _branches_1650(results: Mapping) -> tuple[list[str], dict]:
       "1800 rpm (1650 Hz) lies within the jump region",
       "power flow at 1650 Hz on each branch: some mesh separates (sep_frac > 0); holds on "
       "both branches, partly on one",
-      cite=cite_1650)
+      cite=cite_1650,
+      decides=lambda m: "max sep_frac at 1650 Hz " + ", ".join(
+          f"{num(v)} {d}" for d, v in m['max_sep_frac'].items()))
 def _in_jump(results):
     _, seps = _branches_1650(results)
     n = sum(v > 0 for v in seps.values())
@@ -132,7 +151,9 @@ def _in_jump(results):
       "the dynamic load factors for all meshes increase significantly, often by a factor of 2 "
       "or more compared to the periodic regime",
       "Kd at 1650 Hz over Kd at 550 Hz per mesh, on the branches that separate at 1650 Hz: "
-      "every ratio >= 2 (holds), every ratio > 1 and one >= 2 (partly)")
+      "every ratio >= 2 (holds), every ratio > 1 and one >= 2 (partly)",
+      decides=lambda m: "Kd over its 550 Hz value " + "; ".join(
+          f"{slashed(m[d]['ratio_to_550'])} {d}" for d in BRANCHES if d in m))
 def _kd_rise(results):
     base = _pf_point(results, 550.0, "forward")["Kd"]
     chosen, _ = _branches_1650(results)
@@ -153,7 +174,10 @@ def _kd_rise(results):
       "the power flow becomes unstable and time-variant: the power through each of the four "
       "paths fluctuates wildly",
       "std / mean of each path's power P_mesh at 1650 Hz on the separating branches: at "
-      "least 0.5 for every path (holds), for some (partly)")
+      "least 0.5 for every path (holds), for some (partly)",
+      decides=lambda m: "path powers' std / mean " + "; ".join(
+          f"{slashed(m[d])} {d}" for d in BRANCHES if d in m) + (
+          f" (wild: {num(WILD_FLUCTUATION)})"))
 def _time_variant(results):
     chosen, _ = _branches_1650(results)
     measured, verdicts = {}, []
@@ -173,7 +197,11 @@ def _time_variant(results):
       "five predominant transient power-flow modes: I single mesh, II single-side dual mesh, "
       "III dual-side single mesh, IV three meshes, V all four",
       "time shares of modes I..V (FMU mode_frac) at 1650 Hz on the separating branches: each "
-      "at least 1e-3 (holds), at least two of I..IV besides V (partly)")
+      "at least 1e-3 (holds), at least two of I..IV besides V (partly)",
+      decides=lambda m: "; ".join(
+          d + ": " + (", ".join(f"{k} {pct(v)}" for k, v in m[d].items()
+                              if k != "0" and v >= MODE_MIN_SHARE) or "no mode")
+          for d in BRANCHES if d in m))
 def _modes(results):
     chosen, _ = _branches_1650(results)
     measured, verdicts = {}, []
@@ -190,7 +218,10 @@ def _modes(results):
       "the system chaotically switches between these modes",
       "nonlinear classification at 1650 Hz on the separating branches: chaotic (holds), "
       "quasi-periodic or periodic with period >= 2 (partly), period-1 (does not hold); and "
-      "more than one mode occurs")
+      "more than one mode occurs",
+      decides=lambda m: "; ".join(
+          f"{d}: {v['kind']}, Lyapunov {num(v['lyapunov_per_s'])}/s, modes seen: "
+          f"{v['modes_seen']}" for d, v in m.items()))
 def _chaotic(results):
     chosen, _ = _branches_1650(results)
     measured, verdicts = {}, []
@@ -215,7 +246,10 @@ def _chaotic(results):
       "unsteady input and output power: the instantaneous input and output torques exhibit "
       "large fluctuations",
       "largest std / mean of P_in, P_out1, P_out2 at 1650 Hz on the separating branches: at "
-      "least 0.1 (holds); its growth over 550 Hz is shown beside")
+      "least 0.1 (holds); its growth over 550 Hz is shown beside",
+      decides=lambda m: "port powers' largest std / mean " + ", ".join(
+          f"{num(m[d])} {d}" for d in BRANCHES if d in m) + (
+          f" (large: {num(LARGE_FLUCTUATION)})"))
 def _unsteady(results):
     chosen, _ = _branches_1650(results)
 

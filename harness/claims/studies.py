@@ -15,6 +15,7 @@ from .features import (_baseline, _df, _has_transmission_error, _per_case, _regi
                        _separated_freqs, _separates, _study, case_features, freq_trend,
                        median_ratio, step_ratios, trend)
 from .cites import cite_jumps, cite_onsets, cite_separation, cite_width
+from .lines import cases, num, pct, seq, yes
 
 
 # -- §2.1 and Table 2: backlash --------------------------------------------------------------
@@ -23,7 +24,10 @@ from .cites import cite_jumps, cite_onsets, cite_separation, cite_width
       "beyond a mesh frequency threshold: amplitude jump and hysteresis (multi-valued response)",
       "baseline sweep: a jump of the RMS of x1 by the rule of harness/analysis/curves.py on either "
       "branch, and a hysteresis band (forward and backward RMS of x1 differ)",
-      cite=cite_jumps)
+      cite=cite_jumps,
+      decides=lambda m: (
+          f"hysteresis band {num(m['hysteresis_width_hz'])} Hz wide; jumps: "
+          f"{len(m['forward_jumps'])} forward, {len(m['backward_jumps'])} backward"))
 def _jump(results):
     name, study, n = _baseline(results)
     curves = study["summary"]["cases"][n]["curves"]
@@ -48,7 +52,12 @@ def _jump(results):
       "separation and one within one grid step of where the backward sweep regains contact "
       "(both ends of the hysteresis loop), and impacts in the separated points; partly if "
       "one end",
-      cite=cite_separation)
+      cite=cite_separation,
+      decides=lambda m: (
+          f"separation from {num(m['forward_onset_hz'])} Hz forward (jump there: "
+          f"{yes(m['forward_jump_there'])}), contact regained below "
+          f"{num(m['backward_contact_regained_below_hz'])} Hz backward (jump there: "
+          f"{yes(m['backward_jump_there'])}); {num(m['impacts_in_separated_points'])} impacts"))
 def _jump_is_separation(results):
     name, study, n = _baseline(results)
     curves = study["summary"]["cases"][n]["curves"]
@@ -76,7 +85,10 @@ def _jump_is_separation(results):
 @rule("S2.1.rms_lower", "§2.1",
       "the RMS amplitude in the jump region can be lower than in the adjacent linear region",
       "baseline: median RMS of x1 over the separated points of a branch against the RMS of x1 "
-      "at the last contact point just before them on the same branch")
+      "at the last contact point just before them on the same branch",
+      decides=lambda m: "; ".join(
+          f"{d}: median RMS x1 {num(v['x_rms1_median_inside'])} inside vs "
+          f"{num(v['x_rms1_before'])} before" for d, v in m.items()))
 def _rms_lower(results):
     name, study, n = _baseline(results)
     rows = study["cases"][n]["rows"]
@@ -117,7 +129,11 @@ def _bifurcation_periods(results: Mapping) -> dict:
       "or even chaotic",
       "Poincaré periods of the separated points: baseline sweep rows (period column) and the "
       "bifurcation diagram's points (their period, from u[1..7] on the section); holds if "
-      "some separated point has no period, partly if only sub-harmonics (period >= 2) occur")
+      "some separated point has no period, partly if only sub-harmonics (period >= 2) occur",
+      decides=lambda m: "; ".join(
+          f"{part.replace('_', ' ')}: {pct(v['share_not_periodic'])} of "
+          f"{v.get('separated_points', v.get('points'))} separated points without a period, "
+          f"{pct(v['share_subharmonic'])} sub-harmonic" for part, v in m.items()))
 def _chaos(results):
     measured, shares = {}, []
     try:
@@ -204,7 +220,8 @@ def _backlash_note(feats, verdict: str, note: str = "") -> str:
       "onset frequency of nonlinearity: higher (b = 0.04 mm), medium (0.08), lower (0.12)",
       "forward-sweep onset (first frequency where a mesh separates) falls with b by at least "
       "one grid step per case; the lowest separated frequency of either branch is shown beside",
-      cite=cite_onsets("backlash"))
+      cite=cite_onsets("backlash"),
+      decides=lambda m: f"forward onsets {cases(m['onset_forward_hz'], ' Hz')}")
 def _t2_onset(results):
     study, feats = _backlash(results)
     onsets = [f["onset_forward"] for f in feats]
@@ -219,7 +236,8 @@ def _t2_onset(results):
       "width of the jump region: narrow (0.04 mm), medium (0.08), wide (0.12)",
       "frequencies where the motion separates on either branch (grid points x df) rise with b "
       "by at least one grid step per case; the hysteresis band width of x1 is shown beside",
-      cite=cite_width)
+      cite=cite_width,
+      decides=lambda m: f"separated widths {cases(m['separated_width_hz'], ' Hz')}")
 def _t2_width(results):
     study, feats = _backlash(results)
     widths = [f["separated_width_hz"] for f in feats]
@@ -234,7 +252,9 @@ def _t2_width(results):
       "maximum RMS amplitude: moderate (0.04 mm), higher (0.08), highest in the linear "
       "region (0.12)",
       "outside the jump region: median ratio of the std of x1..x4 case to case rises (holds); "
-      "if only the RMS including the mean rises, partly (that rise is the offset b/b_c)")
+      "if only the RMS including the mean rises, partly (that rise is the offset b/b_c)",
+      decides=lambda m: (
+          f"max std x1 {cases(m['x_std1_max'])}; max RMS x1 {cases(m['x_rms1_max'])}"))
 def _t2_amplitude(results):
     study, feats = _backlash(results)
     std = step_ratios(study, MESH_DOFS, "outside")
@@ -264,7 +284,8 @@ def _rises(a: Mapping, b: Mapping, key: str = "share_not_periodic") -> bool:
       "predominantly chaotic, severe double-sided impacts (0.12)",
       "share of the separated sweep points without a Poincaré period: rises with b (by more "
       "than one point) at every step and is more than half at 0.12 mm (holds); rises from "
-      "the first to the last case only, or stays below half (partly)")
+      "the first to the last case only, or stays below half (partly)",
+      decides=lambda m: f"share without a period {cases(m['share_not_periodic'])}")
 def _t2_state(results):
     study, feats = _backlash(results)
     if any("share_not_periodic" not in f for f in feats):
@@ -285,7 +306,8 @@ def _t2_state(results):
 @rule("T2.impacts", "Table 2 / Table 3",
       "impacts: mild (0.04 mm), clear (0.08), severe (0.12); more severe impacts with larger b",
       "the maximum dynamic load factor Kd over both sweeps rises with b by more than 5% per "
-      "case; the number of impacts is shown beside")
+      "case; the number of impacts is shown beside",
+      decides=lambda m: f"impacts {cases(m['impacts'])}; max Kd {cases(m['Kd_max'])}")
 def _t2_impacts(results):
     study, feats = _backlash(results)
     kd = [f["Kd_max"] for f in feats]
@@ -296,7 +318,8 @@ def _t2_impacts(results):
 
 @rule("T2.double_sided", "Table 2",
       "large backlash (0.12 mm): severe double-sided impacts",
-      "back-flank contact anywhere in the b = 0.12 mm sweeps (back_frac > 0)")
+      "back-flank contact anywhere in the b = 0.12 mm sweeps (back_frac > 0)",
+      decides=lambda m: f"max back-flank share {cases(m['back_frac_max'])}")
 def _t2_double(results):
     study, feats = _backlash(results)
     return _back_flank_in_last_case(feats)
@@ -307,7 +330,8 @@ def _t2_double(results):
 @rule("S2.2.onset", "§2.2",
       "a higher κ lowers the threshold mesh frequency of the nonlinear jump",
       "forward-sweep onset falls with κ (0.1, 0.2, 0.3) by at least one grid step per case",
-      cite=cite_onsets("kappa"))
+      cite=cite_onsets("kappa"),
+      decides=lambda m: f"forward onsets {cases(m['onset_forward_hz'], ' Hz')}")
 def _kappa_onset(results):
     study = _study(results, "kappa")
     feats = case_features(study)
@@ -320,7 +344,10 @@ def _kappa_onset(results):
       "the amplitude of the response, both inside and outside the jump region, increases "
       "with κ",
       "median ratio of the std of x1..x4 case to case, outside and inside the jump region; "
-      "holds if both rise, partly if one does")
+      "holds if both rise, partly if one does",
+      decides=lambda m: (
+          f"std x1 ratio case to case {seq(m['std_ratio_step_outside'])} outside the jump "
+          f"region, {seq(m['std_ratio_step_inside'])} inside"))
 def _kappa_amplitude(results):
     study = _study(results, "kappa")
     out_r = step_ratios(study, MESH_DOFS, "outside")
@@ -335,7 +362,8 @@ def _kappa_amplitude(results):
       "(strong chaotic tendency)",
       "share of the separated sweep points without a Poincaré period at κ = 0.3: more than "
       "half and not below that of κ = 0.2 by more than one point (holds); more than half but "
-      "below κ = 0.2 (partly: irregular, but not more so with κ)")
+      "below κ = 0.2 (partly: irregular, but not more so with κ)",
+      decides=lambda m: f"share without a period {cases(m['share_not_periodic'])}")
 def _kappa_irregular(results):
     study = _study(results, "kappa")
     feats = case_features(study)
@@ -367,7 +395,11 @@ def _extreme_ratio(study: Mapping, dofs, region: str, column: str = "std_u"
       "increasing k_u dramatically reduces the torsional vibrations u5, u6, u7 between the "
       "gear halves",
       "median ratio of the std of x5..x7 over every frequency: falls case to case (trend) and "
-      "by at least a factor 2 from the softest to the stiffest coupling")
+      "by at least a factor 2 from the softest to the stiffest coupling",
+      decides=lambda m: (
+          f"twists' std stiffest / softest {num(m['std_ratio_stiffest_to_softest'])} "
+          f"(dramatic: below 1/{num(DRAMATIC_FACTOR)}); case to case "
+          f"{seq(m['std_ratio_step'])}"))
 def _twist_torsional(results):
     study = _study(results, "twist")
     steps = step_ratios(study, TWIST_DOFS, "overall")
@@ -390,7 +422,10 @@ def _twist_torsional(results):
 @rule("S2.3.mesh_minor", "§2.3",
       "its effect on the four mesh vibrations u1..u4 is relatively minor",
       "softest to stiffest coupling: |log ratio| of the std of x1..x4 below half the |log "
-      "ratio| of x5..x7 (median ratios over every frequency)")
+      "ratio| of x5..x7 (median ratios over every frequency)",
+      decides=lambda m: (
+          f"log change of the mesh std {num(m['log_change_mesh_over_twist'])} of the "
+          f"twists' (minor: below {num(MINOR_FRACTION)})"))
 def _twist_mesh(results):
     study = _study(results, "twist")
     mesh = _extreme_ratio(study, MESH_DOFS, "overall")
@@ -408,7 +443,8 @@ def _twist_mesh(results):
 @rule("S2.4.mesh_up", "§2.4",
       "increasing β amplifies the vibration amplitudes in the mesh paths",
       "median ratio of the std of x1..x4 over every frequency rises case to case "
-      "(β = 10, 15, 20, 25°)")
+      "(β = 10, 15, 20, 25°)",
+      decides=lambda m: f"mesh std ratio case to case {seq(m['std_ratio_step'])}")
 def _helix_mesh(results):
     study = _study(results, "helix")
     steps = step_ratios(study, MESH_DOFS, "overall")
@@ -420,7 +456,8 @@ def _helix_mesh(results):
 
 @rule("S2.4.twist_down", "§2.4",
       "a larger β reduces the torsional vibration amplitudes between gear halves",
-      "median ratio of the std of x5..x7 over every frequency falls case to case")
+      "median ratio of the std of x5..x7 over every frequency falls case to case",
+      decides=lambda m: f"twists' std ratio case to case {seq(m['std_ratio_step'])}")
 def _helix_twist(results):
     study = _study(results, "helix")
     steps = step_ratios(study, TWIST_DOFS, "overall")
@@ -435,7 +472,10 @@ def _helix_twist(results):
 @rule("S2.5.suppress", "§2.5",
       "higher load ... can suppress tooth separation at lower frequencies (linearized response)",
       "the lowest frequency where either branch separates rises with τ_in (50..400 N·m) by "
-      "at least one grid step per case; the forward onset is shown beside")
+      "at least one grid step per case; the forward onset is shown beside",
+      decides=lambda m: (
+          f"forward onsets {cases(m['onset_forward_hz'], ' Hz')}; lowest separated "
+          f"{cases(m['lowest_separated_hz'], ' Hz')}"))
 def _load_suppress(results):
     study = _study(results, "torque")
     feats = case_features(study)
@@ -463,7 +503,8 @@ LOAD_HOMOGENEOUS = ("no back-flank contact at any load: without it the equations
 @rule("S2.5.high_freq", "§2.5",
       "at higher frequencies, even under heavy load, the system can still enter a nonlinear "
       "regime",
-      "the heaviest load case separates somewhere in its sweeps")
+      "the heaviest load case separates somewhere in its sweeps",
+      decides=lambda m: f"separated points {cases(m['separated_points'])}")
 def _load_high(results):
     study = _study(results, "torque")
     feats = case_features(study)
@@ -475,7 +516,8 @@ def _load_high(results):
 
 @rule("S2.5.double_sided", "§2.5 / Fig. 10",
       "severe double-sided impacts at high speed and heavy load",
-      "back-flank contact (back_frac > 0) in the heaviest load case's sweeps")
+      "back-flank contact (back_frac > 0) in the heaviest load case's sweeps",
+      decides=lambda m: f"max back-flank share {cases(m['back_frac_max'])}")
 def _load_double(results):
     study = _study(results, "torque")
     feats = case_features(study)
@@ -485,7 +527,8 @@ def _load_double(results):
 @rule("S2.5.amplitude", "§2.5",
       "heavy load increases the overall amplitude of vibration across all degrees of freedom",
       "median ratio of the std of x_i over every frequency rises case to case for each of "
-      "x1..x7; the exponent of std against τ_in is shown (1 = proportional)")
+      "x1..x7; the exponent of std against τ_in is shown (1 = proportional)",
+      decides=lambda m: f"std grows as load^{num(m['std_exponent_vs_load'])}")
 def _load_amplitude(results):
     study = _study(results, "torque")
     per_dof = {f"x{i}": step_ratios(study, (i,), "overall") for i in ALL_DOFS}
