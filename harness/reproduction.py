@@ -2,7 +2,7 @@
 verification, then the claims table and report.html.
 
     run = reproduce("out/reproduce", quick=True, workers=2)
-    run["ok"], run["stages"]            # DIR/report.html, DIR/claims.json, DIR/reproduce.json
+    run["ok"], run["stages"]     # DIR/report.html, results.md, claims.json, reproduce.json
 
 Stages, in order, each through the public function of its module, each writing under DIR:
 
@@ -20,7 +20,8 @@ Stages, in order, each through the public function of its module, each writing u
     verify       verification.run run_verify + output.verify_files -> DIR/verify/
     claims       harness.claims on the files written -> DIR/claims.json
 
-then DIR/reproduce.json (stages, times, settings, versions) and DIR/report.html. A stage that
+then DIR/reproduce.json (stages, times, settings, versions with the sources' digest),
+DIR/report.html and DIR/results.md (the numbers as Markdown: docs/results.md). A stage that
 fails does not stop the others: its error is recorded and shown in the report, and `ok` is
 False (the CLI exits non-zero). A stage that needs the FMU is skipped if there is none.
 
@@ -42,7 +43,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import Callable, Iterator, Optional
 
-from harness import fmi, report
+from harness import fmi, report, report_results
+from harness.sources import source_digest
 from harness import reproduction_stages as jobs
 from harness.experiments import orbit_studies
 from harness.experiments import study as st
@@ -153,6 +155,7 @@ def versions() -> dict:
             out[dist] = metadata.version(dist)
         except metadata.PackageNotFoundError:
             out[dist] = None
+    out["sources"] = source_digest()       # what decides the numbers (harness/sources.py)
     try:
         rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
                              capture_output=True, text=True, timeout=10)
@@ -566,6 +569,7 @@ class _Run:
         t0 = time.perf_counter()
         path = report.write_report(self.out)
         record["report"] = str(path)
+        record["results"] = str(report_results.write_results_md(self.out))
         self.progress(f"[reproduce] report: {path} ({time.perf_counter() - t0:.1f} s); total "
                       f"{time.perf_counter() - self.started:.1f} s; "
                       + ("every stage ran" if record["ok"] else "FAILED: " + ", ".join(

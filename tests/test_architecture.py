@@ -26,7 +26,7 @@ HARNESS = ROOT / "harness"
 # Bottom to top. A module belongs to the first layer whose prefix matches its name.
 LAYERS = [
     ("base", ("harness.fmi", "harness.protocol", "harness.parallel", "harness.schedule",
-              "harness.progress", "harness.jsondata", "harness.build")),
+              "harness.progress", "harness.jsondata", "harness.build", "harness.sources")),
     ("engine", ("harness.engine", "harness.cluster")),
     ("cosim", ("harness.cosim",)),          # co-simulation systems and their masters
     ("analysis", ("harness.analysis",)),
@@ -36,7 +36,8 @@ LAYERS = [
     ("crosscheck", ("harness.crosscheck",)),    # the FMI Cross-Check kit and its masters
     ("output", ("harness.output",)),
     ("claims", ("harness.claims",)),
-    ("report", ("harness.report", "harness.report_html", "harness.report_claims")),
+    ("report", ("harness.report", "harness.report_html", "harness.report_claims",
+                "harness.report_results")),
     ("reproduction", ("harness.reproduction", "harness.reproduction_stages")),
     ("cli", ("harness.cli",)),
     ("api", ("harness",)),          # harness/__init__.py: the public API, loaded lazily

@@ -34,3 +34,48 @@ def test_the_set_up_commands_are_the_scripts():
     assert commands == ["bash .ci/reproduce", "bash .ci/run"]
     for command in commands:
         assert (ROOT / command.split()[1]).is_file()
+
+
+RESULTS = ROOT / "docs" / "results.md"
+
+
+def test_docs_results_is_a_full_run_of_these_sources():
+    # docs/results.md is generated (harness/report_results.py) from a full reproduce run:
+    # the digest of the sources that decide its numbers (harness/sources.py) is this tree's
+    from harness.report_results import DIGEST_LINE
+    from harness.sources import source_digest
+    text = RESULTS.read_text(encoding="utf-8")
+    recorded = next((line[len(DIGEST_LINE):].strip("` ") for line in text.splitlines()
+                     if line.startswith(DIGEST_LINE)), None)
+    assert recorded == source_digest(), (
+        "docs/results.md is stale: the model, its core or a rule changed since the run it was "
+        "written from; run `bash .ci/reproduce` and `cp out/results.md docs/results.md`")
+    assert "mode full" in text, "docs/results.md must come from a full run, not --quick"
+
+
+def test_the_documents_cite_results_md():
+    # the README and the orbits document point at the generated numbers
+    for doc in (ROOT / "README.md", ROOT / "docs" / "orbits.md"):
+        assert "results.md" in doc.read_text(encoding="utf-8"), doc.name
+
+
+def test_the_digest_ignores_documentation_and_sees_code(tmp_path):
+    # a docstring or comment edit leaves the digest as it was; a changed constant moves it
+    import shutil
+
+    from harness.sources import source_digest
+    tree = tmp_path / "tree"
+    (tree / "harness").mkdir(parents=True)
+    (tree / "fmu_src").mkdir()
+    (tree / "models").mkdir()
+    module = tree / "fmu_src" / "physics.py"
+    c_file = tree / "fmu_src" / "physics.c"
+    module.write_text('"""The mesh."""\nK = 1.0  # N/m\n')
+    c_file.write_text("/* the mesh */\ndouble k = 1.0; // N/m\n")
+    shutil.copy(ROOT / "models" / "baseline.toml", tree / "models")
+    before = source_digest(tree)
+    module.write_text('"""The mesh, documented."""\n# why\nK = 1.0\n')
+    c_file.write_text("/* the mesh,\n   documented */\ndouble k = 1.0;\n")
+    assert source_digest(tree) == before
+    module.write_text('"""The mesh."""\nK = 2.0\n')
+    assert source_digest(tree) != before

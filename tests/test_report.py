@@ -17,9 +17,10 @@ import pytest
 
 from harness import cli
 from harness import claims as cl
-from harness import report, report_claims, report_html
+from harness import report, report_claims, report_html, report_results
 from harness import reproduction as rp
 from harness.output.sweep_csv import read_csv, write_csv
+from harness.sources import source_digest
 from harness.verification import run as verification
 from tests.test_claims import nonlinear_doc, paper_like_studies, powerflow_points
 
@@ -304,6 +305,12 @@ def test_reproduce_quick_end_to_end(quick_run):
     assert not [c["id"] for c in claims if c["verdict"] == cl.UNMEASURED]
     assert not [c["id"] for c in claims if not any(ch.isdigit() for ch in c["decides"])
                 and not c["derived_from"]]
+    # results.md: the same claims' lines, the run's sources digest (this tree's)
+    results_md = (out / "results.md").read_text()
+    assert f"{report_results.DIGEST_LINE}`{source_digest()}`" in results_md
+    for c in claims:
+        assert f"| {c['id']} |" in results_md, c["id"]
+    assert "### The baseline's sweep jumps" in results_md and "mode quick" in results_md
     page = parse(out / "report.html")
     assert page.errors == []
     assert len(page.srcs) >= 20 + 1 + 3 + 12
