@@ -354,21 +354,31 @@ def test_reproduce_quick_end_to_end(quick_run):
 
 @pytest.mark.xdist_group("quick_reproduction")
 @pytest.mark.slow
-def test_the_orbits_stage_alone_reads_the_studies_back(quick_run, fmu_path, tmp_path):
+def test_the_orbits_stage_alone_reads_the_studies_back(quick_run, native_fmu_path, tmp_path):
     # `reproduce --stage orbits` on a folder whose studies are there: the orbits are traced
-    # again (on the worker pool), their sweep jumps matched against the CSVs read back, and
-    # the summary is the whole run's
+    # again (on the worker pool), their sweep jumps matched against the CSVs read back, and the
+    # summary's entry is the whole run's. One study (κ: the baseline to period 2 and two
+    # traced cases) stands for all: the stage plans each study alike, and tracing all of them
+    # again would repeat the session's most expensive stage for no other check.
     _, out = quick_run
     again = tmp_path / "again"
     shutil.copytree(out, again)
     shutil.rmtree(again / "orbits")
-    record = rp.reproduce(again, quick=True, workers=2, fmu_path=fmu_path, bars=False,
-                          progress=lambda text: None, stages={"orbits"})
+    protocol, *blocks = (rp.DEFAULT_STUDIES.read_text()).split("[[study]]")
+    kappa = [b for b in blocks if 'name = "kappa"' in b]
+    assert len(kappa) == 1
+    studies_file = tmp_path / "kappa.toml"
+    studies_file.write_text(protocol + "[[study]]" + kappa[0])
+    record = rp.reproduce(again, quick=True, workers=2, fmu_path=native_fmu_path, bars=False,
+                          progress=lambda text: None, stages={"orbits"},
+                          studies_file=studies_file)
     stages = {s["name"]: s for s in record["stages"]}
     assert stages["orbits"]["status"] == "ok", stages["orbits"]["error"]
     assert stages["studies"]["status"] == "skipped"
-    assert json.loads((again / "orbits" / "summary.json").read_text()) == \
-        json.loads((out / "orbits" / "summary.json").read_text())
+    traced = json.loads((again / "orbits" / "summary.json").read_text())["studies"]
+    assert list(traced) == ["kappa"]
+    assert traced["kappa"] == json.loads((out / "orbits" / "summary.json").read_text()
+                                         )["studies"]["kappa"]
 
 
 @pytest.mark.xdist_group("quick_reproduction")
