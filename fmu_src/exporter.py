@@ -7,6 +7,8 @@ export(model_toml, out_dir) stages a build directory
     core_loader.py               loads the core from the content-addressed cache
     crossgear_build.json         uid, model file, parameter and input start values, core hash
     requirements.txt             numba and numpy (installed versions as lower bounds) + extras
+    crossgeartrain_<uid>_glue.py the FMI glue both pythonfmu slaves share (pythonfmu_glue.py)
+    pythonfmu_fixes.py           the ways around pythonfmu 0.7's exit and thread faults
 
 runs ``python -m pythonfmu build`` in a subprocess (building and simulating in one process would
 run the already-imported original script, so this process never imports the slave), then
@@ -39,6 +41,12 @@ SLAVE_TEMPLATE = HERE / "slave_template.py"
 LOADER = HERE / "core_loader.py"
 PYTHONFMU_FIXES = HERE / "pythonfmu_fixes.py"  # shipped: pythonfmu 0.7's exit and thread faults
 PYTHONFMU_GLUE = HERE / "pythonfmu_glue.py"    # shipped: the FMI glue both slaves share
+
+
+def glue_name(script_module: str) -> str:
+    """The glue's file in resources/: named after the slave's module, so unique to the build
+    (the slave imports it by that name: pythonfmu puts resources/ on sys.path)."""
+    return f"{script_module}_glue.py"
 
 MODEL_NAME = "CrossGearTrain"
 FMU_NAME = f"{MODEL_NAME}.fmu"
@@ -92,7 +100,7 @@ def export(model_toml: str | Path, out_dir: str | Path,
         stage.mkdir()
         script = stage / f"{module}.py"
         shutil.copy2(SLAVE_TEMPLATE, script)
-        project = _stage_project(stage, model_toml, values, uid, extras)
+        project = _stage_project(stage, model_toml, values, uid, extras, module)
         built = _pythonfmu_build(script, Path(tmp) / "dist", project)
         target = out_dir / FMU_NAME
         _rewrite(built, target, values)
@@ -102,12 +110,13 @@ def export(model_toml: str | Path, out_dir: str | Path,
 # ---- staging ----------------------------------------------------------------------------
 
 def _stage_project(stage: Path, model_toml: Path, values: dict, uid: str,
-                   extras: list[str]) -> list[Path]:
+                   extras: list[str], module: str) -> list[Path]:
     core = stage / "crossgear_core"
     shutil.copytree(CORE_DIR, core, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
     shutil.copy2(LOADER, stage / "core_loader.py")
     shutil.copy2(PYTHONFMU_FIXES, stage / PYTHONFMU_FIXES.name)
-    shutil.copy2(PYTHONFMU_GLUE, stage / PYTHONFMU_GLUE.name)
+    glue = stage / glue_name(module)
+    shutil.copy2(PYTHONFMU_GLUE, glue)
     build = {
         "uid": uid,
         "model_file": str(model_toml.resolve()),
@@ -120,8 +129,7 @@ def _stage_project(stage: Path, model_toml: Path, values: dict, uid: str,
     lines = [f"{dist}>={importlib.metadata.version(dist)}" for dist in REQUIRED_DISTRIBUTIONS]
     (stage / "requirements.txt").write_text("\n".join(lines + extras) + "\n", encoding="utf-8")
     return [core, stage / "core_loader.py", stage / "crossgear_build.json",
-            stage / "requirements.txt", stage / PYTHONFMU_FIXES.name,
-            stage / PYTHONFMU_GLUE.name]
+            stage / "requirements.txt", stage / PYTHONFMU_FIXES.name, glue]
 
 
 def _pythonfmu_build(script: Path, dest: Path, project: list[Path]) -> Path:

@@ -1,6 +1,6 @@
 """The FMI glue both pythonfmu slaves share (CrossGearTrain's fmu_src/slave_template.py and the
 components' fmu_src/components/slave_template.py), shipped beside each slave script in the
-FMU's resources and loaded by it from there, as pythonfmu_fixes.py is.
+FMU's resources, as pythonfmu_fixes.py is.
 
 - load_fixes(resources), keep_thread_state(): resources/pythonfmu_fixes.py (pythonfmu 0.7.0
   releases its Python state twice at process exit, and makes and deletes a thread state on
@@ -11,22 +11,34 @@ FMU's resources and loaded by it from there, as pythonfmu_fixes.py is.
   pythonfmu 0.7 forwards nothing when the master instantiated with loggingOn false (fmpy's
   default) and the slave cannot tell. A broken stderr never takes the host down.
 
-The slave loads this file from beside its script, under a name unique to the script (FMUs of
-different builds in one process keep their own), and defines `label` (the model's name in
-messages), `_by_type = {}`, `_misuse(message)` and `_refuse(message)`; pythonfmu gives `vars`.
+- load_by_path(), read_build(), instantiation_failed(): loading what resources/ ships under
+  a build's own names, reading its build description, and the one clean failure of
+  fmi2Instantiate;
+- ValueAccess also registers the slave's variables (_register, with the slave's _reader(var)
+  and _writer(var)), says why a doStep cannot be taken (_step_refused, _past_stop: the native
+  glue's words) and reads a serialized FMU state back (_fmu_state_from_bytes).
+
+The exporters ship this file as resources/<slave's module>_glue.py, a name unique to the build
+(FMUs of different builds in one process keep their own), and the slave imports it by that
+name (pythonfmu puts resources/ on sys.path). The slave defines `label` (the model's name in
+messages), `_by_type = {}`, `_reader(var)`, `_writer(var)`, `_misuse(message)`, `_refuse(message)` and
+the attributes `_refusal`, `_terminated`, `stop_time`; pythonfmu gives `vars`.
 Never import this module outside an FMU.
 """
 import importlib.util
+import json
 import sys
+import threading
 from pathlib import Path
 
-from pythonfmu import Boolean, Integer, Real
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Variability, Integer, Real
 from pythonfmu.enums import Fmi2Status
 
 FIXES_FILE = "pythonfmu_fixes.py"
 FIXES_MODULE = "crossgear_pythonfmu_fixes"    # every FMU of this project ships the same file
 LABEL = {Fmi2Status.warning: "warning", Fmi2Status.discard: "discard",
          Fmi2Status.error: "error", Fmi2Status.fatal: "fatal"}
+TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 
 
 def _no_op() -> None:
@@ -59,8 +71,101 @@ def load_fixes(resources: Path) -> None:
         pass
 
 
+_LOAD_LOCK = threading.Lock()     # two threads instantiating at once must not both load one
+
+
+def load_by_path(name: str, path: Path, package: bool = False):
+    """The module (or, with `package`, the package whose __init__.py is `path`) at `path`,
+    loaded once a process under `name` (a name unique to the build: FMUs of different builds
+    keep their own); a failed load leaves nothing behind to be found half-made."""
+    with _LOAD_LOCK:
+        module = sys.modules.get(name)
+        if module is None:
+            spec = importlib.util.spec_from_file_location(
+                name, path, submodule_search_locations=[str(Path(path).parent)] if package
+                else None)
+            if spec is None or spec.loader is None:
+                raise RuntimeError(f"{path}: cannot load {name}")
+            module = importlib.util.module_from_spec(spec)
+            sys.modules[name] = module
+            try:
+                spec.loader.exec_module(module)
+            except BaseException:
+                del sys.modules[name]
+                raise
+    return module
+
+
+def read_build(build_file: Path) -> dict:
+    """The build description the exporter wrote into resources/ (uid, start values, ...)."""
+    try:
+        return json.loads(Path(build_file).read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise RuntimeError(f"{build_file}: cannot read the build description: {exc}") from None
+
+
+def instantiation_failed(slave, model: str, exc: Exception) -> RuntimeError:
+    """The error that makes fmi2Instantiate fail cleanly (pythonfmu 0.7: an exception in
+    __init__ is the one clean failure), its message logged and printed: the log is lost by
+    pythonfmu 0.7 at this point, so stderr is the only place it reaches."""
+    message = f"{model} instance {slave.instance_name!r} cannot be instantiated: {exc}"
+    slave.log(message, Fmi2Status.fatal)
+    print(message, file=sys.stderr, flush=True)
+    return RuntimeError(message)
+
+
 class ValueAccess:
     """Values by value reference for a pythonfmu slave; see the module doc."""
+
+    def _register(self, var) -> None:
+        """Register a variable of the slave's table: its getter the slave's _reader(var), its
+        setter the slave's _writer(var); an output cannot be set, answered as the native glue
+        answers it (fmi2Error logged, nothing set, the instance goes on)."""
+        getter = self._reader(var)
+        if var.causality == "output":
+            def setter(value, name=var.name):
+                self._misuse(f"{name} is an output: it cannot be set (nothing set)")
+        else:
+            setter = self._writer(var)
+        if var.causality == "parameter":
+            initial = Fmi2Initial.exact
+        elif var.causality == "input":
+            initial = None
+        else:
+            initial = Fmi2Initial.calculated
+        self.register_variable(TYPES[var.type](
+            var.name, causality=Fmi2Causality[var.causality], description=var.description,
+            initial=initial, variability=Fmi2Variability[var.variability],
+            getter=getter, setter=setter))
+
+    def _step_refused(self) -> bool:
+        """True, and said, when no doStep may be taken: a value was refused (the reason is
+        repeated with fmi2Discard) or the instance was terminated."""
+        if self._refusal is not None:
+            self.emit(f"doStep not taken: {self._refusal}", Fmi2Status.discard)
+            return True
+        if self._terminated:
+            self._misuse("doStep after fmi2Terminate: the simulation has ended (fmi2Reset to "
+                         "start over)")
+            return True
+        return False
+
+    def _past_stop(self, t: float, h: float) -> bool:
+        """True, and said, when the step passes setupExperiment's stopTime (to round-off)."""
+        if self.stop_time is not None and t + h > self.stop_time * (1.0 + 1e-12) + 1e-12:
+            self._misuse(f"doStep to t = {t + h!r} s passes the stopTime {self.stop_time!r} s "
+                         "given to setupExperiment")
+            return True
+        return False
+
+    @staticmethod
+    def _fmu_state_from_bytes(state: bytes):
+        # bytes from the master: anything that is not the slave's JSON becomes a refusable
+        # value for its _set_fmu_state
+        try:
+            return json.loads(bytes(state).decode("utf-8"))
+        except Exception as exc:
+            return {"format": None, "unreadable": f"{type(exc).__name__}: {exc}"}
 
     def get_real(self, vrs):
         keep_thread_state()

@@ -39,15 +39,13 @@ master is acknowledged in the log and ignored.
 Never import this module outside an FMU: it expects the resources folder beside it.
 """
 import importlib
-import importlib.util
 import json
 import math
 import os
 import sys
-import threading
 from pathlib import Path
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Fmi2Slave, Real
 from pythonfmu.enums import Fmi2Status
 
 BUILD_FILE = "crossgear_build.json"
@@ -58,8 +56,6 @@ ENV_BUILDING = "CROSSGEAR_FMU_BUILD"   # set by the exporter while pythonfmu bui
 STATE_FORMAT = "crossgeartrain-slave-state"
 STATE_VERSION = 1
 
-_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
-
 # Every slave ever instantiated in this process, kept alive on purpose. pythonfmu 0.7.0
 # destroys the Python slave inside fmi2FreeInstance, and when that object has run the
 # compiled core the host's heap is corrupted ("corrupted double-linked list" at exit, or a
@@ -68,50 +64,18 @@ _TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 # benchmarks/instance_memory.py).
 _ALIVE = []
 
-def _load_glue():
-    """pythonfmu_glue.py from beside this script (resources/ in the FMU, the stage while it is
-    built), under a name unique to this script. (Each slave carries these lines: the loader
-    of the shared file cannot live in it.)"""
-    name = f"{__name__}_pythonfmu_glue"
-    module = sys.modules.get(name)
-    if module is None:
-        spec = importlib.util.spec_from_file_location(
-            name, Path(__file__).resolve().parent / "pythonfmu_glue.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return module
-
-
-_glue = _load_glue()         # the FMI glue both pythonfmu slaves share
+_glue = importlib.import_module(f"{__name__}_glue")   # the FMI glue both pythonfmu slaves share
+# (resources/<this script's module>_glue.py, a name unique to the build: pythonfmu puts
+# resources/ on sys.path, pythonfmu's builder the stage)
 _keep_thread_state = _glue.keep_thread_state
 
 
-_LOADER_LOCK = threading.Lock()   # two threads instantiating at once must not both load it
 _WARM = set()                     # cores whose kernels this process has run (warm_up)
 
 
 def _load_loader(path: Path):
     """core_loader.py by file location, under a module name unique to this FMU's script."""
-    with _LOADER_LOCK:
-        return _load_loader_locked(path)
-
-
-def _load_loader_locked(path: Path):
-    name = f"{__name__}_core_loader"
-    module = sys.modules.get(name)
-    if module is None:
-        spec = importlib.util.spec_from_file_location(name, path)
-        if spec is None or spec.loader is None:
-            raise RuntimeError(f"{path}: cannot load the core loader")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        try:
-            spec.loader.exec_module(module)
-        except BaseException:
-            del sys.modules[name]
-            raise
-    return module
+    return _glue.load_by_path(f"{__name__}_core_loader", path)
 
 
 class CrossGearTrain(_glue.ValueAccess, Fmi2Slave):
@@ -138,19 +102,11 @@ class CrossGearTrain(_glue.ValueAccess, Fmi2Slave):
         try:
             self._setup(Path(self.resources))
         except Exception as exc:
-            message = (f"CrossGearTrain instance {self.instance_name!r} cannot be instantiated: "
-                       f"{exc}")
-            self.log(message, Fmi2Status.fatal)     # lost by pythonfmu 0.7 (see module doc)
-            print(message, file=sys.stderr, flush=True)
-            raise RuntimeError(message) from None
+            raise _glue.instantiation_failed(self, "CrossGearTrain", exc) from None
 
     # ---- instantiation ----
     def _setup(self, resources: Path) -> None:
-        build_file = resources / BUILD_FILE
-        try:
-            build = json.loads(build_file.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise RuntimeError(f"{build_file}: cannot read the build description: {exc}") from None
+        build = _glue.read_build(resources / BUILD_FILE)
         self.uid = build.get("uid")
         loader = _load_loader(resources / LOADER_FILE)
         missing = loader.check_requirements(resources / REQUIREMENTS_FILE)
@@ -183,45 +139,25 @@ class CrossGearTrain(_glue.ValueAccess, Fmi2Slave):
             model.warm_up(first_compile)
             self._load_report = "; ".join(reports)
         for var in variables.VARIABLES:
+            if var.type == "Real":      # where each Real is in the model (_read_plan)
+                array = {"output": 0, "input": 1, "parameter": 2}[var.causality]
+                self._slot_of[var.name] = (array, var.slot)
             self._register(var)
 
-    def _register(self, var) -> None:
-        if var.type == "Real":
-            array = {"output": 0, "input": 1, "parameter": 2}[var.causality]
-            self._slot_of[var.name] = (array, var.slot)
-        getter, setter = self._accessors(var)
+    def _reader(self, var):
+        """The getter of a variable (pythonfmu_glue registers it): the model's arrays."""
+        model, slot = self.model, var.slot
         if var.causality == "parameter":
-            initial = Fmi2Initial.exact
-        elif var.causality == "input":
-            initial = None
-        else:
-            initial = Fmi2Initial.calculated
-        self.register_variable(_TYPES[var.type](
-            var.name, causality=Fmi2Causality[var.causality], description=var.description,
-            initial=initial, variability=Fmi2Variability[var.variability],
-            getter=getter, setter=setter))
+            return lambda: model.P[slot]
+        if var.causality == "input":
+            return lambda: model.U[slot]
+        return lambda: self._outputs()[slot]
 
-    def _accessors(self, var):
-        model, name, slot = self.model, var.name, var.slot
-        if var.causality == "parameter":
-            def get():
-                return model.P[slot]
-
-            def set_(value):
-                self._apply(model.set_parameter, name, value)
-        elif var.causality == "input":
-            def get():
-                return model.U[slot]
-
-            def set_(value):
-                self._apply(model.set_input, name, value)
-        else:
-            def get():
-                return self._outputs()[slot]
-
-            def set_(value):
-                self._refuse(f"{name} is an output: it cannot be set")
-        return get, set_
+    def _writer(self, var):
+        """The setter of a parameter or an input: the model checks the value."""
+        method = self.model.set_parameter if var.causality == "parameter" else \
+            self.model.set_input
+        return lambda value: self._apply(method, var.name, value)
 
     # ---- values by value reference: pythonfmu's own raise on a bad reference (fatal) ----
     def get_real(self, vrs):
@@ -346,17 +282,7 @@ class CrossGearTrain(_glue.ValueAccess, Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         _keep_thread_state()
-        if self._refusal is not None:
-            self.log(f"doStep refused: {self._refusal}", Fmi2Status.discard)
-            return False
-        if self._terminated:
-            self._error("doStep after fmi2Terminate: the simulation has ended (fmi2Reset to "
-                        "start over)")
-            return False
-        if self.stop_time is not None and current_time + step_size > \
-                self.stop_time * (1.0 + 1e-12) + 1e-12:
-            self._error(f"doStep to t = {current_time + step_size!r} s passes the stopTime "
-                        f"{self.stop_time!r} s given to setupExperiment")
+        if self._step_refused() or self._past_stop(current_time, step_size):
             return False
         if self._check_start_inputs:
             self._check_start_inputs = False
@@ -389,14 +315,6 @@ class CrossGearTrain(_glue.ValueAccess, Fmi2Slave):
         if hasattr(model, "as_state"):
             state = {**state, "model": model.as_state()}
         return json.dumps(state).encode("utf-8")
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes):
-        # bytes from the master: anything that is not our JSON becomes a refusable value
-        try:
-            return json.loads(bytes(state).decode("utf-8"))
-        except Exception as exc:
-            return {"format": None, "unreadable": f"{type(exc).__name__}: {exc}"}
 
     def _set_fmu_state(self, state):
         if not isinstance(state, dict) or state.get("format") != STATE_FORMAT \

@@ -184,7 +184,7 @@ def test_parameter_out_of_range_is_refused_with_its_name(fmu_path):
             with pytest.raises(fmpy.fmi1.FMICallException) as call:
                 inst.slave.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
             assert call.value.status == 2                    # fmi2Discard
-            assert any("doStep refused" in t and "b[2]" in t for s, t in inst.messages)
+            assert any("doStep not taken" in t and "b[2]" in t for s, t in inst.messages)
 
 
 def test_unknown_variable_lists_close_names(fmu_path):

@@ -7,6 +7,7 @@ export_component(name, out_dir, parameters) stages a build directory
                               this build
     components/               __init__.py, table.py and the component's physics module
     component_build.json      uid, component, model name, parameter and input start values
+    <model>_<uid>_glue.py     the FMI glue both pythonfmu slaves share (pythonfmu_glue.py)
 
 runs ``python -m pythonfmu build`` in a subprocess (building and simulating in one process would
 run the already-imported original script, so this process never imports the slave), then
@@ -37,7 +38,7 @@ from typing import Any, Mapping, Optional
 from fmu_src import components, fmu_zip
 from fmu_src.components import table as T
 from fmu_src.exporter import BUILD_TIMEOUT, ExportError, complete_variable, put_in_order
-from fmu_src.exporter import make_output_dir
+from fmu_src.exporter import glue_name, make_output_dir
 from fmu_src.exporter import unit_definitions as shared_unit_definitions
 
 HERE = Path(__file__).resolve().parent
@@ -131,10 +132,11 @@ def export_component(name: str, out_dir: str | Path,
                  "parameters": params, "inputs": inputs}
         (stage / BUILD_FILE).write_text(_json(build), encoding="utf-8")
         shutil.copy2(PYTHONFMU_FIXES, stage / PYTHONFMU_FIXES.name)
-        shutil.copy2(PYTHONFMU_GLUE, stage / PYTHONFMU_GLUE.name)
+        glue = stage / glue_name(script_module)
+        shutil.copy2(PYTHONFMU_GLUE, glue)
         built = _pythonfmu_build(script, Path(tmp) / "dist",
                                  [package, stage / BUILD_FILE, stage / PYTHONFMU_FIXES.name,
-                                  stage / PYTHONFMU_GLUE.name],
+                                  glue],
                                  module.NAME)
         target = out_dir / f"{module.NAME}.fmu"
         _rewrite(built, target, module, {**params, **inputs})

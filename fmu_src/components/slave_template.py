@@ -48,14 +48,10 @@ Every message of status warning and above also goes to stderr ("<Model> <instanc
 Never import this module outside an FMU: it expects the resources folder beside it.
 """
 import importlib
-import importlib.util
-import json
 import math
-import sys
-import threading
 from pathlib import Path
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+from pythonfmu import Fmi2Slave
 from pythonfmu.enums import Fmi2Status
 
 BUILD_FILE = "component_build.json"
@@ -63,54 +59,24 @@ PACKAGE_DIR = "components"
 STATE_FORMAT = "component-slave-state"
 STATE_VERSION = 1
 
-_TYPES = {"Real": Real, "Integer": Integer, "Boolean": Boolean}
 _ZERO = {"Real": 0.0, "Integer": 0, "Boolean": False}
 
 # Every slave ever instantiated in this process, kept alive on purpose, as CrossGearTrain's
 # slave does: pythonfmu 0.7.0 destroys the Python slave inside fmi2FreeInstance (and at
 # fmi2Reset), and destroying it has been seen to corrupt the host's heap.
 _ALIVE = []
-_LOAD_LOCK = threading.Lock()    # two threads instantiating at once must not both load it
 
 
-def _load_glue():
-    """pythonfmu_glue.py from beside this script (resources/ in the FMU, the stage while it is
-    built), under a name unique to this script. (Each slave carries these lines: the loader
-    of the shared file cannot live in it.)"""
-    name = f"{__name__}_pythonfmu_glue"
-    module = sys.modules.get(name)
-    if module is None:
-        spec = importlib.util.spec_from_file_location(
-            name, Path(__file__).resolve().parent / "pythonfmu_glue.py")
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[name] = module
-        spec.loader.exec_module(module)
-    return module
-
-
-_glue = _load_glue()         # the FMI glue both pythonfmu slaves share
+_glue = importlib.import_module(f"{__name__}_glue")   # the FMI glue both pythonfmu slaves share
+# (resources/<this script's module>_glue.py, a name unique to the build: pythonfmu puts
+# resources/ on sys.path, pythonfmu's builder the stage)
 _keep_thread_state = _glue.keep_thread_state
 
 
 def _load_package(resources: Path):
     """resources/components/ as a package named after this script (unique to the build)."""
-    name = f"{__name__}_components"
-    with _LOAD_LOCK:
-        package = sys.modules.get(name)
-        if package is None:
-            init = resources / PACKAGE_DIR / "__init__.py"
-            spec = importlib.util.spec_from_file_location(
-                name, init, submodule_search_locations=[str(init.parent)])
-            if spec is None or spec.loader is None:
-                raise RuntimeError(f"{init}: cannot load the component package")
-            package = importlib.util.module_from_spec(spec)
-            sys.modules[name] = package
-            try:
-                spec.loader.exec_module(package)
-            except BaseException:
-                del sys.modules[name]
-                raise
-    return package
+    return _glue.load_by_path(f"{__name__}_components", resources / PACKAGE_DIR / "__init__.py",
+                              package=True)
 
 
 class ComponentSlave(_glue.ValueAccess, Fmi2Slave):
@@ -132,18 +98,11 @@ class ComponentSlave(_glue.ValueAccess, Fmi2Slave):
         try:
             self._setup(Path(self.resources))
         except Exception as exc:
-            message = f"{self.name} instance {self.instance_name!r} cannot be instantiated: {exc}"
-            self.log(message, Fmi2Status.fatal)      # lost by pythonfmu 0.7 (see module doc)
-            print(message, file=sys.stderr, flush=True)
-            raise RuntimeError(message) from None
+            raise _glue.instantiation_failed(self, self.name, exc) from None
 
     # ---- instantiation ----
     def _setup(self, resources: Path) -> None:
-        build_file = resources / BUILD_FILE
-        try:
-            build = json.loads(build_file.read_text(encoding="utf-8"))
-        except (OSError, ValueError) as exc:
-            raise RuntimeError(f"{build_file}: cannot read the build description: {exc}") from None
+        build = _glue.read_build(resources / BUILD_FILE)
         self.uid = build.get("uid")
         package = _load_package(resources)
         physics = importlib.import_module(f"{package.__name__}.{build.get('component')}")
@@ -161,40 +120,19 @@ class ComponentSlave(_glue.ValueAccess, Fmi2Slave):
         for var in self.variables:
             self._register(var)
 
-    def _register(self, var) -> None:
-        getter, setter = self._accessors(var)
-        if var.causality == "parameter":
-            initial = Fmi2Initial.exact
-        elif var.causality == "input":
-            initial = None
-        else:
-            initial = Fmi2Initial.calculated
-        self.register_variable(_TYPES[var.type](
-            var.name, causality=Fmi2Causality[var.causality], description=var.description,
-            initial=initial, variability=Fmi2Variability[var.variability],
-            getter=getter, setter=setter))
-
-    def _accessors(self, var):
+    def _reader(self, var):
+        """The getter of a variable (pythonfmu_glue registers it): by name."""
         name = var.name
-        if var.causality == "parameter":
-            def get():
-                return self.parameters[name]
+        if var.causality == "output":
+            return lambda: self._outputs()[name]
+        # looked up at each call: a restored FMU state replaces the dicts
+        values = "parameters" if var.causality == "parameter" else "inputs"
+        return lambda: getattr(self, values)[name]
 
-            def set_(value):
-                self._set_parameter(var, value)
-        elif var.causality == "input":
-            def get():
-                return self.inputs[name]
-
-            def set_(value):
-                self._set_input(var, value)
-        else:
-            def get():
-                return self._outputs()[name]
-
-            def set_(value):
-                self._misuse(f"{name} is an output: it cannot be set (nothing set)")
-        return get, set_
+    def _writer(self, var):
+        """The setter of a parameter or an input: the table converts and checks it."""
+        method = self._set_parameter if var.causality == "parameter" else self._set_input
+        return lambda value: method(var, value)
 
     # values by value reference: pythonfmu_glue.ValueAccess (pythonfmu's own raise on a bad
     # reference is fatal)
@@ -300,12 +238,7 @@ class ComponentSlave(_glue.ValueAccess, Fmi2Slave):
 
     def do_step(self, current_time, step_size):
         _keep_thread_state()
-        if self._refusal is not None:
-            self.emit(f"doStep not taken: {self._refusal}", Fmi2Status.discard)
-            return False
-        if self._terminated:
-            self._misuse("doStep after fmi2Terminate: the simulation has ended (fmi2Reset to "
-                         "start over)")
+        if self._step_refused():
             return False
         if not self.initialized:
             self._misuse("doStep before exitInitializationMode: the instance is not "
@@ -328,9 +261,7 @@ class ComponentSlave(_glue.ValueAccess, Fmi2Slave):
                 abs(t - now) > 1e-9 * max(1.0, abs(now)) + 1e-3 * h:
             return self._discard(t, h, f"the step starts at t = {t!r} s but the model is at "
                                  f"t = {now!r} s")
-        if self.stop_time is not None and t + h > self.stop_time * (1.0 + 1e-12) + 1e-12:
-            self._misuse(f"doStep to t = {t + h!r} s passes the stopTime {self.stop_time!r} s "
-                         "given to setupExperiment")
+        if self._past_stop(t, h):
             return False
         # the master's t, not the model's: the model's time then follows the master's
         # communication points exactly, with no drift from accumulated round-off
@@ -361,14 +292,6 @@ class ComponentSlave(_glue.ValueAccess, Fmi2Slave):
                 "initialized": self.initialized, "parameters": dict(self.parameters),
                 "inputs": dict(self.inputs),
                 "model": self.model.get_state() if self.initialized else None}
-
-    @staticmethod
-    def _fmu_state_from_bytes(state: bytes):
-        # bytes from the master: anything that is not our JSON becomes a refusable value
-        try:
-            return json.loads(bytes(state).decode("utf-8"))
-        except Exception as exc:
-            return {"format": None, "unreadable": f"{type(exc).__name__}: {exc}"}
 
     def _set_fmu_state(self, state):
         try:
