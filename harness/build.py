@@ -10,11 +10,11 @@ Everything else in the harness knows the FMU only through FMI (harness/fmi.py); 
 pythonfmu, compiled_exporter.py for C) are build tooling, as `crossgear export` is.
 
 A component is built compiled unless asked otherwise: the same modelDescription and the same
-numbers to rounding as the pythonfmu build (tests/test_components_compiled.py; bit for bit on
-this machine), a call costs what the master's own call costs (a doStep 1.2 µs as a bare
-ctypes call from Python, against 5.7 µs through pythonfmu), and no Python runs inside it, so
-libcosim's worker threads never wait for the GIL on its account; the drivetrain runs 2.3 times
-faster under each master (benchmarks/cosim_masters.py). The pythonfmu build stays the
+numbers to rounding as the pythonfmu build (tests/fmu_src/components/test_components_compiled.py;
+bit for bit on this machine), a call costs what the master's own call costs (a doStep 1.2 µs as
+a bare ctypes call from Python, against 5.7 µs through pythonfmu), and no Python runs inside it,
+so libcosim's worker threads never wait for the GIL on its account; the drivetrain runs 2.3
+times faster under each master (benchmarks/cosim_masters.py). The pythonfmu build stays the
 reference the compiled one is checked against, and the one for a machine without gcc.
 """
 from __future__ import annotations
@@ -45,8 +45,8 @@ def build_fmu(model: str | Path = DEFAULT_MODEL, out_dir: str | Path = "out",
     "pythonfmu" (the Python core in a pythonfmu slave: needs Python with numba on the
     target); None is native, or pythonfmu with one line on stderr saying why when gcc is
     missing. The two give the same modelDescription and the same numbers bit for bit
-    (tests/test_native_fmu.py). `extra_requirements` go into the pythonfmu FMU's
-    requirements.txt; the native FMU has none."""
+    (tests/fmu_src/native/test_native_fmu.py). `extra_requirements` go into the pythonfmu
+    FMU's requirements.txt; the native FMU has none."""
     extra = list(extra_requirements)
     if backend is None:
         backend = DEFAULT_BACKEND

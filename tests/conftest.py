@@ -11,9 +11,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from tests.paths import ROOT     # the root is on sys.path: pyproject.toml's pytest pythonpath
 
 BASELINE = ROOT / "models" / "baseline.toml"
 

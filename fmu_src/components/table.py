@@ -9,7 +9,7 @@ its core-array slot (a component keeps its values by name) and plus `start_from`
 is written again here rather than imported: this module ships inside each component FMU and
 is loaded there under a build-unique package name, so it cannot import fmu_src (the FMU must
 not need this project installed in the Python that runs it). The units that both tables
-define are tested to be the same (tests/test_components.py).
+define are tested to be the same (tests/fmu_src/components/test_components.py).
 
 Pure standard library.
 """

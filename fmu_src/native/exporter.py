@@ -19,8 +19,9 @@ export_native(model_toml, out_dir) writes out_dir/CrossGearTrain.fmu with
                                      numbers are linux64's to the integrator's tolerance, not
                                      bit for bit: mingw-w64's sin, cos and pow are its own
                                      x87 code, not glibc's (core.h pins pow's x87 precision so
-                                     that no thread steps differently; tests/test_native_win64.py
-                                     runs it under wine against the linux64 build)
+                                     that no thread steps differently;
+                                     tests/fmu_src/native/test_native_win64.py runs it
+                                     under wine against the linux64 build)
     sources/                         every C file and the two generated headers
                                      (core_tables.h, component_build.h): a source FMU that
                                      builds again as it is, on another platform too

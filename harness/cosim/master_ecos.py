@@ -3,8 +3,8 @@
 ecos parses the SystemStructure.ssd, applies the parameter set named after the scenario, and
 steps every model by the fixed step (Jacobi, connections copied after each step and during
 initialization). Its time accumulates t += h, so its communication points differ from k*h in
-the last bits (tests/test_masters.py); `step(n)` takes exactly n steps. Every FMU call is
-made on the calling thread unless TBB's pool is asked for (harness.cosim.master_threads).
+the last bits (tests/harness/cosim/test_masters.py); `step(n)` takes exactly n steps. Every FMU
+call is made on the calling thread unless TBB's pool is asked for (harness.cosim.master_threads).
 """
 from __future__ import annotations
 

@@ -31,8 +31,8 @@ rate when an orbit grazes.)
 
 **Accuracy.** The state is integrated at the reference's tolerances (RTOL 1e-10, ATOL 1e-12 in
 the normalised state x = delta/b_c) unless given; the variational system at VAR_RTOL = 1e-12,
-VAR_ATOL = 1e-14. Measured (tests/test_reference_orbits.py and its notes): against
-exp(lambda T) of the linear, time-invariant train (kappa = 0, all meshes in contact) the
+VAR_ATOL = 1e-14. Measured (tests/harness/reference/test_reference_orbits.py and its notes):
+against exp(lambda T) of the linear, time-invariant train (kappa = 0, all meshes in contact) the
 multipliers agree to 1.5e-12 relative at 550 Hz and 4e-13 at 1650 Hz (1.4e-10 with
 var_rtol = 1e-10); at kappa = 0.2 they move by 6e-13 (550 Hz, in contact) and 2e-10 (1745 Hz,
 with contact events: the event times and x* carry the state's rtol) against rtol 1e-12,

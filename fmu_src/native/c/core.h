@@ -7,7 +7,7 @@
  * no contraction of a*b + c into a fused multiply-add (checked in its assembly), and its cos,
  * sin, pow are glibc's; this file is compiled with -ffp-contract=off and calls the same libm
  * functions, each expression written in the Python's order, each sum accumulated in the same
- * sequence. tests/test_native_core.py holds the two to bitwise equality.
+ * sequence. tests/fmu_src/native/test_native_core.py holds the two to bitwise equality.
  *
  * Arrays of the Python core that are 2-D are row-major here: W[N_W][N_REL], K[N_STAGES+1][N_Y],
  * Q[N_DENSE][N_Y], R[2][N_REL], G[3][N_MESH], coef[N_COEF][N_REL], KP[N_STAGES+1][n].
@@ -35,7 +35,8 @@ static inline double py_min(double a, double b) { return b < a ? b : a; }
  * in an MSVC-built host. The step-size control calls pow, so an instance stepped in another
  * thread took other steps. Each pow runs at 64-bit precision (0.1 % of err^-0.2 a last bit
  * from glibc's, against 3.7 % at 53) and gives the caller back its control word. sin and cos
- * need nothing: fsin and fcos ignore precision control (tests/test_native_win64.py). */
+ * need nothing: fsin and fcos ignore precision control
+ * (tests/fmu_src/native/test_native_win64.py). */
 #if defined(__MINGW32__) && defined(__x86_64__)
 #include <math.h>
 

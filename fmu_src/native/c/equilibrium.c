@@ -5,9 +5,9 @@
  * with the same active-set iteration for the flanks, but by Gaussian elimination with
  * partial pivoting written here, where the Python core calls numpy (OpenBLAS's dgesv and
  * dgemv, with their own blocking and fused multiply-adds): the start deflections agree to
- * the last bits, not in them (tests/test_native_start.py), and so do the runs that start
- * there, within the integrator's tolerance. With a static transmission error (docs/model.md
- * §2.9) the meshes' deflections are d = delta - e, e at the start phases. */
+ * the last bits, not in them (tests/fmu_src/native/test_native_start.py), and so do the runs
+ * that start there, within the integrator's tolerance. With a static transmission error
+ * (docs/model.md §2.9) the meshes' deflections are d = delta - e, e at the start phases. */
 #include <math.h>
 #include <string.h>
 

@@ -25,8 +25,8 @@ from fmu_src.crossgear_core import variables as V
 from fmu_src.native import fmu_header
 from harness.build import build_fmu
 from tests.example_worker import ExampleWorker
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT = 120            # s: a case takes 1-3 s; far longer is a hang
 BACKENDS = ("native", "pythonfmu")
 

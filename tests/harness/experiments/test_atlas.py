@@ -8,7 +8,6 @@ import signal
 import subprocess
 import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,8 +19,8 @@ from harness.experiments import atlas as at
 from harness.experiments.sweep import sweep_direction
 from harness.output import atlas_store
 from harness.protocol import Grid, model_values, protocol_set
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 GRID = Grid(f_min=1600.0, f_max=1700.0, df=50.0, settle=20, record=10)
 
 

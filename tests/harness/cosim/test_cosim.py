@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 
 from harness.output.cosim_files import read_csv
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 SYSTEM = ROOT / "models" / "drivetrain" / "system.toml"
 MASTERS = ("fmpy", "libcosim", "ecos")
 J_GEAR = 6 * 0.09          # kg.m2: the six gear halves, all at the input speed (ratio 1)
@@ -63,7 +63,7 @@ def test_the_three_masters_agree_below_the_separation_band(runs):
     """The three run the same fixed-step Jacobi scheme (one step of delay per connection), so
     the coupling delay is the same and cannot make them differ; what differs is the time
     arithmetic (k*h, integer nanoseconds, t += h: ~1e-16 relative in t), which the adaptive
-    integrator turns into differences at its tolerance (rtol 1e-8; tests/test_masters.py).
+    integrator turns into differences at its tolerance (rtol 1e-8; test_masters.py).
     So speeds and windowed forces agree to 1e-7 relative. libcosim's observer samples an
     output right after the step, before the connections are copied, so the governor's torque
     (direct feedthrough of the measured speed) is the one of the previous transfer there: it
@@ -141,9 +141,10 @@ def test_the_worker_pool_gives_the_calling_threads_numbers(runs, master, tmp_pat
 @pytest.mark.parametrize("master", ("fmpy", "ecos"))
 def test_the_pythonfmu_gear_gives_the_native_gears_numbers_bit_for_bit(runs, master, tmp_path):
     """The run-up with CrossGearTrain built by pythonfmu instead of natively (the default
-    these runs used): every column of every window the same bits (tests/test_native_fmu.py
-    holds the two builds' outputs equal; here through a master, with the speed-driven mesh
-    phase of rotation mode and the governor's inputs each step)."""
+    these runs used): every column of every window the same bits
+    (tests/fmu_src/native/test_native_fmu.py holds the two builds' outputs equal; here through
+    a master, with the speed-driven mesh phase of rotation mode and the governor's inputs each
+    step)."""
     proc = cosim(tmp_path, master, "quick", "--backend", "pythonfmu", "--no-figures")
     assert proc.returncode == 0, proc.stderr[-3000:]
     python = read_csv(tmp_path / "cosim.csv")["quick"]

@@ -1,8 +1,9 @@
-"""The native FMU in a host with no Python (tests/c_host/host.c): dlopen of its binary, FMI 2.0
-calls only. 10 000 instantiate / initialize / 1 ms step / terminate / free cycles, then two
-instances stepped at once in two threads against the same two runs one after the other (the
-same bits: no state at process level). Natively, and under valgrind (Debian's; .ci/run
-installs it): no error, nothing leaked (every leak kind counts), the process's exit status 0.
+"""The native FMU in a host with no Python (c_host/host.c, beside this file): dlopen of its
+binary, FMI 2.0 calls only. 10 000 instantiate / initialize / 1 ms step / terminate / free
+cycles, then two instances stepped at once in two threads against the same two runs one after
+the other (the same bits: no state at process level). Natively, and under valgrind (Debian's;
+.ci/run installs it): no error, nothing leaked (every leak kind counts), the process's exit
+status 0.
 """
 from __future__ import annotations
 

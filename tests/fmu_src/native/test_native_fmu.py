@@ -3,8 +3,8 @@ description but for what must differ, no Python inside, the same numbers, and ev
 call answered with fmi2Error by the call itself.
 
 The numbers are the pythonfmu FMU's bit for bit, from every start: the C core performs the
-numba core's operations in the same order on the same libm (tests/test_native_core.py), and
-the start (constants, equilibria, given state) the Python core's (tests/test_native_start.py).
+numba core's operations in the same order on the same libm (test_native_core.py), and the
+start (constants, equilibria, given state) the Python core's (test_native_start.py).
 
 Runs of the native FMU go in-process (it is plain C); anything that needs a fresh process (no
 numba, raw calls) runs through tests/fmu_scripts.py.
@@ -28,6 +28,7 @@ from fmu_src.crossgear_core import variables as V
 from fmu_src.native import exporter as NE
 from tests.fmu_scripts import RAW_PRELUDE, model_description_xml, run_script
 from tests.fmu_scripts import assert_like_the_pythonfmu_build
+from tests.paths import ROOT
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc is not installed")
 
@@ -73,7 +74,7 @@ def test_the_fmu_holds_no_python_binds_no_python_and_validates(native_fmu_path):
     with zipfile.ZipFile(native_fmu_path) as z:
         names = set(z.namelist())
     sources = {n[len("sources/"):] for n in names if n.startswith("sources/")}
-    # binaries/win64 where mingw-w64 is installed (tests/test_native_win64.py)
+    # binaries/win64 where mingw-w64 is installed (test_native_win64.py)
     win64 = {"binaries/win64/CrossGearTrain.dll"} if shutil.which(NE.MINGW) else set()
     assert names == {"modelDescription.xml", "binaries/linux64/CrossGearTrain.so", *win64,
                      *(f"sources/{s}" for s in sources)}
@@ -238,7 +239,7 @@ done(r=r)
 
 def test_nine_wrong_calls_return_fmi2Error_and_a_new_instance_works(native_fmu_path,
                                                                     tmp_path):
-    other = NE.export_native(Path(__file__).resolve().parents[1] / "models" / "baseline.toml",
+    other = NE.export_native(ROOT / "models" / "baseline.toml",
                              tmp_path)
     r = run_script(RAW_PRELUDE, {"gear": native_fmu_path, "other": other}, NINE,
                    TIMEOUT)["r"]
@@ -313,7 +314,7 @@ def test_starts_refused_or_warned_in_the_pythonfmu_slaves_words(native_fmu_path)
 
 # ---- the backend option -----------------------------------------------------------------------
 
-BASELINE = Path(__file__).resolve().parents[1] / "models" / "baseline.toml"
+BASELINE = ROOT / "models" / "baseline.toml"
 
 
 def _tool(path: Path) -> str:

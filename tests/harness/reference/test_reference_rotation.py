@@ -25,7 +25,7 @@ from harness.reference.statics import static_state
 RPM = 2.0 * math.pi / 60.0
 H = 1e-4                                   # s, communication step of the schedules here
 
-# as tests/test_reference.py: nothing equal, unbalanced torques (the train accelerates)
+# as test_reference.py: nothing equal, unbalanced torques (the train accelerates)
 UNEQUAL = {
     "r_a": 0.12, "r_b": 0.07, "r_c": 0.15, "beta": math.radians(22.0),
     "J_a1": 0.11, "J_a2": 0.08, "J_b1": 0.03, "J_b2": 0.045, "J_c1": 0.2, "J_c2": 0.17,

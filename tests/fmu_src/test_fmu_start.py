@@ -13,7 +13,7 @@ import pytest
 from fmu_src.crossgear_core import variables as V
 from fmu_src.model_file import ModelFileError, expand
 from tests.core_helpers import core_module, new_model
-from tests.test_conformance import run_case
+from tests.fmu_src.test_conformance import run_case
 
 RPM = 2.0 * math.pi / 60.0
 WINDOW = 5e-3      # s, the drivetrain example's statistics window

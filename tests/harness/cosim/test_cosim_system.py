@@ -23,8 +23,8 @@ from lxml import etree
 from harness import cosim
 from harness.cosim import Connection, FixedInput, Parameter, SystemDescriptionError
 from harness.cosim import ssp as ssp_module
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 SYSTEM = ROOT / "models" / "drivetrain" / "system.toml"
 BASELINE = ROOT / "models" / "baseline.toml"
 RPM = 2.0 * math.pi / 60.0

@@ -1,7 +1,7 @@
 """The native FMU's Windows binary (binaries/win64/CrossGearTrain.dll, mingw-w64) in a Windows
-host with no Python: tests/c_host/host.c built with mingw-w64 and run under wine, against the
-same host built with gcc on the linux64 binary (whose numbers are fmpy's and the pythonfmu
-build's bit for bit: tests/test_native_host.py, test_native_fmu.py). Both hosts print
+host with no Python: c_host/host.c (beside this file) built with mingw-w64 and run under wine,
+against the same host built with gcc on the linux64 binary (whose numbers are fmpy's and the
+pythonfmu build's bit for bit: test_native_host.py, test_native_fmu.py). Both hosts print
 F_mesh[1] and u[1] after each of 200 steps of 1 ms ("trace") of the baseline at 100 N.m.
 
 The two builds agree to the integrator's error level, not bit for bit. Every operation is IEEE
@@ -12,13 +12,14 @@ model's ranges, sin and cos differ from glibc's for 0.25 % of them, mostly by 1 
 0.1 % by 1 ulp. The first 17 steps are the same bits (33 when the linux build is made to call
 fsin and fcos as well, which leaves pow, mostly). From there the adaptive Dormand-Prince step
 sequence differs, and the builds differ as two runs of one integrator whose communication
-points differ in a last bit (tests/test_masters.py): F_mesh[1] by at most 6.6e-11 relative over
-200 ms (8.1e-11 over 2 s), u[1] by 4.1e-13 (2.1e-17 m; F_mesh[1] acts on u[1] less the 5e-5 m
-backlash, some 100 times smaller, so it shows the same difference relatively larger). The
-baseline is periodic and holds the differences there: REL = 1e-9, test_masters' bound for the
-same cause, a hundredth of rtol = 1e-8 (docs/model.md 2.8), ten times what was measured. The
-run at 150 N.m accelerates (50 N.m net) through the resonances, and there the same differences
-grow to O(1) within 2 s (measured): only its value after 200 ms (4.5e-12 apart) is compared.
+points differ in a last bit (tests/harness/cosim/test_masters.py): F_mesh[1] by at most
+6.6e-11 relative over 200 ms (8.1e-11 over 2 s), u[1] by 4.1e-13 (2.1e-17 m; F_mesh[1] acts on
+u[1] less the 5e-5 m backlash, some 100 times smaller, so it shows the same difference
+relatively larger). The baseline is periodic and holds the differences there: REL = 1e-9,
+test_masters' bound for the same cause, a hundredth of rtol = 1e-8 (docs/model.md 2.8), ten
+times what was measured. The run at 150 N.m accelerates (50 N.m net) through the resonances,
+and there the same differences grow to O(1) within 2 s (measured): only its value after 200 ms
+(4.5e-12 apart) is compared.
 
 Found on the way: mingw's pow rounds its intermediate products at the x87 precision control,
 64 bits in a mingw program's main thread and 53 in every other Windows thread, so the DLL

@@ -14,6 +14,7 @@ from harness import cli
 from harness.protocol import ProtocolError, parse_settings
 from harness.experiments import sweep as sw
 from harness.output.sweep_csv import read_csv
+from tests.paths import ROOT
 
 COARSE = ["--fmin", "600", "--fmax", "2400", "--df", "300", "--settle", "50", "--record", "30",
           "--no-progress"]
@@ -111,7 +112,7 @@ def test_frequency_out_of_range_exit_2_before_running(fmu_path, tmp_path, capsys
 def test_set_applies_and_model_builds(tmp_path):
     # --model builds the FMU; --set changes a parameter (a stiffer mesh raises omega_n)
     out = tmp_path / "stiff.csv"
-    assert cli.main(["sweep", "--model", str(cli_root() / "models" / "baseline.toml"),
+    assert cli.main(["sweep", "--model", str(ROOT / "models" / "baseline.toml"),
                      "--fmin", "600", "--fmax", "600", "--settle", "20", "--record", "10",
                      "--direction", "forward", "--no-progress", "--set", "k_mean[1]=2e9",
                      "-o", str(out)]) == 0
@@ -148,11 +149,6 @@ def test_parse_settings_converts_suffixes_and_names_bad_ones():
         parse_settings(["beta"])
     with pytest.raises(ProtocolError, match="not a number"):
         parse_settings(["beta=fast"])
-
-
-def cli_root():
-    from pathlib import Path
-    return Path(__file__).resolve().parents[1]
 
 
 def test_failure_names_frequency_and_direction_and_keeps_rows(fmu_path):

@@ -13,6 +13,7 @@ from fmpy.validation import validate_fmu
 
 from fmu_src.crossgear_core import variables as V
 from harness import fmi
+from tests.paths import ROOT
 
 RPM = 2.0 * math.pi / 60.0
 H = 1e-3
@@ -130,7 +131,7 @@ def test_two_instances_do_not_share_state(fmu_path):
 
 def test_two_separately_built_fmus_run_in_one_process(fmu_path, tmp_path):
     from fmu_src.exporter import export
-    other = export(Path(__file__).parents[1] / "models" / "baseline.toml", tmp_path)
+    other = export(ROOT / "models" / "baseline.toml", tmp_path)
     ids = []
     for path in (fmu_path, other):
         with zipfile.ZipFile(path) as z:
@@ -146,7 +147,7 @@ def test_two_separately_built_fmus_run_in_one_process(fmu_path, tmp_path):
 
 def test_missing_requirement_fails_instantiation_naming_it(tmp_path, capsys):
     from fmu_src.exporter import export
-    path = export(Path(__file__).parents[1] / "models" / "baseline.toml", tmp_path,
+    path = export(ROOT / "models" / "baseline.toml", tmp_path,
                   extra_requirements=("crossgear-no-such-package",))
     with pytest.raises(fmi.FMUError, match="crossgear-no-such-package") as info:
         with fmi.instance(path, echo=_quiet):

@@ -8,8 +8,9 @@ import pytest
 from fmu_src import model_file
 from fmu_src.crossgear_core import variables
 from fmu_src.model_file import ModelFileError, expand, load_model, load_studies
+from tests.paths import ROOT
 
-MODELS = Path(__file__).resolve().parent.parent / "models"
+MODELS = ROOT / "models"
 BASELINE = MODELS / "baseline.toml"
 STUDIES = MODELS / "studies.toml"
 

@@ -24,8 +24,8 @@ from fmu_src import model_file
 from harness import fmi
 from harness.crosscheck import masters
 from harness.crosscheck.kit import KitError, load_kit, model_folder, version
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 KIT = load_kit()
 MODELS = [m.name for m in KIT.models]
 

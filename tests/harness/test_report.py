@@ -21,7 +21,7 @@ from harness import report
 from harness import reproduction as rp
 from harness.output.sweep_csv import read_csv, write_csv
 from harness.verification import run as verification
-from tests.test_claims import nonlinear_doc, paper_like_studies, powerflow_points
+from tests.harness.claims.test_claims import nonlinear_doc, paper_like_studies, powerflow_points
 
 VOID = {"meta", "img", "br", "hr", "link", "input"}
 

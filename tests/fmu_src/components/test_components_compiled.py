@@ -19,7 +19,6 @@ from __future__ import annotations
 import shutil
 import sys
 import zipfile
-from pathlib import Path
 
 import pytest
 from fmpy import read_model_description
@@ -33,8 +32,8 @@ from harness.build import build_component
 from tests.fmu_scripts import RAW_PRELUDE as PRELUDE
 from tests.fmu_scripts import assert_like_the_pythonfmu_build
 from tests.fmu_scripts import model_description_xml, run_script
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 TIMEOUT = 300
 MODELS = {"governor": governor, "fan": fan, "clock": clock}
 NAMES = {"governor": "PIGovernor", "fan": "FanLoad", "clock": "WindowClock"}

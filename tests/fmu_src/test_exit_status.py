@@ -21,7 +21,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
+
 SHARED_PTR_DTOR = "_ZNSt10shared_ptrIN9pythonfmu7PyStateEED1Ev"   # in pythonfmu 0.7.0's binary
 
 

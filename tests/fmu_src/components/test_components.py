@@ -10,7 +10,6 @@ from __future__ import annotations
 import json
 import math
 import zipfile
-from pathlib import Path
 
 import pytest
 from fmpy.validation import validate_fmu
@@ -22,8 +21,8 @@ from fmu_src.components.exporter import ParameterError, export_component, start_
 from fmu_src.crossgear_core import variables as gear_variables
 from harness.build import build_component
 from tests.fmu_scripts import RAW_PRELUDE, model_description_xml, run_script
+from tests.paths import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 RPM = 2.0 * math.pi / 60.0
 TIMEOUT = 180
 MODELS = {"governor": governor, "fan": fan, "clock": clock}
@@ -34,7 +33,7 @@ NAMES = {"governor": "PIGovernor", "fan": "FanLoad", "clock": "WindowClock"}
 def fmus(tmp_path_factory) -> dict:
     out = tmp_path_factory.mktemp("components")
     # the pythonfmu builds (their slave and shipped physics are under test here; the compiled
-    # builds, the default, are checked against these in tests/test_components_compiled.py)
+    # builds, the default, are checked against these in test_components_compiled.py)
     return {name: build_component(name, out, implementation="python") for name in MODELS}
 
 

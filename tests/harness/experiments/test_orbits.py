@@ -17,7 +17,6 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -32,6 +31,7 @@ from harness.experiments import orbits as ob
 from harness.output.orbits_files import orbits_document, sweep_jumps
 from harness.protocol import B_C, protocol_set
 from harness.verification.tolerances import TOLERANCES, fmu_scale
+from tests.paths import DATA
 
 PROTOCOL = protocol_set()
 SWEEP_RTOL, SWEEP_ATOL = 1e-8, 1e-12        # the FMU's defaults, which the sweeps run at
@@ -419,7 +419,7 @@ def test_a_derivation_that_reaches_a_back_flank_is_refused(coarse):
 
 # ---- against the orbits of a800ec2 (differences and a sampled run) --------------------------
 
-TODAY = json.loads((Path(__file__).parent / "data" / "orbits_a800ec2.json").read_text())
+TODAY = json.loads((DATA / "orbits_a800ec2.json").read_text())
 
 
 @pytest.fixture(scope="module")

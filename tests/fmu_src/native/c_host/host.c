@@ -1,4 +1,4 @@
-/* A host with no Python (tests/test_native_host.py, tests/test_native_win64.py): loads
+/* A host with no Python (tests/fmu_src/native/test_native_host.py, test_native_win64.py): loads
  * CrossGearTrain's binary (dlopen; LoadLibrary on Windows) and drives it through FMI 2.0 alone.
  *
  *   host BINARY GUID CYCLES STEPS VR_F1 VR_TAU_IN VR_U1 [trace]
