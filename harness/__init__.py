@@ -17,7 +17,7 @@ A plain functional API for scripts, in fmpy's manner (docs/model.md describes th
 Every experiment walks FMU instances with the continuation engine (harness.engine: walk,
 Stop, Window, Point) and, when it fails, raises harness.PartialResult carrying what it
 finished. Files, figures and the report are written by harness.output and harness.report;
-the command line (harness.cli) sits on top. docs/architecture.md draws the layers.
+the command line (harness.cli) sits on top. docs/architecture.md says what may import what.
 """
 from importlib import import_module
 
