@@ -22,7 +22,7 @@ from harness import reproduction as rp
 from harness.output.sweep_csv import read_csv, write_csv
 from harness.sources import source_digest
 from harness.verification import run as verification
-from tests.test_claims import nonlinear_doc, paper_like_studies, powerflow_points
+from tests.harness.claims.test_claims import nonlinear_doc, paper_like_studies, powerflow_points
 
 VOID = {"meta", "img", "br", "hr", "link", "input"}
 
