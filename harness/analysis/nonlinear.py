@@ -32,6 +32,7 @@ import numpy as np
 from scipy import signal
 
 from harness.analysis import poincare as pc
+from harness.analysis.six_dof import six_dof
 
 # "Clearly" positive or negative: beyond SIGMAS standard errors of the estimate (the interval
 # estimates are averages of many independent intervals, close to normal: 3 sigma leaves ~0.1 %
@@ -248,21 +249,8 @@ def linear_modes(values: Mapping[str, float]) -> np.ndarray:
     zeta_mesh, zeta_twist. On a periodic orbit that stays in contact the largest Lyapunov
     exponent is the least damped Floquet exponent, close to the first rate.
     """
-    cb = math.cos(values["beta"])
-    halves = ("a1", "a2", "b1", "b2", "c1", "c2")
-    radius = {"a": values["r_a"], "b": values["r_b"], "c": values["r_c"]}
-    m = np.array([values[f"J_{h}"] / radius[h[0]] ** 2 for h in halves])
-    # δ1..δ7 = ci·u_i + cj·u_j over the halves a1 … c2 (docs/model.md §2): meshes, then couplings
-    pairs = [(0, 2, cb, cb), (1, 3, cb, cb), (2, 4, cb, cb), (3, 5, cb, cb),
-             (0, 1, 1.0, -1.0), (2, 3, 1.0, -1.0), (4, 5, 1.0, -1.0)]
-    d = np.zeros((7, 6))
-    for row, (i, j, ci, cj) in enumerate(pairs):
-        d[row, i], d[row, j] = ci, cj
-    k = np.array([values[f"k_mean[{i}]"] for i in range(1, 5)]
-                 + [values[f"k_twist[{j}]"] for j in range(1, 4)])
-    zeta = np.array([values["zeta_mesh"]] * 4 + [values["zeta_twist"]] * 3)
-    m_e = np.array([m[i] * m[j] / (m[i] + m[j]) for i, j, _, _ in pairs])
-    c = 2.0 * zeta * np.sqrt(k * m_e)
+    model = six_dof(values)
+    m, d, k, c = model.m, model.D, model.k, model.c
     stiff, damp = d.T @ np.diag(k) @ d, d.T @ np.diag(c) @ d
     inv_m = np.diag(1.0 / m)
     a = np.block([[np.zeros((6, 6)), np.eye(6)], [-inv_m @ stiff, -inv_m @ damp]])

@@ -16,12 +16,12 @@ import numpy as np
 from harness import fmi
 from harness import reference as ref
 from harness.analysis import poincare as pc
+from harness.analysis.six_dof import six_dof
 from harness.protocol import B_C, F_NAMES, N_MESH, N_U, U_NAMES
 from harness.verification.fmu_runs import fmu_sweep, fmu_trajectory, period
 from harness.verification.problem import Problem
 from harness.verification.tolerances import Check, check, fmu_scale, rel
 
-HALVES = ("a1", "a2", "b1", "b2", "c1", "c2")
 
 # Two periodic motions are the same orbit when their Poincaré points coincide to SAME_ORBIT
 # (x = delta / b_c): 1e-6 is 10x the solvers' measured disagreement on a shared orbit
@@ -264,18 +264,11 @@ def case_static(pb: Problem) -> list[Check]:
 
 
 def six_dof_modes(params: Mapping[str, float]) -> np.ndarray:
-    """The 5 elastic frequencies [Hz] of the absolute 6-DOF model of docs/model.md §2 (mean stiffness),
-    built here from the FMU's declared parameters, independent of the reference's reduction."""
-    radius = [params[f"r_{h[0]}"] for h in HALVES]
-    m = np.array([params[f"J_{h}"] / r ** 2 for h, r in zip(HALVES, radius)])
-    c = math.cos(params["beta"])
-    d = np.zeros((7, 6))
-    for row, (x, y) in enumerate([(0, 2), (1, 3), (2, 4), (3, 5)]):
-        d[row, x] = d[row, y] = c
-    for row, (x, y) in enumerate([(0, 1), (2, 3), (4, 5)], start=4):
-        d[row, x], d[row, y] = 1.0, -1.0
-    k = np.array([params[f"k_mean[{i}]"] for i in range(1, 5)]
-                 + [params[f"k_twist[{j}]"] for j in range(1, 4)])
+    """The 5 elastic frequencies [Hz] of the absolute 6-DOF model of docs/model.md §2 (mean
+    stiffness) from the FMU's declared parameters (analysis/six_dof.py), independent of the
+    reference's reduction."""
+    model = six_dof(params)
+    m, d, k = model.m, model.D, model.k
     s = 1.0 / np.sqrt(m)
     w2 = np.linalg.eigvalsh((s[:, None] * (d.T @ (k[:, None] * d))) * s[None, :])
     return np.sqrt(np.clip(np.sort(w2)[1:], 0.0, None)) / (2.0 * math.pi)
