@@ -38,7 +38,6 @@ from dataclasses import dataclass
 from typing import Optional, Sequence
 
 import numpy as np
-from scipy.integrate import DOP853
 
 from .absolute import (A1, B1, B2, C1, PINION_HALF, PRESCRIBED, ROTATION, AbsoluteModel,
                        build, stiffness_variation)
@@ -46,7 +45,7 @@ from .parameters import B_C, N_MESH, Torques, resolve_params
 from .segment import (LOWER, UPPER, consistent, position_contact, power_flow_mode,
                       transition)
 from .simulate import ContactEvent
-from .stepping import STALL_EVENTS, IntegrationError, step_to_event
+from .stepping import across_events, step_to_event
 from .energy import Ledger
 from .start import Start, start
 from .window import Window, WindowStats
@@ -413,21 +412,9 @@ class _Run:
         self.window = None
 
     def integrate(self, y, contact, ta: float, tb: float):
-        tau, stalled = ta, 0
-        while tau < tb:
-            seg = self.segment(contact)
-            first = None if self.h is None else min(self.h, tb - tau)
-            solver = DOP853(seg.rhs, tau, y, tb, first_step=first, rtol=self.rtol,
-                            atol=self.atol)
-            solver.fun = seg.rhs
-            tau_new, y, hits = self.advance(solver, seg)
-            stalled = stalled + 1 if (hits and tau_new == tau) else 0
-            if stalled > STALL_EVENTS:
-                raise IntegrationError(f"contact events do not advance time at "
-                                       f"{self.where(tau)}: chattering contact set {contact}")
-            tau = tau_new
-            if hits:
-                contact = self.switch(seg, contact, hits, tau, y)
+        y, contact, self.h = across_events(y, contact, ta, tb, self.h, segment=self.segment,
+                                           advance=self.advance, switch=self.switch,
+                                           where=self.where, rtol=self.rtol, atol=self.atol)
         return y, contact
 
     def advance(self, solver, seg):
@@ -448,7 +435,7 @@ class _Run:
             # nothing about the step the error control allows, so keep the one it proposed
             self.h = max(solver.h_abs, proposal) if finished else solver.h_abs
             if hits or finished:
-                return t_stop, np.array(y_stop, dtype=float), hits
+                return t_stop, np.array(y_stop, dtype=float), self.h, hits
 
     def switch(self, seg, contact, hits, tau, y):
         new = list(contact)

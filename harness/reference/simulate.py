@@ -9,14 +9,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.integrate import DOP853
 
 from .parameters import B_C, N_MESH, resolve_inputs, resolve_params
 from .reduced import INDEPENDENT, reduce
 from .segment import (ALL_MESHES, Segment, consistent, make_forcing, position_contact,
                       transition)
 from .statics import static_state
-from .stepping import STALL_EVENTS, IntegrationError, step_to_event
+from .stepping import IntegrationError, across_events, step_to_event
 from .window import Window, WindowStats
 
 RTOL = 1e-10
@@ -188,23 +187,11 @@ class _Run:
         return f"t = {self.t0 + tau / self.model.omega_n:.9g} s (tau = {tau:.9g})"
 
     def integrate(self, y, contact, tau_end):
-        tau, h, stalled = 0.0, None, 0
         self._sample_upto(0.0, lambda t: np.repeat(y[:, None], len(t), axis=1),
                           self._segment(contact))
-        while tau < tau_end:
-            seg = self._segment(contact)
-            first = None if h is None else min(h, tau_end - tau)
-            solver = DOP853(seg.rhs, tau, y, tau_end, first_step=first,
-                            rtol=self.rtol, atol=self.atol)
-            solver.fun = seg.rhs    # skip scipy's per-call wrapper: rhs returns a fresh array
-            tau_new, y, h, hits = self._advance(solver, seg)
-            stalled = stalled + 1 if (hits and tau_new == tau) else 0
-            if stalled > STALL_EVENTS:
-                raise IntegrationError(f"contact events do not advance time at "
-                                       f"{self._where(tau)}: chattering contact set {contact}")
-            tau = tau_new
-            if hits:
-                contact = self._switch(seg, contact, hits, tau, y)
+        y, contact, _ = across_events(y, contact, 0.0, tau_end, None, segment=self._segment,
+                                      advance=self._advance, switch=self._switch,
+                                      where=self._where, rtol=self.rtol, atol=self.atol)
         return y, contact
 
     def _advance(self, solver, seg):

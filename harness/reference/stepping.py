@@ -1,6 +1,9 @@
-"""One DOP853 step of a contact set and the contact events on its dense output: the stepping
-that simulate.py's and rotation.py's event loops share (scipy _ivp's shape: step, dense
-output, events).
+"""One DOP853 step of a contact set and the contact events on its dense output, and the loop
+over contact sets between events: the stepping that simulate.py's and rotation.py's runs
+share (scipy _ivp's shape: step, dense output, events).
+
+    y, contact, h = across_events(y, contact, tau, tau_end, h, segment=..., advance=...,
+                                  switch=..., where=..., rtol=..., atol=...)
 
 A watched function g = d*(d_i -+ b_i) (d_i = delta_i - e_i, docs/model.md §2.9) that goes from
 <= 0 to > 0 over a step, or whose extremum inside the step does (a grazing touch), is solved
@@ -14,6 +17,7 @@ from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
+from scipy.integrate import DOP853
 from scipy.optimize import brentq
 
 EVENT_XTOL = 1e-14          # brentq tolerance on tau (normalised); roots land within ~1e-14
@@ -34,6 +38,30 @@ class Taken:
     y_stop: np.ndarray          # the state there (every component)
     hits: list                  # (root, watched index) of the events acting at t_stop
     dense: "LazyDense"
+
+
+def across_events(y, contact, tau: float, tau_end: float, h: Optional[float], *,
+                  segment: Callable, advance: Callable, switch: Callable,
+                  where: Callable[[float], str], rtol: float, atol: float):
+    """Integrate from tau to tau_end: DOP853 on the segment of each contact set, started again
+    at every contact event with the step size reached (first_step h). `advance(solver, seg)`
+    steps until an event or the end, (tau, y, step size, hits); `switch(seg, contact, hits,
+    tau, y)` is the next contact set. Returns (y, contact, step size)."""
+    stalled = 0
+    while tau < tau_end:
+        seg = segment(contact)
+        first = None if h is None else min(h, tau_end - tau)
+        solver = DOP853(seg.rhs, tau, y, tau_end, first_step=first, rtol=rtol, atol=atol)
+        solver.fun = seg.rhs    # skip scipy's per-call wrapper: rhs returns a fresh array
+        tau_new, y, h, hits = advance(solver, seg)
+        stalled = stalled + 1 if (hits and tau_new == tau) else 0
+        if stalled > STALL_EVENTS:
+            raise IntegrationError(f"contact events do not advance time at {where(tau)}: "
+                                   f"chattering contact set {contact}")
+        tau = tau_new
+        if hits:
+            contact = switch(seg, contact, hits, tau, y)
+    return y, contact, h
 
 
 def step_to_event(solver, seg, where: Callable[[float], str],

@@ -15,7 +15,7 @@ import numpy as np
 from harness import fmi
 from harness import reference as ref
 from harness.protocol import N_MESH, omega_n
-from harness.verification.cases import HALVES
+from harness.analysis.six_dof import HALVES
 from harness.verification.fmu_runs import PULSE, SCHEDULE_OUTPUTS, fmu_schedule
 from harness.verification.problem import Problem
 from harness.verification.tolerances import Check, check
