@@ -7,9 +7,9 @@ A plain functional API for scripts, in fmpy's manner (docs/model.md describes th
     rows = harness.sweep(fmu, direction="both", settings=harness.protocol_set())
     grid, plans, protocol = harness.load_protocol(names=["backlash"])
     studies = harness.run_studies(plans, fmu, grid, workers=2)
-    points = harness.powerflow(fmu, [550.0, 1650.0], start_values=protocol)
-    states = harness.state_points(fmu, start_values=protocol)
-    diagram = harness.bifurcation(fmu, start_values=protocol)
+    flow = harness.powerflow(fmu, [550.0, 1650.0], start_values=protocol)  # PowerflowResult
+    states = harness.state_points(fmu, start_values=protocol)              # NonlinearResult
+    diagram = harness.bifurcation(fmu, start_values=protocol)              # BifurcationResult
     branches = harness.orbits(fmu, values=protocol, max_period=2)   # periodic orbits
     report = harness.run_verify(fmu, "quick", model_values=protocol)
     record = harness.reproduce("out/reproduce", quick=True)
@@ -27,10 +27,16 @@ _API = {
     "PartialResult": "harness.engine", "Point": "harness.engine", "Stop": "harness.engine",
     "Window": "harness.engine", "walk": "harness.engine",
     "bifurcation": "harness.experiments.bifurcation",
+    "BifurcationBranch": "harness.experiments.bifurcation",
+    "BifurcationResult": "harness.experiments.bifurcation",
     "orbits": "harness.experiments.orbits", "periodic_orbit": "harness.experiments.orbits",
     "shooting_map": "harness.experiments.orbits",
     "powerflow": "harness.experiments.powerflow",
+    "PowerflowPoint": "harness.experiments.powerflow",
+    "PowerflowResult": "harness.experiments.powerflow",
     "state_points": "harness.experiments.state_point",
+    "StatePoint": "harness.experiments.state_point",
+    "NonlinearResult": "harness.experiments.state_point",
     "run_studies": "harness.experiments.study",
     "sweep": "harness.experiments.sweep",
     "FMUError": "harness.fmi",

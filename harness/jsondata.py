@@ -2,8 +2,9 @@
 from __future__ import annotations
 
 import math
+from dataclasses import field, fields, is_dataclass
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Any, Callable, Mapping, Optional
 
 import numpy as np
 
@@ -27,7 +28,44 @@ def jsonable(x: Any, nonfinite: Optional[Callable[[float], Any]] = None) -> Any:
     return x
 
 
-def without_history(points) -> list[dict]:
-    """Points as files hold them: the time histories (key "history", kept in memory for the
-    figures) left out."""
-    return [{k: v for k, v in p.items() if k != "history"} for p in points]
+# ---- frozen result types and their files ---------------------------------------------------
+# A result type is a frozen dataclass whose fields are, in order, the keys of its JSON record;
+# a field marked in_memory() (the time histories the figures draw) is left out of the file,
+# one marked omit_when_none() is written only when it holds a value (a point whose figures
+# were not drawn has no "figures" key, as before the types).
+
+def in_memory(default: Any = None) -> Any:
+    """A field kept in memory only: not written, not read, not compared."""
+    return field(default=default, repr=False, compare=False, metadata={"json": False})
+
+
+def omit_when_none(default: Any = None) -> Any:
+    """A field written only when it is not None."""
+    return field(default=default, metadata={"omit_none": True})
+
+
+def record(obj: Any) -> dict:
+    """The JSON record of a result dataclass: its written fields in order, nested result
+    dataclasses as records (values otherwise as they are: jsonable converts numbers)."""
+    out = {}
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if f.metadata.get("json") is False or (value is None and f.metadata.get("omit_none")):
+            continue
+        out[f.name] = _written(value)
+    return out
+
+
+def _written(value: Any) -> Any:
+    if is_dataclass(value) and not isinstance(value, type):
+        return record(value)
+    if isinstance(value, (list, tuple)) and any(is_dataclass(v) for v in value):
+        return [_written(v) for v in value]
+    return value
+
+
+def from_record(cls: type, data: Mapping[str, Any]) -> Any:
+    """The result dataclass `cls` from its JSON record: the written fields by name (the
+    in-memory ones keep their defaults; keys the type does not know are ignored)."""
+    names = {f.name for f in fields(cls) if f.metadata.get("json") is not False}
+    return cls(**{k: v for k, v in data.items() if k in names})

@@ -183,9 +183,9 @@ def _bifurcation(page: Page, root: Path, results: Mapping,
         return
     rows = []
     for d in cl.BRANCHES:
-        part = bif.get(d) or {}
-        fs = [float(f) for f in part.get("f_mesh", [])]
-        ps = [int(p) for p in part.get("period", [])]     # the experiment's classification
+        part = bif.branch(d)
+        fs = [float(f) for f in part.f_mesh] if part is not None else []
+        ps = [int(p) for p in part.period] if part is not None else []   # the experiment's
         for label, test in (("period 1", lambda p: p == 1), ("period 2..8", lambda p: p >= 2),
                             ("no period (quasi-periodic or chaotic)", lambda p: p == 0)):
             bands = curves.bands(fs, [test(p) for p in ps])
@@ -193,7 +193,7 @@ def _bifurcation(page: Page, root: Path, results: Mapping,
                          ", ".join(f"{lo:g}–{hi:g}" if hi > lo else f"{lo:g}"
                                    for lo, hi in bands) or "–"])
     page.add(table(("branch", "Poincaré samples of x1", "points", "frequencies (Hz)"), rows))
-    grid = bif.get("grid", {})
+    grid = bif.grid
     page.figure(root / "bifurcation" / "bifurcation.png",
                 "The paper shows no bifurcation diagram; its §2.1 text describes periodic, "
                 "sub-harmonic and chaotic motion in the jump region. Ours: Poincaré samples "
@@ -316,18 +316,18 @@ def _nonlinear(page: Page, root: Path, results: Mapping) -> None:
     if not nl:
         page.add("<p class=\"missing\">no nonlinear states (stage failed or not run).</p>")
         return
-    rows = [[p["f_mesh"], p["branch"], p["kind"], p.get("period"), p.get("lyapunov_per_s"),
-             p.get("lyapunov_per_period"), p.get("lyapunov_spread"), p.get("poincare_spread"),
-             fmt(p.get("spectrum_peaks_hz"))] for p in nl["points"]]
+    rows = [[p.f_mesh, p.branch, p.kind, p.period, p.lyapunov_per_s, p.lyapunov_per_period,
+             p.lyapunov_spread, p.poincare_spread, fmt(p.spectrum_peaks_hz)]
+            for p in nl.points]
     page.add(table(("f_mesh (Hz)", "branch", "kind", "period", "λ (1/s)", "λ per period",
                     "λ spread", "Poincaré spread", "spectrum peaks (Hz)"), rows))
     folder = root / "nonlinear"
-    for p in nl["points"]:
-        title = f"{p['f_mesh']:g} Hz, {p['branch']} branch ({p['kind']})"
+    for p in nl.points:
+        title = f"{p.f_mesh:g} Hz, {p.branch} branch ({p.kind})"
         page.add(f"<h3>{esc(title)}</h3><div class=\"figs\">")
         seen = set()
         for key, what in NONLINEAR_FIGURES:
-            path = _figure_path(root, folder, (p.get("figures") or {}).get(key))
+            path = _figure_path(root, folder, p.figures.get(key))
             if path is not None and path in seen:
                 continue                          # one panel figure listed under every key
             seen.add(path)
@@ -335,8 +335,8 @@ def _nonlinear(page: Page, root: Path, results: Mapping) -> None:
                               f"as the onset of separation and impacts, a broadband spectrum "
                               f"for chaotic motion. Ours: {what} at {title}.")
         page.add("</div>")
-    if nl.get("settings"):
-        page.add(f"<p class=\"small\">settings: {esc(fmt(nl['settings']))}</p>")
+    if nl.settings:
+        page.add(f"<p class=\"small\">settings: {esc(fmt(nl.settings))}</p>")
 
 
 def _powerflow(page: Page, root: Path, results: Mapping,
@@ -347,29 +347,28 @@ def _powerflow(page: Page, root: Path, results: Mapping,
         page.add("<p class=\"missing\">no power flow results (stage failed or not run).</p>")
         return
     rows = []
-    for p in pf["points"]:
-        rows.append([p["f_mesh"], p["branch"], fmt(p["Kd"]), fmt(p["mode_frac"]),
-                     fmt(p["sep_frac"]), fmt(p["back_frac"]), fmt(p["impacts"]),
-                     fmt(p["P"]["mesh"]["mean"]), fmt(p["P"]["mesh"]["std"]),
-                     p["power_balance"].get("out1_over_out2")])
+    for p in pf.points:
+        rows.append([p.f_mesh, p.branch, fmt(p.Kd), fmt(p.mode_frac), fmt(p.sep_frac),
+                     fmt(p.back_frac), fmt(p.impacts), fmt(p.P["mesh"]["mean"]),
+                     fmt(p.P["mesh"]["std"]), p.power_balance.get("out1_over_out2")])
     page.add(table(("f_mesh (Hz)", "branch", "Kd 1..4", "mode shares 0,I..V", "sep_frac 1..4",
                     "back_frac 1..4", "impacts 1..4", "P_mesh mean 1..4 (W)",
                     "P_mesh std 1..4 (W)", "P_out1 / P_out2"), rows))
-    if pf.get("settings"):
-        page.add(f"<p class=\"small\">settings: {esc(fmt(pf['settings']))}</p>")
+    if pf.settings:
+        page.add(f"<p class=\"small\">settings: {esc(fmt(pf.settings))}</p>")
     folder = root / "powerflow"
-    for p in pf["points"]:
-        regime = ("§3.1 periodic regime (600 rpm)" if p["f_mesh"] < 1000
+    for p in pf.points:
+        regime = ("§3.1 periodic regime (600 rpm)" if p.f_mesh < 1000
                   else "§3.2 nonlinear regime (1800 rpm)")
-        title = f"{p['f_mesh']:g} Hz, {p['branch']} branch"
+        title = f"{p.f_mesh:g} Hz, {p.branch} branch"
         page.add(f"<h3>{esc(title)}: {esc(regime)}</h3><div class=\"figs\">")
         for key, what in POWERFLOW_FIGURES:
             paper = ("Paper §3.1: Kd1 = Kd3, Kd2 = Kd4, Kd2 > Kd1, even output split"
-                     if p["f_mesh"] < 1000 else
+                     if p.f_mesh < 1000 else
                      "Paper §3.2 and Figure 13: Kd up by 2x or more, path powers fluctuate, "
                      "five power-flow modes I–V switch chaotically")
-            page.figure(_figure_path(root, folder, (p.get("figures") or {}).get(key)),
-                        f"{paper}. Ours: {what}, {title}; Kd = {fmt(p['Kd'])}.")
+            page.figure(_figure_path(root, folder, (p.figures or {}).get(key)),
+                        f"{paper}. Ours: {what}, {title}; Kd = {fmt(p.Kd)}.")
         page.add("</div>")
     claims_beside(page, claims, "powerflow")
 

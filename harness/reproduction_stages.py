@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import Mapping, Optional, Sequence
 
@@ -129,42 +130,44 @@ def powerflow(fmu_path: Path, out: Path, protocol: Mapping, s) -> str:
                 "settle": s.continuation_settle, "df": s.continuation_df, "set": dict(protocol),
                 "samples_per_period": pf.SAMPLES_PER_PERIOD}
     try:
-        points = pf.powerflow(fmu_path, OPERATING_POINTS, s.powerflow_periods,
+        result = pf.powerflow(fmu_path, OPERATING_POINTS, s.powerflow_periods,
                               s.continuation_settle, s.continuation_df, start_values=protocol)
     except engine.PartialResult as exc:
         if exc.done:
-            powerflow_files.figures(exc.done, folder)
-            powerflow_files.write_json(exc.done, folder / "powerflow.json", settings)
+            _write_powerflow(pf.PowerflowResult(tuple(exc.done)), folder, settings)
         raise
-    powerflow_files.figures(points, folder)
-    powerflow_files.write_json(points, folder / "powerflow.json", settings)
-    return f"{len(points)} points, window {s.powerflow_periods} mesh periods"
+    _write_powerflow(result, folder, settings)
+    return f"{len(result.points)} points, window {s.powerflow_periods} mesh periods"
+
+
+def _write_powerflow(result: pf.PowerflowResult, folder: Path, settings: Mapping) -> None:
+    result = powerflow_files.with_figures(result, folder)
+    powerflow_files.write_json(replace(result, settings=settings), folder / "powerflow.json")
 
 
 def nonlinear(fmu_path: Path, out: Path, protocol: Mapping, s) -> str:
-    points = state_point.state_points(fmu_path, points=list(STATE_POINTS),
+    result = state_point.state_points(fmu_path, points=list(STATE_POINTS),
                                       periods=s.nonlinear_periods, start_values=dict(protocol),
                                       settle=s.continuation_settle, df=s.continuation_df)
-    nonlinear_files.write_nonlinear(points, out / "nonlinear")
-    return ", ".join(f"{p['f_mesh']:g} Hz {p['branch']}: {p['kind']}"
-                     + (f" (period {p['period']})" if p.get("period") else "")
-                     for p in points)
+    nonlinear_files.write_nonlinear(result, out / "nonlinear")
+    return ", ".join(f"{p.f_mesh:g} Hz {p.branch}: {p.kind}"
+                     + (f" (period {p.period})" if p.period else "")
+                     for p in result.points)
 
 
-def bifurcation_direction(fmu_path: Path, protocol: Mapping, s, direction: str) -> dict:
+def bifurcation_direction(fmu_path: Path, protocol: Mapping, s,
+                          direction: str) -> bf.BifurcationResult:
     """One direction's Poincaré samples (experiments/bifurcation.py, one core)."""
     return bf.bifurcation(fmu_path, df=s.bifurcation_df, samples=s.bifurcation_samples,
                           workers=1, start_values=dict(protocol), settle=s.bifurcation_settle,
                           directions=[direction])
 
 
-def write_bifurcation(parts: Sequence[dict], out: Path, s) -> str:
+def write_bifurcation(parts: Sequence[bf.BifurcationResult], out: Path, s) -> str:
     """Both directions' results as one (as bifurcation() with both gives it), written."""
-    result = {"grid": parts[0]["grid"]}
-    for part in parts:
-        result.update({d: part[d] for d in DIRECTIONS if d in part})
+    result = bf.joined(parts)
     bifurcation_files.write_bifurcation(result, out / "bifurcation")
-    n = {d: len((result.get(d) or {}).get("f_mesh", [])) for d in DIRECTIONS}
+    n = {d: len(b.f_mesh) if (b := result.branch(d)) is not None else 0 for d in DIRECTIONS}
     return (f"forward {n['forward']} and backward {n['backward']} points, "
             f"{s.bifurcation_samples} Poincaré samples each, step {s.bifurcation_df:g} Hz")
 

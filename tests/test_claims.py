@@ -2,18 +2,25 @@
 hold does, one that should not does not), the combination of verdicts, missing stages, and
 the files (load_results, write_claims). No FMU: the results are built here.
 
-The builders (study, powerflow_points, nonlinear_doc, results) are reused by test_report.py.
+The builders (study, powerflow_result, nonlinear_result, bifurcation_result, results) are
+reused by test_report.py; the power flow, state points and bifurcation diagram are their
+experiments' typed results, as claims.load_results returns them.
 """
 from __future__ import annotations
 
 import json
 import math
+from dataclasses import replace
 
 import pytest
 
 from harness.analysis import curves as analysis
 from harness import claims as cl
 from harness.experiments import sweep as sw
+from harness.experiments.bifurcation import BifurcationBranch, BifurcationResult
+from harness.experiments.powerflow import PowerflowPoint, PowerflowResult
+from harness.experiments.state_point import NonlinearResult, StatePoint
+from harness.output import nonlinear_files, powerflow_files
 from harness.output.sweep_csv import write_csv
 
 B_C = sw.B_C
@@ -72,44 +79,57 @@ def study(name: str, values, case_rows, label: str = "value") -> dict:
 
 def pf_point(f, branch, kd=(0.74, 1.32, 0.74, 1.32), sep=0.0, modes=(0, 0, 0, 0, 0, 1.0),
              p_mesh=(1114.0, 2028.0, 1114.0, 2028.0), p_mesh_std=(27.0, 23.0, 27.0, 23.0),
-             p_out=(3141.6, 3141.6), port_std=0.3) -> dict:
+             p_out=(3141.6, 3141.6), port_std=0.3) -> PowerflowPoint:
     stats = lambda m, s: {"mean": m, "std": s, "min": m - 2 * s, "max": m + 2 * s}  # noqa: E731
-    return {"f_mesh": f, "branch": branch, "Kd": list(kd), "F_max": [k * 200 for k in kd],
-            "mode_frac": list(modes), "dominant_mode": 5, "sep_frac": [sep] * 4,
-            "back_frac": [0.0] * 4, "impacts": [10 if sep else 0] * 4,
-            "P": {"in": stats(sum(p_out), port_std), "out1": stats(p_out[0], port_std),
-                  "out2": stats(p_out[1], port_std),
-                  "mesh": {"mean": list(p_mesh), "std": list(p_mesh_std),
-                           "min": [m - 2 * s for m, s in zip(p_mesh, p_mesh_std)],
-                           "max": [m + 2 * s for m, s in zip(p_mesh, p_mesh_std)]}},
-            "P_mean": {"in": sum(p_out), "out1": p_out[0], "out2": p_out[1]},
-            "power_balance": {"out1_over_out2": p_out[0] / p_out[1]},
-            "figures": {}}
+    per_mesh = lambda m, s: {"mean": list(m), "std": list(s),  # noqa: E731
+                             "min": [a - 2 * b for a, b in zip(m, s)],
+                             "max": [a + 2 * b for a, b in zip(m, s)]}
+    return PowerflowPoint(
+        f_mesh=f, branch=branch, Kd=list(kd), F_max=[k * 200 for k in kd],
+        mode_frac=list(modes), dominant_mode=5, mode_frac_sampled=list(modes),
+        sep_frac=[sep] * 4, back_frac=[0.0] * 4, impacts=[10 if sep else 0] * 4,
+        F_mesh=per_mesh([k * 150 for k in kd], [5.0] * 4),
+        P={"in": stats(sum(p_out), port_std), "out1": stats(p_out[0], port_std),
+           "out2": stats(p_out[1], port_std), "mesh": per_mesh(p_mesh, p_mesh_std)},
+        P_mean={"in": sum(p_out), "out1": p_out[0], "out2": p_out[1]},
+        power_balance={"out1_over_out2": p_out[0] / p_out[1]},
+        window={"periods": 100, "samples_per_period": 20}, approach={}, figures={})
 
 
-def powerflow_points(kd_1650_bwd=(3.3, 2.7, 3.4, 2.7), modes_1650_bwd=(0, .01, .02, .08, .5, .39),
-                     p_std_1650=(1200.0, 1500.0, 1200.0, 1500.0)) -> dict:
+def powerflow_result(kd_1650_bwd=(3.3, 2.7, 3.4, 2.7), modes_1650_bwd=(0, .01, .02, .08, .5, .39),
+                     p_std_1650=(1200.0, 1500.0, 1200.0, 1500.0)) -> PowerflowResult:
     """550 Hz periodic on both branches; 1650 Hz in contact forward, separating backward."""
-    return {"points": [
+    return PowerflowResult((
         pf_point(550.0, "forward"), pf_point(550.0, "backward"),
         pf_point(1650.0, "forward", kd=(1.03, 1.72, 1.03, 1.72),
                  p_mesh_std=(450.0, 600.0, 450.0, 600.0)),
         pf_point(1650.0, "backward", kd=kd_1650_bwd, sep=0.35, modes=modes_1650_bwd,
-                 p_mesh_std=p_std_1650, port_std=1.7)], "settings": {}}
+                 p_mesh_std=p_std_1650, port_std=1.7)))
 
 
-def nonlinear_doc(kind_1650_bwd="chaotic", kind_550="periodic") -> dict:
-    def point(f, branch, kind, period, lyap):
-        return {"f_mesh": f, "branch": branch, "kind": kind, "period": period,
-                "lyapunov_per_s": lyap, "lyapunov_per_period": lyap / f,
-                "lyapunov_spread": 10.0, "poincare_spread": 0.0 if period else 0.3,
-                "spectrum_peaks_hz": [f], "figures": {}}
-    return {"points": [point(550.0, "forward", kind_550, 1 if kind_550 == "periodic" else 0,
-                             -98.0),
-                       point(1650.0, "forward", "periodic", 1, -98.0),
-                       point(1650.0, "backward", kind_1650_bwd,
-                             1 if kind_1650_bwd == "periodic" else 0, 190.0)],
-            "settings": {}}
+def state_point(f, branch, kind, period, lyap) -> StatePoint:
+    """A state point with the numbers the claims read (the records beside them empty)."""
+    return StatePoint(f_mesh=f, branch=branch, kind=kind, period=period,
+                      lyapunov_per_s=lyap, lyapunov_per_period=lyap / f, lyapunov_spread=10.0,
+                      poincare_spread=0.0 if period else 0.3, spectrum_peaks_hz=[f],
+                      classification={}, lyapunov={}, spectrum={}, x={}, contact_share={},
+                      settled_periods={}, window={}, seconds={}, linear_modes={},
+                      backlash_x=[])
+
+
+def nonlinear_result(kind_1650_bwd="chaotic", kind_550="periodic") -> NonlinearResult:
+    return NonlinearResult((
+        state_point(550.0, "forward", kind_550, 1 if kind_550 == "periodic" else 0, -98.0),
+        state_point(1650.0, "forward", "periodic", 1, -98.0),
+        state_point(1650.0, "backward", kind_1650_bwd,
+                    1 if kind_1650_bwd == "periodic" else 0, 190.0)))
+
+
+def bifurcation_result(forward: dict, backward: dict, grid=None) -> BifurcationResult:
+    """Branches from {"f_mesh", "x1", "period"} (their Poincaré spreads from x1)."""
+    return BifurcationResult(grid or {}, tuple(
+        BifurcationBranch(direction=d, poincare_spread=[max(x) - min(x) for x in part["x1"]],
+                          **part) for d, part in (("forward", forward), ("backward", backward))))
 
 
 def paper_like_studies() -> dict:
@@ -151,8 +171,8 @@ def paper_like_studies() -> dict:
 
 def results(studies=None, powerflow=None, nonlinear=None, bifurcation=None) -> dict:
     return {"studies": paper_like_studies() if studies is None else studies,
-            "powerflow": powerflow_points() if powerflow is None else powerflow,
-            "nonlinear": nonlinear_doc() if nonlinear is None else nonlinear,
+            "powerflow": powerflow_result() if powerflow is None else powerflow,
+            "nonlinear": nonlinear_result() if nonlinear is None else nonlinear,
             "bifurcation": bifurcation, "verify": None, "reproduce": None}
 
 
@@ -257,11 +277,13 @@ def test_load_rules_fail_for_a_linear_scaling_without_back_flank_contact():
 
 
 def test_periodic_regime_rules_fail_on_unbalanced_outputs():
-    pf = powerflow_points()
-    for p in pf["points"][:2]:
-        p["Kd"] = [1.3, 0.74, 0.8, 1.32]          # Kd1 != Kd3 and Kd2 < Kd1
-        p["P_mean"]["out2"] = 0.9 * p["P_mean"]["out1"]
-        p["P"]["mesh"]["mean"] = [1500.0, 1500.0, 1000.0, 2000.0]
+    pf = powerflow_result()
+    unbalanced = [replace(p, Kd=[1.3, 0.74, 0.8, 1.32],          # Kd1 != Kd3 and Kd2 < Kd1
+                          P_mean={**p.P_mean, "out2": 0.9 * p.P_mean["out1"]},
+                          P={**p.P, "mesh": {**p.P["mesh"],
+                                             "mean": [1500.0, 1500.0, 1000.0, 2000.0]}})
+                  for p in pf.points[:2]]
+    pf = replace(pf, points=(*unbalanced, *pf.points[2:]))
     v = verdicts(results(powerflow=pf))
     for cid in ("S3.1.Kd_equal", "S3.1.Kd2_gt_Kd1", "S3.1.P_out_equal"):
         assert v[cid] == cl.FAILS, cid
@@ -272,15 +294,15 @@ def test_periodic_regime_rules_fail_on_unbalanced_outputs():
 def test_nonlinear_regime_rules_both_ways():
     v = verdicts(results())
     assert v["S3.2.Kd_rise"] == v["T4.modes"] == v["S3.2.chaotic"] == cl.HOLDS
-    pf = powerflow_points(kd_1650_bwd=(1.0, 1.7, 1.0, 1.7), modes_1650_bwd=(0, 0, 0, 0, 0, 1.0),
+    pf = powerflow_result(kd_1650_bwd=(1.0, 1.7, 1.0, 1.7), modes_1650_bwd=(0, 0, 0, 0, 0, 1.0),
                           p_std_1650=(100.0, 100.0, 100.0, 100.0))
-    v = verdicts(results(powerflow=pf, nonlinear=nonlinear_doc(kind_1650_bwd="periodic")))
+    v = verdicts(results(powerflow=pf, nonlinear=nonlinear_result(kind_1650_bwd="periodic")))
     assert v["S3.2.Kd_rise"] == cl.FAILS          # ratios 1.35 and 1.29 < 2
     assert v["T4.modes"] == cl.FAILS
     assert v["S3.2.time_variant"] == cl.FAILS
     assert v["S3.2.chaotic"] == cl.FAILS
     assert v["C8"] == cl.FAILS
-    v = verdicts(results(nonlinear=nonlinear_doc(kind_1650_bwd="quasi-periodic")))
+    v = verdicts(results(nonlinear=nonlinear_result(kind_1650_bwd="quasi-periodic")))
     assert v["S3.2.chaotic"] == cl.PARTLY
 
 
@@ -296,14 +318,13 @@ def test_chaos_from_the_bifurcation_diagram():
     # the claims read the experiment's own Poincaré period of each point (period 0: none)
     chaotic = [[0.9 + 0.01 * math.sin(7.3 * k * k) for k in range(12)]]
     fixed = [[0.95] * 12]
-    bif = {"grid": {}, "forward": {"f_mesh": [1000.0, 2000.0], "x1": fixed + chaotic,
-                                   "period": [1, 0]},
-           "backward": {"f_mesh": [2000.0, 1000.0], "x1": chaotic + fixed, "period": [0, 1]}}
+    bif = bifurcation_result(
+        {"f_mesh": [1000.0, 2000.0], "x1": fixed + chaotic, "period": [1, 0]},
+        {"f_mesh": [2000.0, 1000.0], "x1": chaotic + fixed, "period": [0, 1]})
     assert verdicts(results(bifurcation=bif))["S2.1.chaos"] == cl.HOLDS
-    periodic_only = {"grid": {}, "forward": {"f_mesh": [1000.0, 2000.0], "x1": fixed * 2,
-                                             "period": [1, 1]},
-                     "backward": {"f_mesh": [2000.0, 1000.0], "x1": fixed * 2,
-                                  "period": [1, 1]}}
+    periodic_only = bifurcation_result(
+        {"f_mesh": [1000.0, 2000.0], "x1": fixed * 2, "period": [1, 1]},
+        {"f_mesh": [2000.0, 1000.0], "x1": fixed * 2, "period": [1, 1]})
     studies = paper_like_studies()
     for s in studies.values():   # no period column: only the bifurcation diagram counts
         for c in s["cases"]:
@@ -380,13 +401,14 @@ def test_load_results_and_write_claims_round_trip(tmp_path):
         for n, case in enumerate(s["cases"]):
             write_csv(case["rows"], folder / f"case{n + 1}.csv")
         (folder / "summary.json").write_text(json.dumps(s["summary"]))
-    (tmp_path / "powerflow").mkdir()
-    (tmp_path / "powerflow" / "powerflow.json").write_text(json.dumps(powerflow_points()))
-    (tmp_path / "nonlinear").mkdir()
-    (tmp_path / "nonlinear" / "nonlinear.json").write_text(json.dumps(nonlinear_doc()))
+    powerflow_files.write_json(powerflow_result(), tmp_path / "powerflow" / "powerflow.json")
+    nonlinear_files.write_nonlinear(nonlinear_result(), tmp_path / "nonlinear", figures=False)
     loaded = cl.load_results(tmp_path)
     assert sorted(loaded["studies"]) == sorted(studies)
     assert loaded["bifurcation"] is None and loaded["verify"] is None
+    # the stages' files read back as their experiments' typed results
+    assert loaded["powerflow"] == powerflow_result()
+    assert loaded["nonlinear"].points == nonlinear_result().points
     claims = cl.evaluate(loaded)
     assert {c.id: c.verdict for c in claims} == verdicts(results())
     path = cl.write_claims(claims, tmp_path / "claims.json")

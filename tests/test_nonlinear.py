@@ -19,7 +19,7 @@ import pytest
 from harness import cli
 from harness.experiments import bifurcation as bf
 from harness.analysis import bifurcation as bifurcation_analysis
-from harness.output import bifurcation_files
+from harness.output import bifurcation_files, nonlinear_files
 from harness.analysis import nonlinear as nl
 from harness.analysis import poincare as pc
 from harness.experiments import state_point as sp
@@ -199,29 +199,29 @@ FAST_LYAPUNOV = {"intervals": 20}    # a periodic orbit repeats every interval: 
 @pytest.fixture(scope="module")
 def point_550(fmu_path, protocol):
     return sp.state_points(fmu_path, [(550.0, "forward")], periods=40, start_values=protocol,
-                           lyapunov_options=FAST_LYAPUNOV)[0]
+                           lyapunov_options=FAST_LYAPUNOV).points[0]
 
 
 def test_550_forward_is_period_1_with_a_negative_lyapunov_exponent(point_550):
     p = point_550
-    assert (p["kind"], p["period"]) == ("periodic", 1)
-    assert p["poincare_spread"] < pc.X_TOL
-    least = p["linear_modes"]["rate_per_s"][0]
-    assert p["lyapunov_per_s"] < 0
+    assert (p.kind, p.period) == ("periodic", 1)
+    assert p.poincare_spread < pc.X_TOL
+    least = p.linear_modes["rate_per_s"][0]
+    assert p.lyapunov_per_s < 0
     # the orbit stays in contact: the exponent is the least damped Floquet exponent, which the
     # κ = 0.2 stiffness modulation moves from the mean-stiffness rate by O(κ²) ≈ 4 %; the
     # separation beats between the two least damped modes (-94 and -98 1/s), which biases a
     # finite interval by ~10 % (halves_per_s): 25 % covers both
-    assert p["lyapunov_per_s"] == pytest.approx(least, rel=0.25)
-    assert p["lyapunov_per_period"] == pytest.approx(p["lyapunov_per_s"] / 550.0)
+    assert p.lyapunov_per_s == pytest.approx(least, rel=0.25)
+    assert p.lyapunov_per_period == pytest.approx(p.lyapunov_per_s / 550.0)
     # harmonics of the mesh frequency only
-    assert p["spectrum_peaks_hz"][0] == pytest.approx(550.0, rel=1e-6)
-    for f in p["spectrum_peaks_hz"]:
+    assert p.spectrum_peaks_hz[0] == pytest.approx(550.0, rel=1e-6)
+    for f in p.spectrum_peaks_hz:
         assert f / 550.0 == pytest.approx(round(f / 550.0), abs=1e-3)
 
 
 def test_the_perturbation_stays_linear(point_550, fmu_path, protocol):
-    lyap = point_550["lyapunov"]
+    lyap = point_550.lyapunov
     # the largest separation is a decade inside b_c / 100: linear to well under 1 %
     assert lyap["d_max"] < 1e-2 * 0.1
     assert lyap["ended"]["floor"] == lyap["intervals"]          # every interval decayed
@@ -229,9 +229,18 @@ def test_the_perturbation_stays_linear(point_550, fmu_path, protocol):
     # (~d/b_c <= 1e-4) and the integration noise (measured below 1e-11 b_c) are far below 1 %
     small = sp.state_points(fmu_path, [(550.0, "forward")], periods=20, start_values=protocol,
                             lyapunov_options={**FAST_LYAPUNOV, "floor": sp.FLOOR / 10,
-                                              "ceiling": sp.CEILING / 10})[0]
-    assert small["lyapunov"]["d_max"] < lyap["d_max"] / 5
-    assert small["lyapunov_per_s"] == pytest.approx(point_550["lyapunov_per_s"], rel=1e-2)
+                                              "ceiling": sp.CEILING / 10}).points[0]
+    assert small.lyapunov["d_max"] < lyap["d_max"] / 5
+    assert small.lyapunov_per_s == pytest.approx(point_550.lyapunov_per_s, rel=1e-2)
+
+
+def test_a_state_point_reads_back_from_its_file(point_550, tmp_path):
+    written = nonlinear_files.write_nonlinear(sp.NonlinearResult((point_550,)), tmp_path,
+                                              figures=False)
+    typed = nonlinear_files.read_nonlinear(written)
+    assert typed.point(550.0, "forward").kind == point_550.kind
+    assert typed.points[0].history is None            # the histories stay in memory
+    assert nonlinear_files.to_json(typed) == json.loads(written.read_text())
 
 
 def test_a_point_caught_in_its_transient_is_settled_longer(fmu_path, protocol):
@@ -243,11 +252,11 @@ def test_a_point_caught_in_its_transient_is_settled_longer(fmu_path, protocol):
     of the arithmetic, which differ between CPUs: numba compiles for the host.)"""
     p = sp.state_points(fmu_path, [(2400.0, "forward")], settle=2,
                         start_values=protocol,
-                        lyapunov_options={"intervals": 2, "align": 0, "horizon": 5})[0]
-    assert p["settled_periods"]["extra_for_transient"] > 0
-    assert p["kind"] == "periodic"
-    assert p["settled_periods"]["total"] == (2 + p["settled_periods"]["lyapunov"]
-                                             + p["settled_periods"]["extra_for_transient"])
+                        lyapunov_options={"intervals": 2, "align": 0, "horizon": 5}).points[0]
+    assert p.settled_periods["extra_for_transient"] > 0
+    assert p.kind == "periodic"
+    assert p.settled_periods["total"] == (2 + p.settled_periods["lyapunov"]
+                                          + p.settled_periods["extra_for_transient"])
 
 
 def test_state_points_reject_bad_input(protocol):
@@ -265,18 +274,21 @@ def test_state_points_reject_bad_input(protocol):
 def test_short_bifurcation_has_one_value_per_periodic_point(fmu_path, protocol, tmp_path):
     result = bf.bifurcation(fmu_path, df=50.0, samples=10, workers=1, start_values=protocol,
                             f_min=500.0, f_max=600.0)
+    assert [b.direction for b in result.branches] == list(bf.DIRECTIONS)
     for d in bf.DIRECTIONS:
-        part = result[d]
-        assert sorted(part["f_mesh"]) == [500.0, 550.0, 600.0]
-        assert all(len(x) == 10 for x in part["x1"])
-        assert part["period"] == [1, 1, 1]
-        assert [bifurcation_analysis.distinct_values(x) for x in part["x1"]] == [1, 1, 1]
-    assert result["grid"]["samples"] == 10 and result["grid"]["df"] == 50.0
+        part = result.branch(d)
+        assert sorted(part.f_mesh) == [500.0, 550.0, 600.0]
+        assert all(len(x) == 10 for x in part.x1)
+        assert part.period == [1, 1, 1]
+        assert [bifurcation_analysis.distinct_values(x) for x in part.x1] == [1, 1, 1]
+    assert result.grid["samples"] == 10 and result.grid["df"] == 50.0
     path = bifurcation_files.write_bifurcation(result, tmp_path)
     doc = json.loads(path.read_text())
-    assert set(doc) >= {"grid", "forward", "backward", "features"}
+    assert list(doc) == ["grid", "forward", "backward", "features"]
     assert doc["features"]["forward"]["period1_ends_hz"] is None
     assert (tmp_path / "bifurcation.png").stat().st_size > 0
+    # the file reads back as the result it was written from
+    assert bifurcation_files.read_bifurcation(path) == result
 
 
 def test_nonlinear_cli_writes_its_json(fmu_path, tmp_path):
@@ -322,29 +334,28 @@ def test_nonlinear_cli_usage_errors(args, message, capsys, tmp_path):
 
 @pytest.mark.slow
 def test_1650_backward_is_chaotic(fmu_path, protocol):
-    p = sp.state_points(fmu_path, [(1650.0, "backward")], start_values=protocol)[0]
-    assert p["kind"] == "chaotic" and p["period"] == 0
-    assert p["lyapunov_per_s"] > nl.SIGMAS * p["lyapunov_spread"]
-    assert p["lyapunov_per_s"] > p["classification"]["resolution_per_s"]
+    p = sp.state_points(fmu_path, [(1650.0, "backward")], start_values=protocol).points[0]
+    assert p.kind == "chaotic" and p.period == 0
+    assert p.lyapunov_per_s > nl.SIGMAS * p.lyapunov_spread
+    assert p.lyapunov_per_s > p.classification["resolution_per_s"]
     # chaotic growth saturates at the attractor's size; the ceiling keeps it far below that
-    assert p["lyapunov"]["d_max"] < 1e-2
+    assert p.lyapunov["d_max"] < 1e-2
     # broadband: less of the power in the peaks than any discrete spectrum
-    assert p["classification"]["discrete_share"] < nl.DISCRETE_SHARE
+    assert p.classification["discrete_share"] < nl.DISCRETE_SHARE
 
 
 @pytest.mark.slow
 def test_bifurcation_diagram_agrees_with_the_state_point_analysis(fmu_path, protocol):
     result = bf.bifurcation(fmu_path, samples=50, workers=2, start_values=protocol)
-    for d in bf.DIRECTIONS:
-        part = result[d]
-        for f, x1, p in zip(part["f_mesh"], part["x1"], part["period"]):
+    for part in result.branches:
+        for f, x1, p in zip(part.f_mesh, part.x1, part.period):
             if p:   # a periodic point shows p distinct values of x1 (one per return)
-                assert bifurcation_analysis.distinct_values(x1) <= p, (d, f)
+                assert bifurcation_analysis.distinct_values(x1) <= p, (part.direction, f)
     # the first period-2 point of the backward sweep, reached the same way by the state point
-    back = result["backward"]
-    f2 = next(f for f, p in zip(back["f_mesh"], back["period"]) if p == 2)
+    back = result.branch("backward")
+    f2 = next(f for f, p in zip(back.f_mesh, back.period) if p == 2)
     point = sp.state_points(fmu_path, [(f2, "backward")], periods=50, start_values=protocol,
-                            lyapunov_options={"intervals": 20})[0]
-    assert (point["kind"], point["period"]) == ("periodic", 2)
-    assert point["lyapunov_per_s"] < 0
-    assert min(point["spectrum_peaks_hz"]) == pytest.approx(f2 / 2, rel=1e-3)   # subharmonic
+                            lyapunov_options={"intervals": 20}).points[0]
+    assert (point.kind, point.period) == ("periodic", 2)
+    assert point.lyapunov_per_s < 0
+    assert min(point.spectrum_peaks_hz) == pytest.approx(f2 / 2, rel=1e-3)   # subharmonic

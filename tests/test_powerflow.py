@@ -11,6 +11,7 @@ import pytest
 
 from harness import cli
 from harness.experiments import powerflow as pf
+from harness.output import powerflow_files
 
 FAST = ["--periods", "50", "--settle", "50", "--coarse-df", "50"]
 STATS = ("mean", "std", "min", "max")
@@ -89,6 +90,17 @@ def test_figures_exist(result):
             path = out / name
             assert path.is_file() and path.stat().st_size > 1000
             assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_the_file_reads_back_as_its_typed_result(result, tmp_path):
+    out, doc = result
+    typed = powerflow_files.read_powerflow(out / "powerflow.json")
+    assert isinstance(typed.points[0], pf.PowerflowPoint)
+    assert typed.point(550.0, "backward").Kd == _by(doc)[(550.0, "backward")]["Kd"]
+    assert typed.hysteresis() == doc["hysteresis"]
+    # written again from the typed result: the same bytes (keys, order, float formatting)
+    again = powerflow_files.write_json(typed, tmp_path / "powerflow.json")
+    assert again.read_bytes() == (out / "powerflow.json").read_bytes()
 
 
 def test_approach_paths():

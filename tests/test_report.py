@@ -10,6 +10,7 @@ import json
 import shutil
 import subprocess
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -19,10 +20,12 @@ from harness import cli
 from harness import claims as cl
 from harness import report, report_claims, report_html, report_results
 from harness import reproduction as rp
+from harness.output import bifurcation_files, nonlinear_files, powerflow_files
 from harness.output.sweep_csv import read_csv, write_csv
 from harness.sources import source_digest
 from harness.verification import run as verification
-from tests.test_claims import nonlinear_doc, paper_like_studies, powerflow_points
+from tests.test_claims import (bifurcation_result, nonlinear_result, paper_like_studies,
+                               powerflow_result)
 
 VOID = {"meta", "img", "br", "hr", "link", "input"}
 
@@ -47,25 +50,28 @@ def write_results(root: Path, label: str = "half backlash b (mm)") -> Path:
         (folder / "summary.json").write_text(json.dumps(summary))
         for k, kind in enumerate(("mesh", "mesh_std", "twist", "twist_std")):
             _png(folder / f"{name}_{kind}.png", k)
-    pf = powerflow_points()
-    for p in pf["points"]:
-        stem = f"powerflow_{p['f_mesh']:g}Hz_{p['branch']}"
-        p["figures"] = {k: f"{stem}_{k}.png" for k in ("forces", "power", "modes")}
-        for name in p["figures"].values():
+    pf = powerflow_result()
+    pf = replace(pf, points=tuple(
+        replace(p, figures={k: f"powerflow_{p.f_mesh:g}Hz_{p.branch}_{k}.png"
+                            for k in ("forces", "power", "modes")}) for p in pf.points))
+    for p in pf.points:
+        for name in p.figures.values():
             _png(root / "powerflow" / name, 1)
-    (root / "powerflow" / "powerflow.json").write_text(json.dumps(pf))
-    nl = nonlinear_doc()
-    for p in nl["points"]:
-        name = f"state_{p['f_mesh']:g}Hz_{p['branch']}.png"      # one panel for all four keys
-        p["figures"] = {k: name for k in ("time", "phase", "poincare", "spectrum")}
-        _png(root / "nonlinear" / name, 2)
-    (root / "nonlinear" / "nonlinear.json").write_text(json.dumps(nl))
-    bif = {"grid": {"df": 100.0, "samples": 12},
-           "forward": {"f_mesh": [1000.0, 2000.0],
-                       "x1": [[0.95] * 12, list(np.linspace(0.8, 1.0, 12))]},
-           "backward": {"f_mesh": [2000.0, 1000.0], "x1": [[0.9, 1.0] * 6, [0.95] * 12]}}
-    (root / "bifurcation").mkdir()
-    (root / "bifurcation" / "bifurcation.json").write_text(json.dumps(bif))
+    powerflow_files.write_json(pf, root / "powerflow" / "powerflow.json")
+    nl = nonlinear_result()       # one panel for all four keys
+    nl = replace(nl, points=tuple(
+        replace(p, figures={k: f"state_{p.f_mesh:g}Hz_{p.branch}.png"
+                            for k in ("time", "phase", "poincare", "spectrum")})
+        for p in nl.points))
+    for p in nl.points:
+        _png(root / "nonlinear" / p.figures["time"], 2)
+    nonlinear_files.write_nonlinear(nl, root / "nonlinear", figures=False)
+    bif = bifurcation_result(
+        {"f_mesh": [1000.0, 2000.0], "x1": [[0.95] * 12, list(np.linspace(0.8, 1.0, 12))],
+         "period": [1, 0]},
+        {"f_mesh": [2000.0, 1000.0], "x1": [[0.9, 1.0] * 6, [0.95] * 12], "period": [2, 1]},
+        grid={"df": 100.0, "samples": 12})
+    bifurcation_files.write_bifurcation(bif, root / "bifurcation", figure=False)
     _png(root / "bifurcation" / "bifurcation.png", 3)
     (root / "verify").mkdir()
     checks = [{"case": "periodic 550 Hz", "quantity": "rms_u[1]", "measured": 1e-7,

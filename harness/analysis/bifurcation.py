@@ -1,11 +1,12 @@
-"""Reading a bifurcation diagram (experiments/bifurcation.py): pure functions on its result.
+"""Reading a bifurcation diagram (experiments/bifurcation.py): pure functions on its
+BifurcationResult (read by attribute: analysis sits below the experiments).
 
     features(result)            # per direction: runs of equal period, where period 1 ends
     distinct_values(x1)         # distinct Poincaré values of one point
 """
 from __future__ import annotations
 
-from typing import Mapping, Optional, Sequence
+from typing import Optional, Sequence
 
 from harness.analysis.poincare import X_TOL
 from harness.protocol import DIRECTIONS
@@ -20,17 +21,17 @@ def distinct_values(x1: Sequence[float], tol: float = X_TOL) -> int:
     return 1 + sum(1 for a, b in zip(xs, xs[1:]) if b - a > tol)
 
 
-def features(result: Mapping) -> dict:
-    """Per direction: where period 1 ends, the frequency ranges of each period (0 = none up
-    to poincare.P_MAX), ascending in f_mesh."""
+def features(result) -> dict:
+    """Per direction swept: where period 1 ends, the frequency ranges of each period (0 =
+    none up to poincare.P_MAX), ascending in f_mesh."""
     out = {}
     for d in DIRECTIONS:
-        part = result.get(d)
-        if not part:
+        part = result.branch(d)
+        if part is None:
             continue
-        order = sorted(range(len(part["f_mesh"])), key=lambda i: part["f_mesh"][i])
-        f = [part["f_mesh"][i] for i in order]
-        p = [part["period"][i] for i in order]
+        order = sorted(range(len(part.f_mesh)), key=lambda i: part.f_mesh[i])
+        f = [part.f_mesh[i] for i in order]
+        p = [part.period[i] for i in order]
         out[d] = {"ranges": _ranges(f, p), "period1_ends_hz": _first_leave(f, p, d)}
     return out
 

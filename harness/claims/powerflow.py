@@ -3,8 +3,10 @@ modes.
 """
 from __future__ import annotations
 
-import math
 from typing import Mapping
+
+from harness.experiments.powerflow import PowerflowPoint
+from harness.experiments.state_point import StatePoint
 
 from .core import (BRANCHES, EQUAL_TOL, FAILS, HOLDS, KD_FACTOR, LARGE_FLUCTUATION,
                    MODE_MIN_SHARE, MODE_NAMES, Missing, N_MESH, PARTLY, WILD_FLUCTUATION, combine,
@@ -15,24 +17,24 @@ from .lines import num, pct, slashed
 
 # -- §3.1 periodic regime (550 Hz) -----------------------------------------------------------------
 
-def _pf_point(results: Mapping, f: float, branch: str) -> dict:
+def _pf_point(results: Mapping, f: float, branch: str) -> PowerflowPoint:
     pf = results.get("powerflow")
     if not pf:
         raise Missing("powerflow.json (power flow stage)")
-    for p in pf["points"]:
-        if math.isclose(p["f_mesh"], f) and p["branch"] == branch:
-            return p
-    raise Missing(f"the power flow point {f:g} Hz {branch}")
+    point = pf.point(f, branch)
+    if point is None:
+        raise Missing(f"the power flow point {f:g} Hz {branch}")
+    return point
 
 
-def _nl_point(results: Mapping, f: float, branch: str) -> dict:
+def _nl_point(results: Mapping, f: float, branch: str) -> StatePoint:
     nl = results.get("nonlinear")
     if not nl:
         raise Missing("nonlinear.json (nonlinear states stage)")
-    for p in nl["points"]:
-        if math.isclose(p["f_mesh"], f) and p["branch"] == branch:
-            return p
-    raise Missing(f"the nonlinear state {f:g} Hz {branch}")
+    point = nl.point(f, branch)
+    if point is None:
+        raise Missing(f"the nonlinear state {f:g} Hz {branch}")
+    return point
 
 
 def _rel(a: float, b: float) -> float:
@@ -51,14 +53,13 @@ def _rel(a: float, b: float) -> float:
              " (no power-flow point)")))
 def _periodic(results):
     nl = _nl_point(results, 550.0, "forward")
-    measured = {"kind": nl["kind"], "period": nl.get("period"),
-                "lyapunov_per_period": nl.get("lyapunov_per_period")}
+    measured = {"kind": nl.kind, "period": nl.period,
+                "lyapunov_per_period": nl.lyapunov_per_period}
     try:
-        p = _pf_point(results, 550.0, "forward")
-        measured["sep_frac"] = p["sep_frac"]
+        measured["sep_frac"] = _pf_point(results, 550.0, "forward").sep_frac
     except Missing:
         pass
-    return measured, HOLDS if nl["kind"] == "periodic" else FAILS, ""
+    return measured, HOLDS if nl.kind == "periodic" else FAILS, ""
 
 
 @rule("S3.1.Kd_equal", "§3.1",
@@ -70,7 +71,7 @@ def _periodic(results):
 def _kd_equal(results):
     measured, ok = {}, []
     for b in BRANCHES:
-        kd = _pf_point(results, 550.0, b)["Kd"]
+        kd = _pf_point(results, 550.0, b).Kd
         r13, r24 = _rel(kd[0], kd[2]), _rel(kd[1], kd[3])
         measured[b] = {"Kd": kd, "rel_diff_13": r13, "rel_diff_24": r24}
         ok.append(r13 <= EQUAL_TOL and r24 <= EQUAL_TOL)
@@ -85,7 +86,7 @@ def _kd_equal(results):
 def _kd_unequal(results):
     measured, ok = {}, []
     for b in BRANCHES:
-        kd = _pf_point(results, 550.0, b)["Kd"]
+        kd = _pf_point(results, 550.0, b).Kd
         measured[b] = {"Kd2_over_Kd1": kd[1] / kd[0], "Kd4_over_Kd3": kd[3] / kd[2]}
         ok.append(kd[1] / kd[0] > 1 + EQUAL_TOL)
     return measured, HOLDS if all(ok) else (PARTLY if any(ok) else FAILS), ""
@@ -100,7 +101,7 @@ def _kd_unequal(results):
 def _pout_equal(results):
     measured, ok = {}, []
     for b in BRANCHES:
-        p = _pf_point(results, 550.0, b)["P_mean"]
+        p = _pf_point(results, 550.0, b).P_mean
         r = _rel(p["out1"], p["out2"])
         measured[b] = {"P_out1_W": p["out1"], "P_out2_W": p["out2"], "rel_diff": r}
         ok.append(r <= EQUAL_TOL)
@@ -115,7 +116,7 @@ def _pout_equal(results):
           f"P2/P1 = {num(m['P2_over_P1'])}; P1 vs P3 to {num(m['rel_diff_13'])}, P2 vs P4 "
           f"to {num(m['rel_diff_24'])}"))
 def _path_power(results):
-    p = _pf_point(results, 550.0, "forward")["P"]["mesh"]["mean"]
+    p = _pf_point(results, 550.0, "forward").P["mesh"]["mean"]
     r13, r24, r12 = _rel(p[0], p[2]), _rel(p[1], p[3]), _rel(p[0], p[1])
     measured = {"P_mesh_mean_W": p, "rel_diff_13": r13, "rel_diff_24": r24,
                 "P2_over_P1": p[1] / p[0]}
@@ -127,7 +128,7 @@ def _path_power(results):
 
 def _branches_1650(results: Mapping) -> tuple[list[str], dict]:
     """Branches whose 1650 Hz motion separates (the paper's "jump region"); all if none."""
-    seps = {b: max(_pf_point(results, 1650.0, b)["sep_frac"]) for b in BRANCHES}
+    seps = {b: max(_pf_point(results, 1650.0, b).sep_frac) for b in BRANCHES}
     chosen = [b for b in BRANCHES if seps[b] > 0.0]
     return (chosen or list(BRANCHES)), seps
 
@@ -155,11 +156,11 @@ def _in_jump(results):
       decides=lambda m: "Kd over its 550 Hz value " + "; ".join(
           f"{slashed(m[d]['ratio_to_550'])} {d}" for d in BRANCHES if d in m))
 def _kd_rise(results):
-    base = _pf_point(results, 550.0, "forward")["Kd"]
+    base = _pf_point(results, 550.0, "forward").Kd
     chosen, _ = _branches_1650(results)
     measured, verdicts = {}, []
     for b in BRANCHES:
-        kd = _pf_point(results, 1650.0, b)["Kd"]
+        kd = _pf_point(results, 1650.0, b).Kd
         ratios = [k / k0 for k, k0 in zip(kd, base)]
         measured[b] = {"Kd": kd, "ratio_to_550": ratios}
         if b in chosen:
@@ -181,10 +182,10 @@ def _kd_rise(results):
 def _time_variant(results):
     chosen, _ = _branches_1650(results)
     measured, verdicts = {}, []
-    base = _pf_point(results, 550.0, "forward")["P"]["mesh"]
+    base = _pf_point(results, 550.0, "forward").P["mesh"]
     measured["550_forward"] = [s / abs(m) for s, m in zip(base["std"], base["mean"])]
     for b in BRANCHES:
-        p = _pf_point(results, 1650.0, b)["P"]["mesh"]
+        p = _pf_point(results, 1650.0, b).P["mesh"]
         rel = [s / abs(m) for s, m in zip(p["std"], p["mean"])]
         measured[b] = rel
         if b in chosen:
@@ -206,7 +207,7 @@ def _modes(results):
     chosen, _ = _branches_1650(results)
     measured, verdicts = {}, []
     for b in BRANCHES:
-        frac = _pf_point(results, 1650.0, b)["mode_frac"]
+        frac = _pf_point(results, 1650.0, b).mode_frac
         measured[b] = dict(zip(MODE_NAMES, frac))
         if b in chosen:
             seen = [frac[m] >= MODE_MIN_SHARE for m in range(1, 6)]
@@ -227,15 +228,15 @@ def _chaotic(results):
     measured, verdicts = {}, []
     for b in BRANCHES:
         nl = _nl_point(results, 1650.0, b)
-        frac = _pf_point(results, 1650.0, b)["mode_frac"]
+        frac = _pf_point(results, 1650.0, b).mode_frac
         modes = sum(f >= MODE_MIN_SHARE for f in frac)
-        measured[b] = {"kind": nl["kind"], "period": nl.get("period"),
-                       "lyapunov_per_s": nl.get("lyapunov_per_s"),
-                       "lyapunov_spread": nl.get("lyapunov_spread"), "modes_seen": modes}
+        measured[b] = {"kind": nl.kind, "period": nl.period,
+                       "lyapunov_per_s": nl.lyapunov_per_s,
+                       "lyapunov_spread": nl.lyapunov_spread, "modes_seen": modes}
         if b in chosen:
-            if nl["kind"] == "chaotic" and modes > 1:
+            if nl.kind == "chaotic" and modes > 1:
                 verdicts.append(HOLDS)
-            elif nl["kind"] != "periodic" or (nl.get("period") or 1) >= 2 or modes > 1:
+            elif nl.kind != "periodic" or (nl.period or 1) >= 2 or modes > 1:
                 verdicts.append(PARTLY)
             else:
                 verdicts.append(FAILS)
@@ -254,7 +255,7 @@ def _unsteady(results):
     chosen, _ = _branches_1650(results)
 
     def rel(p):
-        return max(p["P"][k]["std"] / abs(p["P"][k]["mean"]) for k in ("in", "out1", "out2"))
+        return max(p.P[k]["std"] / abs(p.P[k]["mean"]) for k in ("in", "out1", "out2"))
     base = rel(_pf_point(results, 550.0, "forward"))
     measured, verdicts = {"550_forward": base}, []
     for b in BRANCHES:

@@ -116,11 +116,9 @@ def _bifurcation_periods(results: Mapping) -> dict:
         raise Missing("bifurcation.json (bifurcation stage)")
     out = {}
     for d in BRANCHES:
-        part = bif.get(d) or {}
-        if part.get("f_mesh") and "period" not in part:
-            raise Missing("the Poincaré periods of bifurcation.json (written before they were)")
-        out[d] = [(float(f), int(p)) for f, p in zip(part.get("f_mesh", []),
-                                                      part.get("period", []))]
+        part = bif.branch(d)
+        out[d] = ([] if part is None else
+                  [(float(f), int(p)) for f, p in zip(part.f_mesh, part.period)])
     return out
 
 

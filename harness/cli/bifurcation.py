@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 from harness import engine
 from harness.analysis.bifurcation import features
@@ -11,7 +12,7 @@ from harness.cli.common import (CONTINUATION_DRIVEN, Command, add_frequency_grid
                                 grid_from_args, optional_path)
 from harness.experiments import bifurcation as bf
 from harness.output.bifurcation_files import write_bifurcation
-from harness.protocol import DIRECTIONS, SETTLE
+from harness.protocol import SETTLE
 
 
 
@@ -55,12 +56,13 @@ def run(args: argparse.Namespace) -> int:
                                     f_min=args.fmin, f_max=args.fmax)
         except engine.PartialResult as exc:
             raise RuntimeError(f"{exc} (nothing written)") from None
-    result["grid"].update({"fmu": optional_path(args.fmu), "model": optional_path(args.model),
-                           "studies": args.studies})
+    result = replace(result, grid={**result.grid, "fmu": optional_path(args.fmu),
+                                   "model": optional_path(args.model),
+                                   "studies": args.studies})
     target = write_bifurcation(result, args.out, figure=not args.no_figure)
     for line in _summary(features(result)):
         print(line)
-    print(f"{target}: {sum(len(result[d]['f_mesh']) for d in DIRECTIONS if d in result)} "
+    print(f"{target}: {sum(len(b.f_mesh) for b in result.branches)} "
           f"points, wall time {time.perf_counter() - started:.1f} s")
     return 0
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 
 from harness import engine
 from harness.analysis.poincare import MIN_REPEATS, P_MAX
@@ -51,12 +52,12 @@ def points_from_args(args: argparse.Namespace) -> list[tuple[float, str]]:
     return unique
 
 
-def _row(p: dict) -> str:
-    kind = p["kind"] + (f" {p['period']}" if p["kind"] == "periodic" else "")
-    peaks = ", ".join(f"{h:.0f}" for h in p["spectrum_peaks_hz"][:3])
-    lam, err = p["lyapunov_per_s"], p["lyapunov_spread"]
-    return (f"{p['f_mesh']:7g} Hz {p['branch']:8s} {kind:15s} λ = {lam:8.2f} ± {err:5.2f} 1/s "
-            f"({p['lyapunov_per_period']:+.4f}/period)  Poincaré spread {p['poincare_spread']:.2e}"
+def _row(p: sp.StatePoint) -> str:
+    kind = p.kind + (f" {p.period}" if p.kind == "periodic" else "")
+    peaks = ", ".join(f"{h:.0f}" for h in p.spectrum_peaks_hz[:3])
+    lam, err = p.lyapunov_per_s, p.lyapunov_spread
+    return (f"{p.f_mesh:7g} Hz {p.branch:8s} {kind:15s} λ = {lam:8.2f} ± {err:5.2f} 1/s "
+            f"({p.lyapunov_per_period:+.4f}/period)  Poincaré spread {p.poincare_spread:.2e}"
             f"  peaks [Hz] {peaks}")
 
 
@@ -80,17 +81,20 @@ def run(args: argparse.Namespace) -> int:
                                      progress=not args.no_progress)
         except engine.PartialResult as exc:
             if exc.done:
-                target = write_nonlinear(exc.done, args.out, figures=False)
+                target = write_nonlinear(sp.NonlinearResult(tuple(exc.done)), args.out,
+                                         figures=False)
                 raise partial_written(exc, len(exc.done), target) from None
             raise
     settings = {"points": [list(p) for p in points], "periods": args.periods,
                 "intervals": args.intervals, "start_values": values,
                 "fmu": optional_path(args.fmu), "model": optional_path(args.model),
                 "studies": args.studies}
-    target = write_nonlinear(result, args.out, settings, figures=not args.no_figures)
-    for p in result:
+    target = write_nonlinear(replace(result, settings=settings), args.out,
+                             figures=not args.no_figures)
+    for p in result.points:
         print(_row(p))
-    print(f"{target}: {len(result)} points, wall time {time.perf_counter() - started:.1f} s")
+    print(f"{target}: {len(result.points)} points, wall time "
+          f"{time.perf_counter() - started:.1f} s")
     return 0
 
 

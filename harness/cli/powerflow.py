@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 from harness import engine
@@ -60,27 +61,30 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     with fmu_with_settings(args, CONTINUATION_DRIVEN) as (path, start_values):
         try:
-            points = pf.powerflow(path, freqs, args.periods, args.settle, args.df,
+            result = pf.powerflow(path, freqs, args.periods, args.settle, args.df,
                                   args.coarse_df, start_values)
         except engine.PartialResult as exc:
             if exc.done:
-                powerflow_files.write_json(exc.done, out / "powerflow.json")
+                powerflow_files.write_json(pf.PowerflowResult(tuple(exc.done)),
+                                           out / "powerflow.json")
                 raise partial_written(exc, len(exc.done), out / "powerflow.json") from None
             raise
     if not args.no_figures:
-        powerflow_files.figures(points, out)
+        result = powerflow_files.with_figures(result, out)
     settings = {"freqs": sorted(set(freqs)), "periods": args.periods, "settle": args.settle,
                 "df": args.df, "coarse_df": args.coarse_df, "f_start_forward": F_MIN,
                 "f_start_backward": F_MAX, "samples_per_period": pf.SAMPLES_PER_PERIOD,
                 "set": start_values, "fmu": optional_path(args.fmu),
                 "model": optional_path(args.model)}
-    target = powerflow_files.write_json(points, out / "powerflow.json", settings)
-    for p in points:
-        kd = " ".join(f"{k:.3f}" for k in p["Kd"])
-        modes = " ".join(f"{m:.3f}" for m in p["mode_frac"])
-        print(f"{p['f_mesh']:7g} Hz {p['branch']:8s} Kd {kd}  mode_frac {modes}  "
-              f"Pout1/Pout2 {_fmt(p['power_balance']['out1_over_out2'])}")
-    print(f"{target}: {len(points)} points, wall time {time.perf_counter() - started:.1f} s")
+    target = powerflow_files.write_json(replace(result, settings=settings),
+                                        out / "powerflow.json")
+    for p in result.points:
+        kd = " ".join(f"{k:.3f}" for k in p.Kd)
+        modes = " ".join(f"{m:.3f}" for m in p.mode_frac)
+        print(f"{p.f_mesh:7g} Hz {p.branch:8s} Kd {kd}  mode_frac {modes}  "
+              f"Pout1/Pout2 {_fmt(p.power_balance['out1_over_out2'])}")
+    print(f"{target}: {len(result.points)} points, wall time "
+          f"{time.perf_counter() - started:.1f} s")
     return 0
 
 

@@ -1,6 +1,7 @@
 """Power flow at operating points (docs/model.md §7, paper §3): Kd, contact modes, powers.
 
-    points = powerflow("out/CrossGearTrain.fmu", [550.0, 1650.0], periods=1000)
+    result = powerflow("out/CrossGearTrain.fmu", [550.0, 1650.0], periods=1000)
+    result.point(550.0, "forward").Kd      # PowerflowResult of PowerflowPoint
 
 Each operating point is reached as in a sweep, on two branches, by the engine's walk:
 
@@ -20,12 +21,14 @@ harness/output/powerflow_files.py.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Mapping, Optional, Sequence
 
 import numpy as np
 
 from harness import engine, fmi
+from harness.jsondata import in_memory, omit_when_none
 from harness.protocol import (CONTACT_NAMES, DF, DIRECTIONS, F_MAX, F_MIN, F_NAMES, N_MESH,
                               N_MODE, PROTOCOL_SET, SETTLE, frequencies)
 
@@ -46,6 +49,52 @@ STAT_NAMES = ([f"Kd[{i}]" for i in range(1, N_MESH + 1)]
               + ["P_mean_in", "P_mean_out1", "P_mean_out2", "stat_time"])
 
 OnPowerflowPoint = Callable[[str, float, bool], None]      # (branch, f_mesh, is_target)
+
+
+# ---- the result -------------------------------------------------------------------------
+
+@dataclass(frozen=True, kw_only=True)
+class PowerflowPoint:
+    """One operating point on one branch. The fields are powerflow.json's keys, in its order
+    (the per-mesh lists mesh 1..4, the mode lists modes 0, I..V); "summaries" are
+    {"mean", "std", "min", "max"} of the sampled histories (per mesh lists for F_mesh and
+    P["mesh"], numbers for the ports)."""
+
+    f_mesh: float                        # Hz
+    branch: str                          # forward | backward
+    Kd: list                             # FMU window statistics (integrated) ...
+    F_max: list                          # N
+    mode_frac: list
+    dominant_mode: int                   # the mode of the largest mode_frac
+    mode_frac_sampled: list              # mode shares of the sampled history
+    sep_frac: list
+    back_frac: list
+    impacts: list
+    F_mesh: dict                         # summary of the sampled mesh forces [N]
+    P: dict                              # {"in", "out1", "out2", "mesh"}: summaries [W]
+    P_mean: dict                         # {"in", "out1", "out2"}: FMU window means [W]
+    power_balance: dict                  # ratios of the mean powers (None if undefined)
+    window: dict                         # periods, samples_per_period, t_start, t_end, ...
+    approach: dict                       # the continuation that reached the point
+    figures: Optional[dict] = omit_when_none()   # {kind: PNG name} once drawn
+    history: Optional[dict] = in_memory()  # arrays by FMU name plus "t", for the figures
+
+
+@dataclass(frozen=True)
+class PowerflowResult:
+    """The power flow's points (ascending f_mesh, forward before backward) and the settings
+    its caller records with them (written to and read from powerflow.json)."""
+
+    points: tuple[PowerflowPoint, ...]
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    def point(self, f_mesh: float, branch: str) -> Optional[PowerflowPoint]:
+        """The point at f_mesh (to rounding) on branch, or None."""
+        return next((p for p in self.points
+                     if math.isclose(p.f_mesh, f_mesh) and p.branch == branch), None)
+
+    def hysteresis(self) -> list[dict]:
+        return branch_difference(self.points)
 
 
 # ---- continuation paths -----------------------------------------------------------------
@@ -110,44 +159,43 @@ def window(periods: int, samples: int = SAMPLES_PER_PERIOD) -> engine.Window:
                          engine.History(int(samples), tuple(HISTORY_NAMES)))
 
 
-def point_result(point: engine.Point, branch: str, periods: int, samples: int) -> dict:
-    """The operating point's dict from the engine's recorded point.
-
-    The histories (key "history", numpy arrays by FMU name plus "t") are kept in the dict for
-    the figures; the JSON leaves them out.
-    """
+def point_result(point: engine.Point, branch: str, periods: int, samples: int,
+                 approach: Mapping[str, Any]) -> PowerflowPoint:
+    """The operating point from the engine's recorded point and the continuation that
+    reached it (the histories kept for the figures, left out of the JSON)."""
     s, hist, n = point.stats, point.samples, len(point.times)
     col = {name: hist[:, j] for j, name in enumerate(HISTORY_NAMES)}
     p_in, p_o1, p_o2 = col["P_in"], col["P_out1"], col["P_out2"]
     mode = col["mode"].astype(int)
     mode_frac = [float(s[f"mode_frac[{i}]"]) for i in range(N_MODE)]
     meshes = range(1, N_MESH + 1)
-    return {
-        "f_mesh": float(point.f_mesh),
-        "branch": branch,
-        "Kd": [float(s[f"Kd[{i}]"]) for i in meshes],
-        "F_max": [float(s[f"F_max[{i}]"]) for i in meshes],
-        "mode_frac": mode_frac,
-        "dominant_mode": int(np.argmax(mode_frac)),
-        "mode_frac_sampled": (np.bincount(mode, minlength=N_MODE)[:N_MODE] / n).tolist(),
-        "sep_frac": [float(s[f"sep_frac[{i}]"]) for i in meshes],
-        "back_frac": [float(s[f"back_frac[{i}]"]) for i in meshes],
-        "impacts": [int(s[f"impacts[{i}]"]) for i in meshes],
-        "F_mesh": _summary(hist[:, :N_MESH]),
-        "P": {"in": _summary(p_in), "out1": _summary(p_o1), "out2": _summary(p_o2),
-              "mesh": _summary(hist[:, N_MESH:2 * N_MESH])},
-        "P_mean": {"in": float(s["P_mean_in"]), "out1": float(s["P_mean_out1"]),
-                   "out2": float(s["P_mean_out2"])},
-        "power_balance": {
+    return PowerflowPoint(
+        f_mesh=float(point.f_mesh),
+        branch=branch,
+        Kd=[float(s[f"Kd[{i}]"]) for i in meshes],
+        F_max=[float(s[f"F_max[{i}]"]) for i in meshes],
+        mode_frac=mode_frac,
+        dominant_mode=int(np.argmax(mode_frac)),
+        mode_frac_sampled=(np.bincount(mode, minlength=N_MODE)[:N_MODE] / n).tolist(),
+        sep_frac=[float(s[f"sep_frac[{i}]"]) for i in meshes],
+        back_frac=[float(s[f"back_frac[{i}]"]) for i in meshes],
+        impacts=[int(s[f"impacts[{i}]"]) for i in meshes],
+        F_mesh=_summary(hist[:, :N_MESH]),
+        P={"in": _summary(p_in), "out1": _summary(p_o1), "out2": _summary(p_o2),
+           "mesh": _summary(hist[:, N_MESH:2 * N_MESH])},
+        P_mean={"in": float(s["P_mean_in"]), "out1": float(s["P_mean_out1"]),
+                "out2": float(s["P_mean_out2"])},
+        power_balance={
             "out1_over_out2": _ratio(s["P_mean_out1"], s["P_mean_out2"]),
             "sampled_out1_over_out2": _ratio(float(p_o1.mean()), float(p_o2.mean())),
             "outputs_over_input": _ratio(s["P_mean_out1"] + s["P_mean_out2"], s["P_mean_in"]),
         },
-        "window": {"periods": int(periods), "samples_per_period": int(samples),
-                   "t_start": float(point.t_start), "t_end": float(point.t_end),
-                   "stat_time": float(s["stat_time"])},
-        "history": {"t": point.times, **col},
-    }
+        window={"periods": int(periods), "samples_per_period": int(samples),
+                "t_start": float(point.t_start), "t_end": float(point.t_end),
+                "stat_time": float(s["stat_time"])},
+        approach=dict(approach),
+        history={"t": point.times, **col},
+    )
 
 
 # ---- branches ---------------------------------------------------------------------------
@@ -157,18 +205,18 @@ def run_branch(folder: str | Path, targets: Sequence[float], branch: str,
                coarse_df: Optional[float] = None,
                start_values: Optional[Mapping[str, Any]] = None,
                samples: int = SAMPLES_PER_PERIOD,
-               progress: Optional[OnPowerflowPoint] = None) -> list[dict]:
+               progress: Optional[OnPowerflowPoint] = None) -> list[PowerflowPoint]:
     """The points of `targets` on one branch, in visiting order; one FMU instance."""
     path = approach(targets, branch, df, coarse_df if branch == "forward" else None)
     values = {**PROTOCOL_SET, "f_mesh": path[0][0], **(start_values or {})}
-    points: list[dict] = []
+    points: list[PowerflowPoint] = []
     try:
         with fmi.instance(folder, values, instance_name=f"powerflow-{branch}") as inst:
             for point in engine.walk(inst, stops(path), settle, window(periods, samples)):
                 if point.recorded:
-                    points.append(point_result(point, branch, periods, samples))
-                    points[-1]["approach"] = _approach_record(path, point.f_mesh, branch,
-                                                              df, coarse_df, settle)
+                    reached = _approach_record(path, point.f_mesh, branch, df, coarse_df,
+                                               settle)
+                    points.append(point_result(point, branch, periods, samples, reached))
                 if progress is not None:
                     progress(branch, point.f_mesh, point.recorded)
     except fmi.FMUError as exc:
@@ -195,15 +243,16 @@ def powerflow(fmu_path: str | Path, freqs: Sequence[float] = FREQS, periods: int
               settle: int = SETTLE, df: float = DF, coarse_df: Optional[float] = None,
               start_values: Optional[Mapping[str, Any]] = None,
               samples: int = SAMPLES_PER_PERIOD,
-              progress: Optional[OnPowerflowPoint] = None) -> list[dict]:
-    """Points of every frequency on both branches: ascending f, forward before backward.
-    A failing branch raises engine.PartialResult with every point finished before it."""
+              progress: Optional[OnPowerflowPoint] = None) -> PowerflowResult:
+    """Points of every frequency on both branches: ascending f, forward before backward
+    (no settings: the caller records its own with dataclasses.replace). A failing branch
+    raises engine.PartialResult with every point (PowerflowPoint) finished before it."""
     for name, value, lo in (("periods", periods, 1), ("settle", settle, 0),
                             ("samples", samples, 1)):
         if int(value) != value or value < lo:
             raise ValueError(f"{name} = {value!r}: must be an integer >= {lo}")
     freqs = sorted({float(f) for f in freqs})
-    done: list[dict] = []
+    done: list[PowerflowPoint] = []
 
     def run_in(folder):
         for branch in BRANCHES:
@@ -219,20 +268,21 @@ def powerflow(fmu_path: str | Path, freqs: Sequence[float] = FREQS, periods: int
     else:
         with fmi.extracted(path) as folder:
             run_in(folder)
-    return sorted(done, key=lambda p: (p["f_mesh"], BRANCHES.index(p["branch"])))
+    return PowerflowResult(tuple(sorted(done, key=lambda p: (p.f_mesh,
+                                                             BRANCHES.index(p.branch)))))
 
 
-def branch_difference(points: Sequence[dict]) -> list[dict]:
+def branch_difference(points: Sequence[PowerflowPoint]) -> list[dict]:
     """Per frequency with both branches: max relative Kd difference, modes of each branch."""
-    by = {(p["f_mesh"], p["branch"]): p for p in points}
+    by = {(p.f_mesh, p.branch): p for p in points}
     out = []
-    for f in sorted({p["f_mesh"] for p in points}):
+    for f in sorted({p.f_mesh for p in points}):
         fw, bw = by.get((f, "forward")), by.get((f, "backward"))
         if fw is None or bw is None:
             continue
-        rel = max(abs(a - b) / max(abs(a), abs(b), 1e-300) for a, b in zip(fw["Kd"], bw["Kd"]))
+        rel = max(abs(a - b) / max(abs(a), abs(b), 1e-300) for a, b in zip(fw.Kd, bw.Kd))
         out.append({"f_mesh": f, "Kd_max_rel_diff": rel,
                     "branches_differ": bool(rel > 1e-3),
-                    "dominant_mode": {"forward": fw["dominant_mode"],
-                                      "backward": bw["dominant_mode"]}})
+                    "dominant_mode": {"forward": fw.dominant_mode,
+                                      "backward": bw.dominant_mode}})
     return out

@@ -1,7 +1,8 @@
 """The nonlinear state of operating points, through the FMU: a plain functional API.
 
-    points = state_points("out/CrossGearTrain.fmu", [(550.0, "forward"), (1650.0, "backward")],
+    result = state_points("out/CrossGearTrain.fmu", [(550.0, "forward"), (1650.0, "backward")],
                           start_values=protocol_set)
+    result.point(550.0, "forward").kind      # NonlinearResult of StatePoint
 
 A point is reached as the sweeps reach it, by the engine's walk along
 experiments/powerflow.py approach() (forward from 200 Hz, backward from 3000 Hz, 10 Hz steps,
@@ -27,12 +28,14 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Callable, Mapping, Optional, Sequence
 
 import numpy as np
 
 from harness import engine, fmi
+from harness.jsondata import in_memory
 from harness.analysis import nonlinear as nl
 from harness.analysis import poincare as pc
 from harness.experiments.powerflow import BRANCHES, approach, branch_failed, stops
@@ -66,6 +69,50 @@ PARAM_NAMES = (["beta", "r_a", "r_b", "r_c", "zeta_mesh", "zeta_twist"]
                + [f"b[{i}]" for i in range(1, 5)])
 
 OnStatePoint = Callable[[str, float, str], None]     # (branch, f_mesh, stage)
+
+
+# ---- the result ---------------------------------------------------------------------------------
+
+@dataclass(frozen=True, kw_only=True)
+class StatePoint:
+    """The nonlinear state of one operating point on one branch. The fields are
+    nonlinear.json's keys, in its order; x = δ/b_c, x' = δ̇/(b_c ω_n) (per DOF lists)."""
+
+    f_mesh: float                        # Hz
+    branch: str                          # forward | backward
+    kind: str                            # periodic | unsettled | chaotic | quasi-periodic | ...
+    period: int                          # Poincaré period (0: none)
+    lyapunov_per_s: float                # largest Lyapunov exponent [1/s]
+    lyapunov_per_period: float
+    lyapunov_spread: float               # its standard error [1/s]
+    poincare_spread: float               # largest range of an x_i over the Poincaré samples
+    spectrum_peaks_hz: list              # strongest first
+    figures: dict = field(default_factory=dict)   # {kind: PNG name} once drawn
+    classification: dict                 # reason, return_error, best_period, evidence, ...
+    lyapunov: dict                       # the estimate's record (intervals, pulse, limits)
+    spectrum: dict                       # signal, peaks [[Hz, amplitude]], resolution
+    x: dict                              # {"mean", "std", "min", "max"} of x over the window
+    contact_share: dict                  # {"drive", "separated", "back"}: per mesh
+    settled_periods: dict                # mesh periods at the point before the window
+    window: dict                         # periods, samples_per_period, t_start, t_end
+    seconds: dict                        # wall time of each part
+    linear_modes: dict                   # {"rate_per_s", "freq_hz"} of the linearized model
+    backlash_x: list                     # b_i / b_c, meshes 1..4
+    history: Optional[dict] = in_memory()  # t, F, contact, x, xd, Poincaré samples, spectrum
+
+
+@dataclass(frozen=True)
+class NonlinearResult:
+    """The state points, in the order asked for, and the settings their caller records with
+    them (written to and read from nonlinear.json)."""
+
+    points: tuple[StatePoint, ...]
+    settings: Mapping[str, Any] = field(default_factory=dict)
+
+    def point(self, f_mesh: float, branch: str) -> Optional[StatePoint]:
+        """The point at f_mesh (to rounding) on branch, or None."""
+        return next((p for p in self.points
+                     if math.isclose(p.f_mesh, f_mesh) and p.branch == branch), None)
 
 
 # ---- the model's scales ------------------------------------------------------------------------
@@ -193,8 +240,9 @@ def measure_point(a: fmi.Instance, b: fmi.Instance, f: float, branch: str,
                   scales: Mapping[str, Any], periods: int = PERIODS, samples: int = SAMPLES,
                   max_extra_settle: int = MAX_EXTRA_SETTLE,
                   lyapunov_options: Optional[Mapping[str, Any]] = None,
-                  progress: Optional[OnStatePoint] = None, settled: int = SETTLE) -> dict:
-    """The point's dict at A's current state at f, `settled` mesh periods after arriving."""
+                  progress: Optional[OnStatePoint] = None,
+                  settled: int = SETTLE) -> StatePoint:
+    """The point at A's current state at f, `settled` mesh periods after arriving."""
     seconds = {}
     started = time.perf_counter()
     if progress is not None:
@@ -219,44 +267,41 @@ def measure_point(a: fmi.Instance, b: fmi.Instance, f: float, branch: str,
             fmi.do_step(a, more / f)
         extra += periods + more
     before.update({"extra_for_transient": extra, "total": sum(before.values()) + extra})
-    return _point_dict(f, branch, c, lyap, history, derived, before, seconds)
+    return _state_point(f, branch, c, lyap, history, derived, before, seconds, scales)
 
 
-def _point_dict(f, branch, c: nl.Classification, lyap, history, derived, before,
-                seconds) -> dict:
+def _state_point(f, branch, c: nl.Classification, lyap, history, derived, before,
+                 seconds, scales) -> StatePoint:
     px = derived["poincare_x"]
     peaks = nl.spectrum_peaks(derived["freq"], derived["amp"])
-    contact = history["contact"]
-    return {
-        "f_mesh": float(f),
-        "branch": branch,
-        "kind": c.kind,
-        "period": int(c.period),
-        "lyapunov_per_s": c.lyapunov_per_s,
-        "lyapunov_per_period": c.lyapunov_per_period,
-        "lyapunov_spread": c.lyapunov_stderr_per_s,
-        "poincare_spread": pc.spread(px),
-        "spectrum_peaks_hz": [p for p, _ in peaks],
-        "figures": {},
-        "classification": {"reason": c.reason, "return_error": c.return_error,
-                           "best_period": c.best_period, "discrete_share": c.discrete_share,
-                           **c.evidence},
-        "lyapunov": {k: v for k, v in lyap.items()},
-        "spectrum": {"signal": "x1", "peaks": [[p, a] for p, a in peaks],
-                     "resolution_hz": float(derived["freq"][1]),
-                     "discrete_share": c.discrete_share},
-        "x": {"mean": derived["x"].mean(axis=0).tolist(), "std": derived["x"].std(axis=0).tolist(),
-              "min": derived["x"].min(axis=0).tolist(), "max": derived["x"].max(axis=0).tolist()},
-        "contact_share": {"drive": (contact == 1).mean(axis=0).tolist(),
-                          "separated": (contact == 0).mean(axis=0).tolist(),
-                          "back": (contact == -1).mean(axis=0).tolist()},
-        "settled_periods": before,        # mesh periods at the point before the window
-        "window": {"periods": int(len(px)), "samples_per_period": history["samples"],
-                   "t_start": float(history["t"][0] - (history["t"][1] - history["t"][0])),
-                   "t_end": float(history["t"][-1])},
-        "seconds": seconds,
-        "history": {"t": history["t"], "F": history["F"], "contact": contact, **derived},
-    }
+    contact, x = history["contact"], derived["x"]
+    return StatePoint(
+        f_mesh=float(f), branch=branch, kind=c.kind, period=int(c.period),
+        lyapunov_per_s=c.lyapunov_per_s, lyapunov_per_period=c.lyapunov_per_period,
+        lyapunov_spread=c.lyapunov_stderr_per_s, poincare_spread=pc.spread(px),
+        spectrum_peaks_hz=[p for p, _ in peaks],
+        classification={"reason": c.reason, "return_error": c.return_error,
+                        "best_period": c.best_period, "discrete_share": c.discrete_share,
+                        **c.evidence},
+        lyapunov={k: v for k, v in lyap.items()},
+        spectrum={"signal": "x1", "peaks": [[p, a] for p, a in peaks],
+                  "resolution_hz": float(derived["freq"][1]),
+                  "discrete_share": c.discrete_share},
+        x={"mean": x.mean(axis=0).tolist(), "std": x.std(axis=0).tolist(),
+           "min": x.min(axis=0).tolist(), "max": x.max(axis=0).tolist()},
+        contact_share={"drive": (contact == 1).mean(axis=0).tolist(),
+                       "separated": (contact == 0).mean(axis=0).tolist(),
+                       "back": (contact == -1).mean(axis=0).tolist()},
+        settled_periods=before,
+        window={"periods": int(len(px)), "samples_per_period": history["samples"],
+                "t_start": float(history["t"][0] - (history["t"][1] - history["t"][0])),
+                "t_end": float(history["t"][-1])},
+        seconds=seconds,
+        # the model's linear modes and backlash, beside the point for its figures and checks
+        linear_modes={"rate_per_s": scales["modes"].real.tolist(),
+                      "freq_hz": (scales["modes"].imag / (2 * math.pi)).tolist()},
+        backlash_x=[scales["params"][f"b[{i}]"] / B_C for i in range(1, 5)],
+        history={"t": history["t"], "F": history["F"], "contact": contact, **derived})
 
 
 # ---- branches ------------------------------------------------------------------------------------
@@ -297,11 +342,11 @@ def run_branch(folder: str | Path, freqs: Sequence[float], branch: str,
                samples: int = SAMPLES, settle: int = SETTLE, df: float = DF,
                max_extra_settle: int = MAX_EXTRA_SETTLE,
                lyapunov_options: Optional[Mapping[str, Any]] = None,
-               progress: Optional[OnStatePoint] = None) -> list[dict]:
+               progress: Optional[OnStatePoint] = None) -> list[StatePoint]:
     """The points `freqs` of one branch, in visiting order: two instances (A, B)."""
     path = approach(freqs, branch, df)
     values = _start_values(start_values, path[0][0])
-    points: list[dict] = []
+    points: list[StatePoint] = []
     try:
         with fmi.instance(folder, values, instance_name=f"state-{branch}-A") as a, \
                 fmi.instance(folder, values, instance_name=f"state-{branch}-B") as b:
@@ -312,25 +357,15 @@ def run_branch(folder: str | Path, freqs: Sequence[float], branch: str,
                     progress(branch, arrived.f_mesh, "continuation")
                 if path[arrived.index][1]:
                     reach = time.perf_counter() - started
-                    points.append(_target(a, b, arrived.f_mesh, branch, scales, periods,
+                    point = measure_point(a, b, arrived.f_mesh, branch, scales, periods,
                                           samples, max_extra_settle, lyapunov_options,
-                                          progress, settle))
-                    points[-1]["seconds"]["approach"] = reach
+                                          progress, settle)
+                    points.append(replace(point, seconds={**point.seconds,
+                                                          "approach": reach}))
                     started = time.perf_counter()
     except fmi.FMUError as exc:
         raise branch_failed(exc, branch, path, points) from None
     return points
-
-
-def _target(a, b, f, branch, scales, periods, samples, max_extra_settle, lyapunov_options,
-            progress, settle) -> dict:
-    """measure_point at an operating point, with the model's linear modes and backlash."""
-    point = measure_point(a, b, f, branch, scales, periods, samples, max_extra_settle,
-                          lyapunov_options, progress, settle)
-    point["linear_modes"] = {"rate_per_s": scales["modes"].real.tolist(),
-                             "freq_hz": (scales["modes"].imag / (2 * math.pi)).tolist()}
-    point["backlash_x"] = [scales["params"][f"b[{i}]"] / B_C for i in range(1, 5)]
-    return point
 
 
 def state_points(fmu_path: str | Path, points: Sequence[tuple[float, str]] = POINTS,
@@ -338,8 +373,9 @@ def state_points(fmu_path: str | Path, points: Sequence[tuple[float, str]] = POI
                  start_values: Optional[Mapping[str, Any]] = None, settle: int = SETTLE,
                  df: float = DF, max_extra_settle: int = MAX_EXTRA_SETTLE,
                  lyapunov_options: Optional[Mapping[str, Any]] = None,
-                 progress: Optional[OnStatePoint] | bool = None) -> list[dict]:
-    """The nonlinear state of each (f_mesh [Hz], branch) point, in the order given.
+                 progress: Optional[OnStatePoint] | bool = None) -> NonlinearResult:
+    """The nonlinear state of each (f_mesh [Hz], branch) point, in the order given (no
+    settings: the caller records its own with dataclasses.replace).
 
     `start_values` are FMU start values and must include the study protocol's
     (models/studies.toml [protocol.set]: mesh_phase_source = 0 and the phi0[3] imperfection);
@@ -349,7 +385,7 @@ def state_points(fmu_path: str | Path, points: Sequence[tuple[float, str]] = POI
     wanted = _check(points, periods, samples, settle)
     _start_values(start_values, F_MIN)
     report, bar = _progress(progress, wanted, df)
-    done: list[dict] = []
+    done: list[StatePoint] = []
     try:
         path = Path(fmu_path)
         if path.is_dir():
@@ -362,8 +398,8 @@ def state_points(fmu_path: str | Path, points: Sequence[tuple[float, str]] = POI
     finally:
         if bar is not None:
             bar.close()
-    by = {(p["f_mesh"], p["branch"]): p for p in done}
-    return [by[key] for key in wanted]
+    by = {(p.f_mesh, p.branch): p for p in done}
+    return NonlinearResult(tuple(by[key] for key in wanted))
 
 
 def _branches(folder, wanted, done, *args) -> None:

@@ -1,17 +1,18 @@
 """Nonlinear-state files: DIR/nonlinear.json and four figures per operating point.
 
-    write_nonlinear(points, "out/nonlinear")      # points of experiments/state_point.py
+    write_nonlinear(result, "out/nonlinear")      # NonlinearResult of state_point.py
+    read_nonlinear("out/nonlinear/nonlinear.json")
 """
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
-from typing import Any, Mapping, Optional, Sequence
 
 from harness.analysis.poincare import P_MAX, X_TOL
-from harness.experiments.state_point import PERIODS, SAMPLES
+from harness.experiments.state_point import PERIODS, SAMPLES, NonlinearResult, StatePoint
 from harness.output import nonlinear_plots
-from harness.jsondata import jsonable, without_history
+from harness.jsondata import from_record, jsonable, record
 from harness.protocol import B_C, DF, SETTLE
 
 NOTES = {
@@ -30,23 +31,30 @@ NOTES = {
 }
 
 
-def to_json(points: Sequence[dict], settings: Optional[Mapping[str, Any]] = None) -> dict:
-    clean = without_history(points)
-    return jsonable({"points": clean, "notes": NOTES, "settings": dict(settings or {})})
+def to_json(result: NonlinearResult) -> dict:
+    return jsonable({"points": [record(p) for p in result.points], "notes": NOTES,
+                     "settings": dict(result.settings)})
 
 
-def write_nonlinear(points: Sequence[dict], out_dir: str | Path,
-                    settings: Optional[Mapping[str, Any]] = None, figures: bool = True) -> Path:
+def write_nonlinear(result: NonlinearResult, out_dir: str | Path, figures: bool = True) -> Path:
     """DIR/nonlinear.json and, per point, four PNGs (time, phase, poincare, spectrum) named in
-    the point's "figures"; returns the JSON's path."""
+    the point's figures; the settings are the run's defaults updated by the result's. Returns
+    the JSON's path."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     if figures:
-        for p in points:
-            p["figures"] = nonlinear_plots.point_figures(p, out)
+        result = replace(result, points=tuple(
+            replace(p, figures=nonlinear_plots.point_figures(p, out)) for p in result.points))
     settings = {"periods": PERIODS, "samples_per_period": SAMPLES, "settle": SETTLE, "df": DF,
-                "b_c": B_C, "poincare_tol": X_TOL, "p_max": P_MAX,
-                **dict(settings or {})}
+                "b_c": B_C, "poincare_tol": X_TOL, "p_max": P_MAX, **dict(result.settings)}
     target = out / "nonlinear.json"
-    target.write_text(json.dumps(to_json(points, settings), indent=1, allow_nan=False) + "\n")
+    target.write_text(json.dumps(to_json(replace(result, settings=settings)), indent=1,
+                                 allow_nan=False) + "\n")
     return target
+
+
+def read_nonlinear(path: str | Path) -> NonlinearResult:
+    """The result a nonlinear.json holds (the histories are not in the file)."""
+    doc = json.loads(Path(path).read_text())
+    return NonlinearResult(tuple(from_record(StatePoint, p) for p in doc["points"]),
+                           doc.get("settings") or {})
