@@ -404,16 +404,8 @@ class _Run:
     def write_studies(self) -> str:
         results = []
         for plan in self.plans:
-            cases = [st.CaseResult(i, plan.value(i), dict(c)) for i, c in enumerate(plan.cases)]
-            for case in cases:
-                for d in DIRECTIONS:
-                    outcome = self.graph.outcomes[self.sweeps[(plan.name, case.index, d)]]
-                    rows, seconds, error = (outcome.value if outcome.ok else
-                                            ([], outcome.seconds, f"{d} sweep failed: "
-                                                                  f"{outcome.error}"))
-                    case.rows[d], case.seconds[d] = rows, seconds
-                    if error is not None:
-                        case.errors[d] = error
+            cases = tuple(st.case_result(i, plan.value(i), c, self.case_outcomes(plan.name, i))
+                          for i, c in enumerate(plan.cases))
             results.append(st.StudyResult(plan, self.grid, cases, 0.0, self.workers))
         self.study_results = {r.plan.name: r for r in results}
         try:
@@ -426,6 +418,17 @@ class _Run:
                              (r.plan.name, r.plan.label, [(c.value, c.all_rows())
                                                           for c in r.cases], str(folder)),
                              COST["study_figures"], summary=True)
+
+    def case_outcomes(self, study: str, index: int) -> dict:
+        """A study case's sweeps by direction: (rows, seconds, error or None, origin None:
+        the run does not tell a copied sweep from its own)."""
+        out = {}
+        for d in DIRECTIONS:
+            outcome = self.graph.outcomes[self.sweeps[(study, index, d)]]
+            rows, seconds, error = (outcome.value if outcome.ok else
+                                    ([], outcome.seconds, f"{d} sweep failed: {outcome.error}"))
+            out[d] = (rows, seconds, error, None)
+        return out
 
     def plan_orbits(self) -> None:
         """A trace job per distinct study model (the baseline's first: the others' derived

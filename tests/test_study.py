@@ -136,7 +136,7 @@ def test_a_study_all_read_back_says_so_instead_of_a_utilization():
     case = CaseResult(0, 0.1, {}, rows={"forward": [], "backward": []},
                       seconds={"forward": 3.0, "backward": 3.0},
                       origin={"forward": RESUMED, "backward": RESUMED})
-    line = timing_line([StudyResult(plan, None, [case], 1e-6, 2)], 2)
+    line = timing_line([StudyResult(plan, None, (case,), 1e-6, 2)], 2)
     assert line == "no sweep run now: all 2 (2 read back from an interrupted run)"
 
 

@@ -3,6 +3,7 @@
     grid, plans, _ = load_protocol(names=["backlash"])
     results = run_studies(plans, "out/CrossGearTrain.fmu", grid, workers=2)
     results[0].cases[0].rows["forward"]          # the sweep rows of case 1, forward
+    # (frozen StudyResult of frozen CaseResult, built once every sweep is in)
 
 One FMU (the baseline model) serves every case: a case's values are passed as start values,
 so no case needs a build of its own. Each job is one (case, direction) sweep
@@ -32,8 +33,10 @@ from harness.protocol import DIRECTIONS, Grid, StudyPlan
 RUN, COPIED, RESUMED = "run", "copied", "resumed"
 
 
-@dataclass
+@dataclass(frozen=True)
 class CaseResult:
+    """One case of a study: its sweeps by direction, in the order they finished."""
+
     index: int                                  # 0-based case index
     value: Optional[float]
     start_values: dict
@@ -48,11 +51,27 @@ class CaseResult:
         return [r for d in DIRECTIONS for r in self.rows.get(d, [])]
 
 
-@dataclass
+# direction -> (rows, seconds, error message or None, origin or None), as the jobs finished
+Outcomes = Mapping[str, tuple]
+
+
+def case_result(index: int, value: Optional[float], start_values: Mapping,
+                outcomes: Outcomes) -> CaseResult:
+    """The case from its sweeps' outcomes (the dicts keep the order the outcomes came in,
+    which summary.json's seconds and errors follow)."""
+    return CaseResult(
+        index, value, dict(start_values),
+        rows={d: list(o[0]) for d, o in outcomes.items()},
+        seconds={d: o[1] for d, o in outcomes.items()},
+        errors={d: o[2] for d, o in outcomes.items() if o[2] is not None},
+        origin={d: o[3] for d, o in outcomes.items() if o[3] is not None})
+
+
+@dataclass(frozen=True)
 class StudyResult:
     plan: StudyPlan
     grid: Grid
-    cases: list[CaseResult]
+    cases: tuple[CaseResult, ...]
     wall_seconds: float
     workers: int
 
@@ -132,15 +151,15 @@ def run_study(plan: StudyPlan, fmu_path: str | Path, grid: Grid = Grid(), worker
 
 
 class _Jobs:
-    """The (study, case, direction) jobs of a run, their results and the progress count."""
+    """The (study, case, direction) jobs of a run, their outcomes and the progress count."""
 
     def __init__(self, plans, grid: Grid, workers: int, progress: Optional[OnStudyPoint],
                  finished: Finished, on_job: Optional[OnJob]):
-        self.results = [StudyResult(p, grid, [CaseResult(i, p.value(i), dict(c))
-                                              for i, c in enumerate(p.cases)], 0.0, workers)
-                        for p in plans]
-        every = [(s, c, d) for s, res in enumerate(self.results)
-                 for c in range(len(res.cases)) for d in DIRECTIONS]
+        self.plans, self.grid, self.workers = list(plans), grid, workers
+        # (study, case) -> Outcomes, filled as the jobs finish
+        self.outcomes: dict = {(s, c): {} for s, p in enumerate(self.plans)
+                               for c in range(len(p.cases))}
+        every = [(s, c, d) for s, c in self.outcomes for d in DIRECTIONS]
         self.freqs = grid.frequencies()
         self.total = len(every) * len(self.freqs)
         self.done = 0
@@ -167,43 +186,44 @@ class _Jobs:
 
     def key(self, job) -> JobKey:
         s, c, d = job
-        return (self.results[s].plan.name, c, d)
+        return (self.plans[s].name, c, d)
 
     def start_values(self, job) -> dict:
         s, c, _ = job
-        return self.results[s].cases[c].start_values
+        return dict(self.plans[s].cases[c])
 
     def tick(self, job, f: float) -> None:
         self.done += 1
         if self.progress is not None:
             s, c, d = job
             self.progress(self.done, self.total,
-                          f"{self.results[s].plan.name} case {c + 1} {d} {f:g} Hz")
+                          f"{self.plans[s].name} case {c + 1} {d} {f:g} Hz")
 
     def store(self, job, outcome, keep: bool = True) -> None:
         """A job's (rows, seconds, error), and the same for the jobs that take its rows."""
         for target in [job] + (self.copies.get(job, []) if keep else []):
             s, c, d = target
             rows, seconds, error = outcome
-            case = self.results[s].cases[c]
-            case.rows[d], case.seconds[d] = list(rows), seconds
-            case.origin[d] = RESUMED if not keep else (RUN if target is job else COPIED)
-            if error is not None:
-                case.errors[d] = error
-            elif keep and self.on_job is not None:
+            origin = RESUMED if not keep else (RUN if target is job else COPIED)
+            self.outcomes[(s, c)][d] = (list(rows), seconds, error, origin)
+            if error is None and keep and self.on_job is not None:
                 self.on_job(self.key(target), rows, seconds)
             if target is not job:
                 self.done += len(self.freqs)
+
+    def results(self, wall_seconds: float) -> list[StudyResult]:
+        """Every study's result from the outcomes stored."""
+        return [StudyResult(plan, self.grid, tuple(
+                    case_result(c, plan.value(c), values, self.outcomes[(s, c)])
+                    for c, values in enumerate(plan.cases)), wall_seconds, self.workers)
+                for s, plan in enumerate(self.plans)]
 
 
 def _timed(jobs: _Jobs, runner, *args) -> list[StudyResult]:
     started = time.perf_counter()
     if jobs.jobs:                            # nothing to run when every job was finished
         runner(jobs, *args)
-    wall = time.perf_counter() - started
-    for res in jobs.results:
-        res.wall_seconds = wall
-    return jobs.results
+    return jobs.results(time.perf_counter() - started)
 
 
 def _run_serial(jobs: _Jobs, folder: Path, grid: Grid, workers: int) -> None:
