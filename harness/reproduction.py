@@ -255,6 +255,9 @@ class _Run:
         self.sweeps: dict = {}                   # (study, case, direction) -> job key
         self.orbit_jobs: dict = {}               # case key -> CaseJob
         self.orbit_results: dict = {}            # case key -> OrbitsResult
+        # case key -> (CaseJob, OrbitsResult, each member's sweep jumps), once its files are
+        # written: what the orbits' summary is made of
+        self.orbits_written: dict = {}
 
     # ---- setting up ----
     def find_fmu(self, fmu_path, backend: Optional[str] = None) -> None:
@@ -535,7 +538,8 @@ class _Run:
 
     def write_orbits(self, case, result) -> str:
         rows = self.member_rows(case)
-        text = jobs.write_orbit_case(result, case, self.out, rows)
+        text, jumps = jobs.write_orbit_case(result, case, self.out, rows)
+        self.orbits_written[case.key] = (case, result, jumps)
         if case.baseline:
             self.add("orbits", f"figures {case.key}", jobs.orbit_figures,
                      (str(self.out), case.key, rows[0]), COST["orbit_figures"])
@@ -544,8 +548,9 @@ class _Run:
     # ---- after the jobs ----
     def after_jobs(self) -> None:
         run, out = self.stages, self.out
-        if "orbits" in self.wanted and any((out / "orbits").glob("*/members.json")):
-            self._run_here(run["orbits"], jobs.orbits_summary, (out,))
+        if "orbits" in self.wanted and self.orbits_written:
+            self._run_here(run["orbits"], jobs.orbits_summary,
+                           (out, list(self.orbits_written.values())))
         if self.level == "full" and self.ready("verify", needs_protocol=False):
             self._run_here(run["verify"], jobs.verify, (self.fmu, out, self.level,
                                                         self.protocol))

@@ -90,13 +90,15 @@ def orbit_case(folder: str, job: orbit_studies.CaseJob):
     return orbit_studies.run_case(folder, job)
 
 
-def write_orbit_case(result, job: orbit_studies.CaseJob, out: Path, rows: list) -> str:
-    """DIR/orbits/<case>/orbits.json and members.json (the figures: orbit_figures)."""
-    orbit_studies_files.write_case(result, job, out / "orbits", rows, figure=False)
+def write_orbit_case(result, job: orbit_studies.CaseJob, out: Path,
+                     rows: list) -> tuple[str, list]:
+    """DIR/orbits/<case>/orbits.json and members.json (the figures: orbit_figures): the
+    one-line summary and each member's sweep jumps (for orbits_summary)."""
+    jumps = orbit_studies_files.write_case(result, job, out / "orbits", rows, figure=False)
     how = (f"derived from the baseline (load x{result.derived['load_factor']:g}, backlash "
            f"{result.derived['shift_m'] * 1e3:+g} mm)" if result.derived
            else f"traced in {result.seconds:.1f} s")
-    return f"{job.key}: {sum(len(b.points) for b in result.branches)} orbits, {how}"
+    return f"{job.key}: {sum(len(b.points) for b in result.branches)} orbits, {how}", jumps
 
 
 def orbit_figures(out: str, key: str, rows: list) -> str:
@@ -110,8 +112,10 @@ def orbit_figures(out: str, key: str, rows: list) -> str:
     return f"{key}: {1 + len(doc['branches'])} figures"
 
 
-def orbits_summary(out: Path) -> str:
-    summary = orbit_studies_files.studies_summary(out / "orbits")
+def orbits_summary(out: Path, cases: Sequence[orbit_studies_files.CaseWritten]) -> str:
+    """DIR/orbits/summary.json and landmarks.png from the cases written in this run
+    ((job, typed OrbitsResult, each member's sweep jumps))."""
+    summary = orbit_studies_files.studies_summary(out / "orbits", cases)
     orbits_plots.landmarks_figure(summary, out / "orbits" / "landmarks.png")
     cases = [c for s in summary["studies"].values() for c in s["cases"]]
     base = next((c for c in cases if c["key"] == "baseline"), None)
