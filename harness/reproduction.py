@@ -255,6 +255,9 @@ class _Run:
         self.sweeps: dict = {}                   # (study, case, direction) -> job key
         self.orbit_jobs: dict = {}               # case key -> CaseJob
         self.orbit_results: dict = {}            # case key -> OrbitsResult
+        # case key -> (CaseJob, OrbitsResult, each member's sweep jumps), once its files are
+        # written: what the orbits' summary is made of
+        self.orbits_written: dict = {}
 
     # ---- setting up ----
     def find_fmu(self, fmu_path, backend: Optional[str] = None) -> None:
@@ -404,16 +407,8 @@ class _Run:
     def write_studies(self) -> str:
         results = []
         for plan in self.plans:
-            cases = [st.CaseResult(i, plan.value(i), dict(c)) for i, c in enumerate(plan.cases)]
-            for case in cases:
-                for d in DIRECTIONS:
-                    outcome = self.graph.outcomes[self.sweeps[(plan.name, case.index, d)]]
-                    rows, seconds, error = (outcome.value if outcome.ok else
-                                            ([], outcome.seconds, f"{d} sweep failed: "
-                                                                  f"{outcome.error}"))
-                    case.rows[d], case.seconds[d] = rows, seconds
-                    if error is not None:
-                        case.errors[d] = error
+            cases = tuple(st.case_result(i, plan.value(i), c, self.case_outcomes(plan.name, i))
+                          for i, c in enumerate(plan.cases))
             results.append(st.StudyResult(plan, self.grid, cases, 0.0, self.workers))
         self.study_results = {r.plan.name: r for r in results}
         try:
@@ -426,6 +421,17 @@ class _Run:
                              (r.plan.name, r.plan.label, [(c.value, c.all_rows())
                                                           for c in r.cases], str(folder)),
                              COST["study_figures"], summary=True)
+
+    def case_outcomes(self, study: str, index: int) -> dict:
+        """A study case's sweeps by direction: (rows, seconds, error or None, origin None:
+        the run does not tell a copied sweep from its own)."""
+        out = {}
+        for d in DIRECTIONS:
+            outcome = self.graph.outcomes[self.sweeps[(study, index, d)]]
+            rows, seconds, error = (outcome.value if outcome.ok else
+                                    ([], outcome.seconds, f"{d} sweep failed: {outcome.error}"))
+            out[d] = (rows, seconds, error, None)
+        return out
 
     def plan_orbits(self) -> None:
         """A trace job per distinct study model (the baseline's first: the others' derived
@@ -532,7 +538,8 @@ class _Run:
 
     def write_orbits(self, case, result) -> str:
         rows = self.member_rows(case)
-        text = jobs.write_orbit_case(result, case, self.out, rows)
+        text, jumps = jobs.write_orbit_case(result, case, self.out, rows)
+        self.orbits_written[case.key] = (case, result, jumps)
         if case.baseline:
             self.add("orbits", f"figures {case.key}", jobs.orbit_figures,
                      (str(self.out), case.key, rows[0]), COST["orbit_figures"])
@@ -541,8 +548,9 @@ class _Run:
     # ---- after the jobs ----
     def after_jobs(self) -> None:
         run, out = self.stages, self.out
-        if "orbits" in self.wanted and any((out / "orbits").glob("*/members.json")):
-            self._run_here(run["orbits"], jobs.orbits_summary, (out,))
+        if "orbits" in self.wanted and self.orbits_written:
+            self._run_here(run["orbits"], jobs.orbits_summary,
+                           (out, list(self.orbits_written.values())))
         if self.level == "full" and self.ready("verify", needs_protocol=False):
             self._run_here(run["verify"], jobs.verify, (self.fmu, out, self.level,
                                                         self.protocol))
