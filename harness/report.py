@@ -484,9 +484,7 @@ def write_report(out_dir: str | Path, results: Optional[Mapping] = None,
     if results is None:
         results = cl.load_results(root)
     if claims is None:
-        path = root / "claims.json"
-        claims = (json.loads(path.read_text())["claims"] if path.is_file()
-                  else [c.as_dict() for c in cl.evaluate(results)])
+        claims = cl.claims_of(root, results)
     run = results.get("reproduce")
     page = Page(root)
     _summary(page, run, claims, results.get("verify"))

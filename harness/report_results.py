@@ -11,7 +11,6 @@ orbits and sweep jumps, the orbits across the studies, the verification.
 """
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Iterable, Mapping, Optional, Sequence
 
@@ -162,9 +161,7 @@ def write_results_md(out_dir: str | Path, results: Optional[Mapping] = None,
     if results is None:
         results = cl.load_results(root)
     if claims is None:
-        path = root / "claims.json"
-        claims = (json.loads(path.read_text())["claims"] if path.is_file()
-                  else [c.as_dict() for c in cl.evaluate(results)])
+        claims = cl.claims_of(root, results)
     target = root / RESULTS_NAME
     target.write_text(results_markdown(results, claims), encoding="utf-8")
     return target

@@ -51,5 +51,5 @@ from .cites import cite_1650, cite_jumps, cite_onsets, cite_separation, cite_wid
 from .studies import LOAD_HOMOGENEOUS, NO_BACK_FLANK
 from . import powerflow  # noqa: F401  (its rules register themselves)
 from .combined import DERIVED
-from .evaluation import evaluate, write_claims
+from .evaluation import claims_of, evaluate, write_claims
 from .ste import ERROR_MODEL, TWIN_SUFFIX

@@ -57,6 +57,18 @@ def _derived(cid, source, text, parts, by_id, model=None) -> Claim:
     return c
 
 
+CLAIMS_NAME = "claims.json"
+
+
+def claims_of(out_dir: str | Path, results: Mapping) -> list[dict]:
+    """The claim records of a reproduction's folder: its claims.json, else evaluated now from
+    `results` (as load_results gives them)."""
+    path = Path(out_dir) / CLAIMS_NAME
+    if path.is_file():
+        return json.loads(path.read_text())["claims"]
+    return [c.as_dict() for c in evaluate(results)]
+
+
 def write_claims(claims: Sequence[Claim], path: str | Path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
