@@ -194,8 +194,8 @@ def test_unknown_and_wrong_type_value_references_are_refused_by_name(gear):
 def test_a_refused_value_reaches_the_user_with_logging_off(gear):
     # fmpy's default loggingOn=False. pythonfmu forwards no message then, so the slave writes
     # the reason to stderr and repeats it with every doStep's fmi2Discard; the native build
-    # refuses the set itself, always logs what explains a status (cosimulation.c) and repeats
-    # the refusal at exitInitializationMode
+    # refuses the set itself, always logs what explains a status (say, glue_messages.h) and
+    # repeats the refusal at exitInitializationMode
     out = run_case(gear, '''
         s = make()
         s.setupExperiment(startTime=0.0)

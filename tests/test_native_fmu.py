@@ -77,7 +77,7 @@ def test_the_fmu_holds_no_python_binds_no_python_and_validates(native_fmu_path):
     win64 = {"binaries/win64/CrossGearTrain.dll"} if shutil.which(NE.MINGW) else set()
     assert names == {"modelDescription.xml", "binaries/linux64/CrossGearTrain.so", *win64,
                      *(f"sources/{s}" for s in sources)}
-    assert {"core_tables.h", "component_build.h", "model.h", "core.h"} <= sources
+    assert {"core_tables.h", "component_build.h", "core.h", *CE.GLUE} <= sources
     assert not [n for n in names if n.endswith((".py", ".pyc", ".txt", ".json"))]
     listed = {f.get("name") for f in
               model_description_xml(native_fmu_path).find("CoSimulation/SourceFiles")}

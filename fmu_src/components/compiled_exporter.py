@@ -8,8 +8,9 @@ export_compiled_component(name, out_dir, parameters) writes out_dir/<ModelName>.
                                   guid, generationTool, the description's "pythonfmu",
                                   needsExecutionTool="false", and SourceFiles
     binaries/linux64/<Model>.so   gcc -O2 -fPIC -shared, FMI headers from fmpy's c-code/
-    sources/                      cosimulation.c, model.h, <name>.c and the generated
-                                  component_build.h: a source FMU that builds again as is
+    sources/                      cosimulation.c (with the glue_*.h parts it includes),
+                                  model.h, <name>.c and the generated component_build.h: a
+                                  source FMU that builds again as is
 
 The start values are start_values(name, parameters), as for the pythonfmu build: the same
 checks, the same input-follows-parameter rule, written both into modelDescription.xml and
@@ -41,7 +42,11 @@ from fmu_src.exporter import BUILD_TIMEOUT, ExportError, make_output_dir
 
 HERE = Path(__file__).resolve().parent
 C_DIR = HERE / "c"
-GLUE = ("cosimulation.c", "model.h")          # plus <name>.c and the generated header
+# the FMI glue: cosimulation.c and the parts it #includes (one translation unit), model.h;
+# plus <name>.c and the generated header
+GLUE_PARTS = ("glue_messages.h", "glue_arguments.h", "glue_values.h", "glue_snapshots.h",
+              "glue_life_cycle.h", "glue_get_set.h", "glue_stepping.h", "glue_fmu_state.h")
+GLUE = ("cosimulation.c", *GLUE_PARTS, "model.h")
 PLATFORM = "linux64"
 GCC = "gcc"
 CFLAGS = ("-std=c11", "-O2", "-fPIC", "-shared", "-ffp-contract=off", "-fno-builtin-pow",

@@ -21,9 +21,10 @@ export_native(model_toml, out_dir) writes out_dir/CrossGearTrain.fmu with
                                      x87 code, not glibc's (core.h pins pow's x87 precision so
                                      that no thread steps differently; tests/test_native_win64.py
                                      runs it under wine against the linux64 build)
-    sources/                         every C file and the two generated headers
-                                     (core_tables.h, component_build.h): a source FMU that
-                                     builds again as it is, on another platform too
+    sources/                         every C file (the glue's glue_*.h parts too) and the
+                                     two generated headers (core_tables.h, component_build.h):
+                                     a source FMU that builds again as it is, on another
+                                     platform too
 
 The start values are the model file's (load_model), written into modelDescription.xml and into
 component_build.h (the binary's own start values), as for the pythonfmu build.
@@ -48,7 +49,7 @@ from fmu_src.native import build, fmu_header
 
 MODEL_NAME = fmu_header.MODEL_NAME
 FMU_NAME = f"{MODEL_NAME}.fmu"
-GLUE = (compiled.C_DIR / "cosimulation.c", compiled.C_DIR / "model.h")
+GLUE = tuple(compiled.C_DIR / name for name in compiled.GLUE)   # cosimulation.c and its parts
 # the core's flags beyond the components' (build.CFLAGS): gcc would merge a cos and a sin of
 # one argument into sincos, which the numba core does not; -O3 -flto inline across the core's
 # files as numba inlines its kernels (the default sweep through the FMU: 0.41 s at -O2, 0.28 s
