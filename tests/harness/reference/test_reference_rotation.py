@@ -8,6 +8,7 @@ and the quasi-static rates of docs/model.md §4.
 """
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -261,34 +262,35 @@ def test_windows_must_be_communication_times():
 
 # ---------------------------------------------------------------- the verification case
 
+def _case(verify_json, prefix: str):
+    """(checks, data) of the case whose name starts with `prefix` in a verify.json."""
+    data = json.loads(verify_json.read_text())
+    name = next(n for n in data["cases"] if n.startswith(prefix))
+    return [c for c in data["checks"] if c["case"].startswith(prefix)], data["cases"][name]["data"]
+
+
+@pytest.mark.xdist_group("quick_reproduction")
 @pytest.mark.slow
-def test_runup_verification_case_passes(fmu_path):
-    """`crossgear verify --quick`'s run-up case: the FMU in rotation mode through FMI against
-    the 6-DOF reference; every check within its written tolerance, and well inside it."""
-    import harness
-    from harness import fmi
-    from harness.verification.runup import case_runup
-    from harness.verification.problem import make_problem
-    with fmi.extracted(fmu_path) as folder:
-        pb = make_problem(folder, fmi.model_description(folder), harness.protocol_set())
-        checks, info = case_runup(pb)
-    assert checks and all(c.passed for c in checks), [c for c in checks if not c.passed]
+def test_runup_verification_case_passes(quick_reproduction):
+    """`crossgear verify --quick`'s run-up case, as the session's `reproduce --quick` ran it (the
+    study protocol; conftest): the FMU in rotation mode through FMI against the 6-DOF
+    reference; every check within its written tolerance, and well inside it."""
+    _, out = quick_reproduction
+    checks, info = _case(out / "verify" / "verify.json", "runup ")
+    assert checks and all(c["passed"] for c in checks), [c for c in checks if not c["passed"]]
     assert info["start_state"] == (1 if info["start_state_declared"] else 0)
-    strict = [c for c in checks if c.tolerance > 0]
-    assert max(c.measured / c.tolerance for c in strict) < 0.5
+    strict = [c for c in checks if c["tolerance"] > 0]
+    assert max(c["measured"] / c["tolerance"] for c in strict) < 0.5
 
 
+@pytest.mark.xdist_group("short_full_verification")
 @pytest.mark.slow
-def test_separating_runup_case_passes(fmu_path):
-    """`verify --full`'s run-up into separation: chaotic from ~88 ms, so compared as spreads of
-    both solvers (8 FMU and 3 reference runs 1e-6 apart); the first, deterministic window
-    strictly."""
-    import harness
-    from harness import fmi
-    from harness.verification.runup import case_runup_separating
-    from harness.verification.problem import make_problem
-    with fmi.extracted(fmu_path) as folder:
-        pb = make_problem(folder, fmi.model_description(folder), harness.protocol_set())
-        checks, info = case_runup_separating(pb)
-    assert checks and all(c.passed for c in checks), [c for c in checks if not c.passed]
+def test_separating_runup_case_passes(short_full_verification):
+    """`verify --full`'s run-up into separation, as the session's shortened full verification
+    ran it (conftest; the case itself is not shortened): chaotic from ~88 ms, so compared as
+    spreads of both solvers (8 FMU and 3 reference runs 1e-6 apart); the first, deterministic
+    window strictly."""
+    _, _, out = short_full_verification
+    checks, info = _case(out / "verify" / "verify.json", "runup separating ")
+    assert checks and all(c["passed"] for c in checks), [c for c in checks if not c["passed"]]
     assert info["events"] > 100 and 60.0 < info["first_separation_ms"] < 90.0
