@@ -59,8 +59,9 @@ def quick_verification(native_fmu_path, tmp_path_factory):
 
 def short_full_sweep():
     """The full verification's whole default sweep (20 min) as a 3-point sweep in contact
-    (settle 20, record 10; the chaotic point 1650 Hz over 20 periods in blocks of 10); every
-    other case of the level runs as it is but the swept transmission error (short_ste_sweep)."""
+    (settle 20, record 10; the chaotic point 1650 Hz over 20 periods in blocks of 10); the
+    other cases of the level only the quick level lacks run as they are, but the swept
+    transmission error (short_ste_sweep)."""
     from harness.verification import run as verification
     return verification.FullSweep((1640.0, 1650.0, 1660.0), 20, 10, 1650.0, 20, 10, workers=1)
 
@@ -72,11 +73,26 @@ def short_ste_sweep():
     return verification.SteSweep((1000.0, 1100.0), 20, 10)
 
 
+def full_only_plan():
+    """verification.plan with the full level's cases that the quick level has too left out:
+    the session's `reproduce --quick` runs them on the same FMU with the same protocol
+    (quick_reproduction), so the full run checks what only the full level has."""
+    from harness.verification import run as verification
+    plan = verification.plan
+    quick = {name for name, _ in plan("quick")}
+
+    def full_only(level):
+        cases = plan(level)
+        return cases if level != "full" else [c for c in cases if c[0] not in quick]
+    return full_only
+
+
 @pytest.fixture(scope="session")
 def short_full_verification(native_fmu_path, tmp_path_factory):
     """(run record, lines, DIR) of `reproduce --verify full --stage verify` (the study
-    protocol) with the shortened full sweep: the level's run that the reproduction test
-    reads and the interrupted run's resume is compared with."""
+    protocol) with the shortened full sweep and without the cases the quick level has
+    (full_only_plan): the level's run that the reproduction test reads and the interrupted
+    run's resume is compared with."""
     from harness import reproduction as rp
     from harness.verification import run as verification
     out = tmp_path_factory.mktemp("verify-full")
@@ -84,6 +100,7 @@ def short_full_verification(native_fmu_path, tmp_path_factory):
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(verification, "FULL_SWEEP", short_full_sweep())
         patch.setattr(verification, "STE_SWEEP", short_ste_sweep())
+        patch.setattr(verification, "plan", full_only_plan())
         record = rp.reproduce(out, quick=True, workers=1, fmu_path=native_fmu_path, bars=False,
                               verify_level="full", stages={"verify"}, progress=lines.append)
     return record, lines, out

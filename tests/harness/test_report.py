@@ -271,8 +271,9 @@ def test_reproduce_records_failing_stages_and_still_reports(tmp_path):
 def test_reproduce_verify_full_runs_the_full_level(short_full_verification):
     # `reproduce --verify full` once recorded its verify stage as failed with a TypeError (the
     # stage was called without the protocol). The full level's whole default sweep (20 min) is
-    # replaced by a 3-point sweep in contact (conftest.short_full_sweep); every other case of
-    # the level runs as it is.
+    # replaced by a 3-point sweep in contact (conftest.short_full_sweep); the cases the quick
+    # level has too are left to the session's quick run (conftest.full_only_plan); every
+    # other case of the level runs as it is.
     record, lines, out = short_full_verification
     stages = {s["name"]: s for s in record["stages"]}
     assert stages["verify"]["status"] == "ok", stages["verify"]["error"]
@@ -281,6 +282,7 @@ def test_reproduce_verify_full_runs_the_full_level(short_full_verification):
     assert data["level"] == "full" and data["passed"] is True
     assert {"sweep forward", "sweep backward", "chaotic 1650 Hz (backward)",
             "exit frequency (backward)", "periodic 300 Hz"} <= {c["case"] for c in data["checks"]}
+    assert not {c["case"] for c in data["checks"]} & set(verification.case_names("quick"))
     assert data["cases"]["_model_values"]["phi0[3]"] == pytest.approx(1e-9)   # the protocol
     assert record["ok"] is True and (out / "report.html").is_file()
 
