@@ -22,19 +22,11 @@ from harness.reference.reduced import RIGID_MODE
 from harness.reference.rotation import resolve
 from harness.reference.start import start
 from harness.reference.statics import static_state
+# nothing equal, unbalanced torques (the train accelerates): test_reference.py's train
+from tests.harness.reference.test_reference import UNEQUAL, UNEQUAL_TORQUES
 
 RPM = 2.0 * math.pi / 60.0
 H = 1e-4                                   # s, communication step of the schedules here
-
-# as test_reference.py: nothing equal, unbalanced torques (the train accelerates)
-UNEQUAL = {
-    "r_a": 0.12, "r_b": 0.07, "r_c": 0.15, "beta": math.radians(22.0),
-    "J_a1": 0.11, "J_a2": 0.08, "J_b1": 0.03, "J_b2": 0.045, "J_c1": 0.2, "J_c2": 0.17,
-    "k_mean[1]": 4e8, "k_mean[2]": 6e8, "k_mean[3]": 5.5e8, "k_mean[4]": 3.5e8,
-    "k_twist[1]": 8e7, "k_twist[2]": 1.3e8, "k_twist[3]": 6e7,
-    "b[1]": 4e-5, "b[2]": 6e-5, "b[3]": 5e-5, "b[4]": 3e-5,
-}
-UNEQUAL_TORQUES = {"tau_in": 120.0, "tau_load1": 70.0, "tau_load2": 95.0}
 
 
 def times(n: int) -> np.ndarray:

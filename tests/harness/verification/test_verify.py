@@ -3,6 +3,7 @@ is made impossible or an FMU parameter is perturbed (the reference keeps the dec
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 
 import pytest
@@ -130,18 +131,11 @@ def test_the_modal_check_gives_the_fmu_no_cause_to_warn(native_fmu_path, monkeyp
     opened = []
     real = cases.fmi.instance
 
+    @contextlib.contextmanager
     def recording(*args, **kwargs):
-        context = real(*args, **kwargs)
-
-        class Recorded:
-            def __enter__(self):
-                inst = context.__enter__()
-                opened.append(inst)
-                return inst
-
-            def __exit__(self, *exc):
-                return context.__exit__(*exc)
-        return Recorded()
+        with real(*args, **kwargs) as inst:
+            opened.append(inst)
+            yield inst
 
     monkeypatch.setattr(cases.fmi, "instance", recording)
     with fmi.extracted(native_fmu_path) as folder:
