@@ -160,8 +160,8 @@ def given_state(C: np.ndarray, P: np.ndarray, f_mesh: float):
     with u_b2 = 0 (delta_5 and delta_7 follow): u_b1 = delta_6, u_a1 = delta_1/cos(beta) -
     delta_6, u_a2 = delta_2/cos(beta), u_c1 = delta_3/cos(beta) - delta_6, u_c2 =
     delta_4/cos(beta); the rates likewise, plus the rigid-body speed of w_in_start. Each
-    mesh's flank is that of its position (|delta| <= b: separated). In rotation mode the rigid
-    offset is then moved so that z_b*u_b2/r_b = start_phase (a rigid rotation deflects
+    mesh's flank is that of its given deflection start_mesh (_given_flank). In rotation mode
+    the rigid offset is then moved so that z_b*u_b2/r_b = start_phase (a rigid rotation deflects
     nothing); in prescribed mode start_phase is the base phase itself. With a transmission
     error the start_mesh values are the deflections d = delta - e (the outputs u[1..4]), and
     their rates those of d: delta = d + e at the start phases, delta' = d' + e' phi'.
@@ -180,12 +180,20 @@ def given_state(C: np.ndarray, P: np.ndarray, f_mesh: float):
         d = [P[k] + e[i] for i, k in enumerate(L.P_START_MESH)]
         d_rate = [P[k] + de_dphi[i] * rate[i % 2] for i, k in enumerate(L.P_START_MESH_RATE)]
         y, phase = _given_coordinates(C, P, [d, d_rate])
-        delta = [x - e[i] for i, x in enumerate(_mesh_deltas(C, y[:L.N_DOF]))]
-    else:
-        delta = _mesh_deltas(C, y[:L.N_DOF])
-    modes = np.array([_flank(delta[i], float(C[L.C_B + i])) for i in range(L.N_MESH)],
-                     dtype=np.int64)
+    modes = np.array([_given_flank(P[k], float(C[L.C_B + i]))
+                      for i, k in enumerate(L.P_START_MESH)], dtype=np.int64)
     return y, modes, phase
+
+
+def _given_flank(d: float, b: float) -> int:
+    """The flank of a given start deflection d: separated only strictly inside the backlash
+    (|d| < b), so teeth given exactly touching start in contact (drive flank at d = b, back at
+    d = -b; at b = 0, d = 0 on the drive flank, the side the input torque loads). The force
+    is zero there on either reading (docs/model.md §2), but a mesh read as separated would
+    move force-free through the hysteresis band before its first contact event. Read from
+    the parameter itself, not the deflection recomputed from the placed coordinates, whose
+    last bit can fall either side of b."""
+    return 1 if d >= b else (-1 if d <= -b else 0)
 
 
 def _given_coordinates(C: np.ndarray, P: np.ndarray, meshes):

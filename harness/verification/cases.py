@@ -288,13 +288,11 @@ def case_modes(pb: Problem, duration: float = 0.5, fs: float = 40000.0,
                              f"{a:.4f} Hz vs reference {b:.4f} Hz"))
     # The pulse's torques are the inputs at initialization and the start is given (start_state
     # 2: at rest, undeflected), so no input changes between exitInitializationMode and the
-    # first doStep and the FMU has no cause to warn of a start out of equilibrium. The given
-    # start reads a mesh exactly at its backlash boundary (here b = 0) as separated, where the
-    # zero-torque equilibrium start keeps the teeth touching; 1e-300 m on the drive flank
-    # puts them in contact and is far below the state's resolution, so from the first step
-    # on the free vibration is bit for bit that of the equilibrium start.
+    # first doStep and the FMU has no cause to warn of a start out of equilibrium. With b = 0
+    # the undeflected teeth touch, and the given start puts them on the drive flank
+    # (docs/model.md §4.1), as the zero-torque equilibrium start does.
     free = {"kappa[1]": 0.0, "zeta_mesh": 0.0, "zeta_twist": 0.0, "w_in_start": 0.0,
-            "start_state": 2, **{f"start_mesh[{i}]": 1e-300 for i in range(1, N_MESH + 1)},
+            "start_state": 2, **{f"start_mesh[{i}]": 0.0 for i in range(1, N_MESH + 1)},
             "tau_in": 100.0, "tau_load1": 30.0, "tau_load2": 0.0,
             **{f"b[{i}]": 0.0 for i in range(1, N_MESH + 1)}}
     h, n = 1.0 / fs, int(round(duration * fs))

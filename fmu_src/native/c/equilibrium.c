@@ -324,16 +324,24 @@ static double given_coordinates(const double *C, const double *P, const double *
     return ph;
 }
 
+/* The flank of a given start deflection d: separated only strictly inside the backlash, so
+ * teeth given exactly touching start in contact (drive at d = b, also at b = 0, d = 0; back at
+ * d = -b), not force-free through the hysteresis band. From the parameter itself, not the
+ * deflection recomputed from the placed coordinates (equilibrium._given_flank). */
+static int64_t given_flank(double d, double b)
+{
+    return d >= b ? 1 : (d <= -b ? -1 : 0);
+}
+
 void given_state(const double *C, const double *P, double f_mesh, double *y, int64_t *modes,
                  double *phase)
 {
-    double d[N_MESH], d_rate[N_MESH], delta[N_MESH];
+    double d[N_MESH], d_rate[N_MESH];
     for (int i = 0; i < N_MESH; i++) {
         d[i] = P[P_START_MESH[i]];
         d_rate[i] = P[P_START_MESH_RATE[i]];
     }
     *phase = given_coordinates(C, P, d, d_rate, y);
-    mesh_deltas(C, y, delta);
     if (has_error(C)) {
         /* the pinion halves' coordinates do not depend on the meshes': their phases, and so
          * e, come from the first placement */
@@ -353,14 +361,9 @@ void given_state(const double *C, const double *P, double f_mesh, double *y, int
             d_rate[i] = P[P_START_MESH_RATE[i]] + de[i] * rate[i % 2];
         }
         *phase = given_coordinates(C, P, d, d_rate, y);
-        mesh_deltas(C, y, delta);
-        for (int i = 0; i < N_MESH; i++)
-            delta[i] = delta[i] - e[i];
     }
-    for (int i = 0; i < N_MESH; i++) {
-        double b = C[C_B + i];
-        modes[i] = delta[i] > b ? 1 : (delta[i] < -b ? -1 : 0);
-    }
+    for (int i = 0; i < N_MESH; i++)
+        modes[i] = given_flank(P[P_START_MESH[i]], C[C_B + i]);
 }
 
 /* Rotation mode with a transmission error: delta_i = d_i + e_i(phi_i) and the phase of

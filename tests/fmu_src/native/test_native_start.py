@@ -161,3 +161,21 @@ def test_the_given_start_and_its_sensitivities_are_the_pythons_bit_for_bit(core,
     core.start_sensitivities(S, C, U)
     variational.start_sensitivities(S_py, C, U)
     assert np.array_equal(S, S_py) and S.any()
+
+
+@pytest.mark.parametrize("ste", [0.0, 2e-6])
+def test_teeth_given_exactly_touching_start_in_contact_in_both_cores(core, ste):
+    """docs/model.md §4.1: separated only strictly inside the backlash; at d = b the drive
+    flank, at d = -b the back flank, and an undeflected mesh without backlash on the drive
+    flank (the modal check's free vibration starts so)."""
+    b = 5e-5
+    inside = b * (1.0 - 1e-12)
+    values = {"start_state": 2, "ste[1]": ste, "b[1]": b, "b[2]": b, "b[3]": b, "b[4]": 0.0,
+              "start_mesh[1]": b, "start_mesh[2]": -b, "start_mesh[3]": inside,
+              "start_mesh[4]": 0.0}
+    P = _parameters(values)
+    C = constants.derive_constants(P)
+    y, modes, phase = np.zeros(L.N_Y), np.zeros(L.N_MESH, dtype=np.int64), ctypes.c_double()
+    core.given_state(C, P, 900.0, y, modes, ctypes.byref(phase))
+    _, modes_py, _ = equilibrium.given_state(C, P, 900.0)
+    assert modes.tolist() == modes_py.tolist() == [1, -1, 0, 1]
