@@ -2,9 +2,10 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import field, fields, is_dataclass
 from pathlib import Path
-from typing import Any, Callable, Mapping, Optional
+from typing import Any, Callable, Iterator, Optional
 
 import numpy as np
 
@@ -13,7 +14,7 @@ def jsonable(x: Any, nonfinite: Optional[Callable[[float], Any]] = None) -> Any:
     """`x` with numpy scalars and arrays as Python numbers and lists, paths as text, keys as
     text, and every non-finite float replaced by nonfinite(value) (default None: JSON has no
     inf or nan; verify passes str to keep 'inf' readable in its tables)."""
-    if isinstance(x, dict):
+    if isinstance(x, Mapping):
         return {str(k): jsonable(v, nonfinite) for k, v in x.items()}
     if isinstance(x, (list, tuple)):
         return [jsonable(v, nonfinite) for v in x]
@@ -33,6 +34,39 @@ def jsonable(x: Any, nonfinite: Optional[Callable[[float], Any]] = None) -> Any:
 # a field marked in_memory() (the time histories the figures draw) is left out of the file,
 # one marked omit_when_none() is written only when it holds a value (a point whose figures
 # were not drawn has no "figures" key, as before the types).
+
+class FrozenMap(Mapping):
+    """A read-only mapping for a frozen result's fields keyed by name (FMU values, counts):
+    it reads like the dict it is made from, in that dict's order, and compares equal to it;
+    assigning into it raises TypeError. It pickles, as types.MappingProxyType does not: the
+    results cross the process pool."""
+
+    __slots__ = ("_items",)
+
+    def __init__(self, items: Any = (), /, **more: Any):
+        object.__setattr__(self, "_items", dict(items, **more))
+
+    def __getitem__(self, key: Any) -> Any:
+        return self._items[key]
+
+    def __iter__(self) -> Iterator:
+        return iter(self._items)
+
+    def __len__(self) -> int:
+        return len(self._items)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self._items!r})"
+
+    def __reduce__(self):
+        return type(self), (self._items,)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        raise AttributeError(f"{type(self).__name__} is read-only")
+
+    def __delattr__(self, name: str) -> None:
+        raise AttributeError(f"{type(self).__name__} is read-only")
+
 
 def in_memory(default: Any = None) -> Any:
     """A field kept in memory only: not written, not read, not compared."""

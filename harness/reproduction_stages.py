@@ -95,8 +95,8 @@ def write_orbit_case(result, job: orbit_studies.CaseJob, out: Path,
     """DIR/orbits/<case>/orbits.json and members.json (the figures: orbit_figures): the
     one-line summary and each member's sweep jumps (for orbits_summary)."""
     jumps = orbit_studies_files.write_case(result, job, out / "orbits", rows, figure=False)
-    how = (f"derived from the baseline (load x{result.derived['load_factor']:g}, backlash "
-           f"{result.derived['shift_m'] * 1e3:+g} mm)" if result.derived
+    how = (f"derived from the baseline (load x{result.derived.load_factor:g}, backlash "
+           f"{result.derived.shift_m * 1e3:+g} mm)" if result.derived
            else f"traced in {result.seconds:.1f} s")
     return f"{job.key}: {sum(len(b.points) for b in result.branches)} orbits, {how}", jumps
 

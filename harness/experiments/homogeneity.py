@@ -152,20 +152,18 @@ def derive(base: ob.OrbitsResult, s: Scaling, values: Mapping[str, Any]) -> ob.O
     are the case's FMU values (its map values are recorded as a trace would)."""
     started = time.perf_counter()
     scale = base.scale                       # omega_n does not depend on b or the torques
-    result = ob.OrbitsResult(base.parameter, base.settings,
-                             values=ob.map_values(values, base.settings), scale=scale)
-    for branch in base.branches:
-        origin = dict(branch.origin) if branch.origin else None
-        if origin is not None:
-            origin["step"] = s.factor * origin["step"]
-        result.branches.append(replace(branch, points=[_point(p, s, scale)
-                                                       for p in branch.points],
-                                       origin=origin))
-    result.bifurcations = [replace(f, point=_point(f.point, s, scale))
-                           for f in base.bifurcations]
-    result.derived = {"shift_m": s.shift, "load_factor": s.factor}
-    result.seconds = time.perf_counter() - started
-    return result
+    branches = tuple(replace(b, points=tuple(_point(p, s, scale) for p in b.points),
+                             origin=_origin(b.origin, s)) for b in base.branches)
+    bifurcations = tuple(replace(f, point=_point(f.point, s, scale)) for f in base.bifurcations)
+    return ob.OrbitsResult(base.parameter, base.settings, branches, bifurcations,
+                           seconds=time.perf_counter() - started,
+                           values=ob.map_values(values, base.settings), scale=scale,
+                           derived=ob.Derivation(s.shift, s.factor))
+
+
+def _origin(origin: Optional[ob.Origin], s: Scaling) -> Optional[ob.Origin]:
+    """A switched branch's origin mapped: its start step is in x, which scales."""
+    return None if origin is None else replace(origin, step=s.factor * origin.step)
 
 
 def holds(base: ob.OrbitsResult, derived: ob.OrbitsResult) -> tuple[bool, str]:

@@ -41,7 +41,7 @@ def write_case(result, job, out_dir: str | Path, rows: Sequence[Sequence[Mapping
                for m, r in zip(job.members, rows)]
     (folder / MEMBERS).write_text(json.dumps(
         {"key": job.key, "changed": job.changed, "max_period": job.max_period,
-         "derived": result.derived, "members": members}, indent=1) + "\n")
+         "derived": doc.get("derived"), "members": members}, indent=1) + "\n")
     return [m["sweep_jumps"] for m in members]
 
 

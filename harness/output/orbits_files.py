@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Mapping, Optional, Sequence
 
 from harness.analysis import curves, floquet
-from harness.jsondata import jsonable
+from harness.jsondata import jsonable, record
 
 PARAMETER_UNITS = {"f_mesh": "Hz"}
 
@@ -78,7 +78,8 @@ def _stable_side(bif) -> int:
 
 
 def orbits_document(result, sweep_rows: Optional[Sequence[Mapping]] = None) -> dict:
-    """orbits.json as plain data (module docstring)."""
+    """orbits.json as plain data (module docstring) from the frozen OrbitsResult
+    (experiments/orbits/results.py)."""
     par = result.parameter
     name = par.name
     doc = {
@@ -87,7 +88,7 @@ def orbits_document(result, sweep_rows: Optional[Sequence[Mapping]] = None) -> d
         "settings": asdict(result.settings),
         "values": dict(result.values),
         "branches": [{"id": b.id, "period": b.period, "parameter": b.parameter,
-                      "origin": b.origin, "end": b.end,
+                      "origin": None if b.origin is None else record(b.origin), "end": b.end,
                       "points": [point_record(p, name) for p in b.points]}
                      for b in result.branches],
         "bifurcations": [bifurcation_record(f, name) for f in result.bifurcations],
@@ -95,7 +96,7 @@ def orbits_document(result, sweep_rows: Optional[Sequence[Mapping]] = None) -> d
                    "by_purpose": dict(result.counts)},
     }
     if result.derived:
-        doc["derived"] = dict(result.derived)
+        doc["derived"] = record(result.derived)
     if sweep_rows and name == "f_mesh":
         doc["sweep_jumps"] = sweep_jumps(sweep_rows, doc, tol=par.max_step)
     return doc

@@ -6,6 +6,8 @@
         for p in branch.points:             # OrbitPoint: f_mesh, stable, multipliers, Kd ...
     result.bifurcations                     # fold, period doubling, Neimark-Sacker, grazing
 
+The result is frozen (tuples, read-only maps), made once every branch is traced.
+
 The method (the stroboscopic map, restarting the instance, the monodromy, Newton, continuation,
 location, branch switching) is docs/orbits.md, "The method". The parts: settings.py,
 results.py, shooting.py, newton.py, continuation.py, api.py.
@@ -16,10 +18,10 @@ from .settings import (BRANCH_POINT_SWITCHES, B_NAMES, COMBINATIONS, CRITICAL_TO
                        OrbitSettings, Parameter, RESTARTS, START_NAMES, SWITCHES,
                        TRANSITION_F_NAMES, TRANSITION_NAMES, X_NAMES, frequency_parameter,
                        parameter_values)
-from .results import Bifurcation, Branch, OrbitPoint, OrbitsResult
+from .results import Bifurcation, Branch, Derivation, OrbitPoint, OrbitsResult, Origin
 from .shooting import Evaluation, ShootingMap, extremes
 from .newton import correct, finish, periodic_orbit, tangent
-from .continuation import OnOrbitPoint
+from .continuation import BranchTrace, OnOrbitPoint
 from .api import map_values, orbits, shooting_map
 
 __all__ = [
@@ -27,7 +29,8 @@ __all__ = [
     "D_MIN_NAMES", "GRAZING_ZERO", "JOIN_DISTANCE", "MAX_PERIOD", "MONODROMIES", "N_X",
     "ORBIT_ATOL", "ORBIT_RTOL", "ORBIT_STATS", "OrbitError", "OrbitSettings", "Parameter",
     "RESTARTS", "START_NAMES", "SWITCHES", "TRANSITION_F_NAMES", "TRANSITION_NAMES", "X_NAMES",
-    "frequency_parameter", "parameter_values", "Bifurcation", "Branch", "OrbitPoint",
-    "OrbitsResult", "Evaluation", "ShootingMap", "extremes", "correct", "finish", "periodic_orbit",
-    "tangent", "OnOrbitPoint", "map_values", "orbits", "shooting_map"
+    "frequency_parameter", "parameter_values", "Bifurcation", "Branch", "Derivation",
+    "OrbitPoint", "OrbitsResult", "Origin", "Evaluation", "ShootingMap", "extremes", "correct",
+    "finish", "periodic_orbit", "tangent", "BranchTrace", "OnOrbitPoint", "map_values", "orbits",
+    "shooting_map"
 ]

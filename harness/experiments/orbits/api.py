@@ -14,10 +14,10 @@ from harness.protocol import PROTOCOL_SET
 
 from .settings import (DRIVEN, MAX_PERIOD, OrbitSettings, Parameter, SWITCHES, frequency_parameter,
                        parameter_values)
-from .results import Branch, OrbitsResult
+from .results import OrbitsResult
 from .shooting import ShootingMap
 from .newton import periodic_orbit
-from .continuation import OnOrbitPoint, _Tracer, _switch_kind
+from .continuation import OnOrbitPoint, _Tracer
 
 
 def _open_values(values: Optional[Mapping[str, Any]], settings: OrbitSettings) -> dict:
@@ -74,36 +74,15 @@ def orbits(fmu: str | Path, *, values: Optional[Mapping[str, Any]] = None,
     if parameter.name != "f_mesh":
         parameter_values(parameter.name, parameter.start, {"r_a": 1.0, "r_b": 1.0})
     started = time.perf_counter()
-    result = OrbitsResult(parameter, settings, values=start_values)
     with fmi.instance(fmu, start_values, initialize=False, instance_name="orbits") as inst:
         smap = ShootingMap(inst, start_values, parameter, settings)
-        result.scale = smap.scale
-        tracer = _Tracer(smap, result, int(max_period), progress)
+        tracer = _Tracer(smap, int(max_period), progress)
         lam0 = parameter.start
         x0 = smap.settled(lam0, settings.settle)
-        first = periodic_orbit(smap, lam0, x0, 1, direction=parameter.direction)
-        base = Branch(0, 1, parameter.name)
-        result.branches.append(base)
-        tracer.trace(base, first)
-        queue = [base]
-        while queue and len(result.branches) < settings.max_branches:
-            parent = queue.pop(0)
-            for index in range(len(result.bifurcations)):
-                bif = result.bifurcations[index]
-                kind = _switch_kind(bif)
-                if bif.branch != parent.id or kind is None or kind not in switch_at:
-                    continue
-                if kind == "period_doubling" and 2 * parent.period > max_period:
-                    continue
-                if any(b.joined == index or (b.origin and b.origin["bifurcation"] == index)
-                       for b in result.branches):
-                    continue                 # an end of a branch already traced
-                if len(result.branches) >= settings.max_branches:
-                    break
-                child = tracer.switch(parent, index)
-                if child is not None:
-                    queue.append(child)
-        result.evaluations = smap.evaluations
-        result.counts = dict(smap.counts)
-    result.seconds = time.perf_counter() - started
-    return result
+        tracer.start(periodic_orbit(smap, lam0, x0, 1, direction=parameter.direction))
+        tracer.switch_all(switch_at)
+        evaluations, counts = smap.evaluations, dict(smap.counts)
+    return OrbitsResult(parameter, settings, tuple(b.frozen() for b in tracer.branches),
+                        tuple(tracer.bifurcations), seconds=time.perf_counter() - started,
+                        evaluations=evaluations, counts=counts, values=start_values,
+                        scale=smap.scale)

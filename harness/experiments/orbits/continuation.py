@@ -1,12 +1,14 @@
 """Pseudo-arclength continuation of the branches (the tracer): steps, reported grid points,
-bifurcations located between points, branch switching at period doublings.
+bifurcations located between points, branch switching at period doublings. The tracer grows
+its branches as BranchTrace and its bifurcations in a list; orbits() (api.py) freezes them
+into the OrbitsResult once every branch is traced.
 
 Part of harness.experiments.orbits; the method is docs/orbits.md ("The method").
 """
 from __future__ import annotations
 
 import math
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
 from typing import Callable, Optional, Sequence
 
 import numpy as np
@@ -16,27 +18,54 @@ from harness import fmi
 from harness.analysis import floquet
 
 from .settings import CRITICAL_TOL, GRAZING_ZERO, JOIN_DISTANCE, N_X, OrbitError
-from .results import Bifurcation, Branch, OrbitPoint, OrbitsResult
+from .results import Bifurcation, Branch, Origin, OrbitPoint
 from .shooting import ShootingMap
 from .newton import _Corrected, _z, correct, finish
 
 
-OnOrbitPoint = Callable[[Branch, OrbitPoint], None]
+@dataclass
+class BranchTrace:
+    """A branch while it is traced: its points so far and, once it ends, why; the tracer
+    appends to it and frozen() is its Branch once the computation is done."""
+
+    id: int
+    period: int
+    parameter: str
+    origin: Optional[Origin] = None
+    points: list[OrbitPoint] = field(default_factory=list)
+    end: str = ""
+    joined: Optional[int] = None
+
+    def frozen(self) -> Branch:
+        return Branch(self.id, self.period, self.parameter, tuple(self.points), self.origin,
+                      self.end, self.joined)
+
+
+OnOrbitPoint = Callable[[BranchTrace, OrbitPoint], None]   # (the branch so far, its new point)
 
 
 class _Tracer:
-    """Continuation of branches in one ShootingMap; collects branches and bifurcations."""
+    """Continuation of branches in one ShootingMap; collects branches (BranchTrace) and
+    bifurcations (an index into `bifurcations` is how branches name them)."""
 
-    def __init__(self, smap: ShootingMap, result: OrbitsResult, max_period: int,
+    def __init__(self, smap: ShootingMap, max_period: int,
                  progress: Optional[OnOrbitPoint] = None):
-        self.smap, self.result, self.max_period = smap, result, max_period
+        self.smap, self.max_period = smap, max_period
         self.progress = progress
         self.par = smap.parameter
         self.s = smap.settings
+        self.branches: list[BranchTrace] = []
+        self.bifurcations: list[Bifurcation] = []
         self._vectors: dict[int, np.ndarray] = {}
 
     # -- one branch --
-    def trace(self, branch: Branch, first: OrbitPoint) -> Branch:
+    def start(self, first: OrbitPoint) -> BranchTrace:
+        """The period-1 branch (id 0) traced from its first orbit."""
+        base = BranchTrace(0, 1, self.par.name)
+        self.branches.append(base)
+        return self.trace(base, first)
+
+    def trace(self, branch: BranchTrace, first: OrbitPoint) -> BranchTrace:
         par, s = self.par, self.s
         branch.points.append(first)
         if self.progress:
@@ -50,7 +79,7 @@ class _Tracer:
                 branch.end = (f"the corrector failed at {par.name} = {a.lam:.6g} (step below "
                               "the smallest)")
                 break
-            self.result.bifurcations += [f for f in found if par.inside(f.lam)]
+            self.bifurcations += [f for f in found if par.inside(f.lam)]
             if not par.inside(b.lam):
                 branch.end = f"left the range at {par.name} = {b.lam:.6g}"
                 break
@@ -59,15 +88,16 @@ class _Tracer:
                 self.progress(branch, b)
             if branch.origin is not None:
                 near = self._near_parent(branch, b)
-                reach = max(JOIN_DISTANCE, 4 * branch.origin["step"])
-                if near.get(branch.origin["bifurcation"], math.inf) > 2 * reach:
+                origin = branch.origin
+                reach = max(JOIN_DISTANCE, 4 * origin.step)
+                if near.get(origin.bifurcation, math.inf) > 2 * reach:
                     left_origin = True
-                collapsed = branch.origin["kind"] != "period_doubling" or b.distinct < 2 * reach
+                collapsed = origin.kind != "period_doubling" or b.distinct < 2 * reach
                 ends = [k for k, d in near.items() if d < reach and collapsed
-                        and (left_origin or k != branch.origin["bifurcation"])]
+                        and (left_origin or k != origin.bifurcation)]
                 if ends:
                     branch.joined = ends[0]
-                    bif = self.result.bifurcations[ends[0]]
+                    bif = self.bifurcations[ends[0]]
                     branch.end = (f"joined branch {bif.branch} at its "
                                   f"{bif.kind.replace('_', ' ')} at {par.name} = {bif.lam:.6g}")
                     break
@@ -79,38 +109,38 @@ class _Tracer:
             branch.end = f"{s.max_points} points"
         return branch
 
-    def _near_parent(self, branch: Branch, b: OrbitPoint) -> dict[int, float]:
+    def _near_parent(self, branch: BranchTrace, b: OrbitPoint) -> dict[int, float]:
         """{index: distance} from b to each bifurcation of the parent branch that starts
         branches like this one (period doublings for a doubled branch, branch points for a
         branch of the same period), in max(|x - x_bif|, |lam - lam_bif| / scale); infinite
         unless x - x_bif points along the bifurcation's eigenvector (|cos| > 0.9): a branch
         that comes back to a bifurcation arrives along it (x_bif +- eps v), one that only
         passes by does not."""
-        kind = branch.origin["kind"]
+        kind = branch.origin.kind
         out = {}
-        for k, bif in enumerate(self.result.bifurcations):
-            if bif.branch != branch.origin["branch"] or _switch_kind(bif) != kind:
+        for k, bif in enumerate(self.bifurcations):
+            if bif.branch != branch.origin.branch or _switch_kind(bif) != kind:
                 continue
             dx = b.x - bif.point.x
             distance = max(float(np.abs(dx).max()), abs(b.lam - bif.lam) / self.par.scale)
             v = self._eigenvector(k)
             norm = float(np.linalg.norm(dx))
             aligned = norm > 0 and abs(float(dx @ v)) > 0.9 * norm
-            out[k] = distance if aligned or k == branch.origin["bifurcation"] else math.inf
+            out[k] = distance if aligned or k == branch.origin.bifurcation else math.inf
         return out
 
     def _eigenvector(self, index: int) -> np.ndarray:
         """The unit eigenvector of the multiplier -1 (period doubling) or +1 (branch point)
         at bifurcation `index`."""
         if index not in self._vectors:
-            bif = self.result.bifurcations[index]
+            bif = self.bifurcations[index]
             target = -1.0 if _switch_kind(bif) == "period_doubling" else 1.0
             w, v = np.linalg.eig(bif.point.monodromy)
             vec = np.real(v[:, int(np.argmin(np.abs(w - target)))])
             self._vectors[index] = vec / np.linalg.norm(vec)
         return self._vectors[index]
 
-    def _reported(self, branch: Branch, a: OrbitPoint) -> bool:
+    def _reported(self, branch: BranchTrace, a: OrbitPoint) -> bool:
         """Whether the branch's next point is reported on the grid: always on the period-1
         branch (its every bifurcation is listed), and on a branch of a longer period where a
         sweep could settle on its orbits: stable ones, and unstable ones whose largest
@@ -124,7 +154,7 @@ class _Tracer:
         radius = float(np.abs(a.multipliers).max()) ** (1.0 / branch.period)
         return radius < self.s.report_radius
 
-    def _step(self, branch: Branch, a: OrbitPoint, ds: float,
+    def _step(self, branch: BranchTrace, a: OrbitPoint, ds: float,
               reported: Optional[bool] = None):
         """(next point, bifurcations between a and it, next arclength step): on a reported
         stretch (_reported) where the branch is a graph over the parameter, the next grid
@@ -205,7 +235,7 @@ class _Tracer:
         return par.start + nxt * par.max_step * par.direction
 
     # -- bifurcations between two points --
-    def _locate_between(self, branch: Branch, a: OrbitPoint, b: OrbitPoint
+    def _locate_between(self, branch: BranchTrace, a: OrbitPoint, b: OrbitPoint
                         ) -> Optional[tuple[list, OrbitPoint]]:
         """(the bifurcations between neighbouring points a and b, located; b), or None if a
         test function's zero is not a bifurcation (see _accept)."""
@@ -313,8 +343,33 @@ class _Tracer:
         return _classified(kind, branch, point, a, mesh, test, bracket)
 
     # -- branch switching --
-    def switch(self, parent: Branch, index: int) -> Optional[Branch]:
-        """The branch that bifurcates at `index` (in result.bifurcations) of `parent`, traced
+    def switch_all(self, switch_at: Sequence[str]) -> None:
+        """Branch switching, breadth first from the period-1 branch: at each bifurcation of
+        a kind in switch_at the branch that starts there (a doubled period at most
+        max_period), unless a branch traced already ends or starts at it, up to
+        settings.max_branches in all."""
+        branches, bifurcations = self.branches, self.bifurcations
+        queue = list(branches)
+        while queue and len(branches) < self.s.max_branches:
+            parent = queue.pop(0)
+            for index in range(len(bifurcations)):
+                bif = bifurcations[index]
+                kind = _switch_kind(bif)
+                if bif.branch != parent.id or kind is None or kind not in switch_at:
+                    continue
+                if kind == "period_doubling" and 2 * parent.period > self.max_period:
+                    continue
+                if any(b.joined == index or (b.origin and b.origin.bifurcation == index)
+                       for b in branches):
+                    continue                 # an end of a branch already traced
+                if len(branches) >= self.s.max_branches:
+                    break
+                child = self.switch(parent, index)
+                if child is not None:
+                    queue.append(child)
+
+    def switch(self, parent: BranchTrace, index: int) -> Optional[BranchTrace]:
+        """The branch that bifurcates at `index` (in self.bifurcations) of `parent`, traced
         away from it; None if no orbit of it is found next to the bifurcation.
 
         At a period doubling the branch of twice the period: near the bifurcation the doubled
@@ -328,7 +383,7 @@ class _Tracer:
         bifurcation starts the branch (a doubled branch can be steep: at the baseline's first
         one lam moves by ~3700 eps^2 grid steps of 100 Hz)."""
         s, par = self.s, self.par
-        bif = self.result.bifurcations[index]
+        bif = self.bifurcations[index]
         kind = _switch_kind(bif)
         point = bif.point
         period = 2 * parent.period if kind == "period_doubling" else parent.period
@@ -364,17 +419,16 @@ class _Tracer:
         t = first.tangent
         if float(t @ (_z(first, par.scale) - zpd)) < 0:
             first = replace(first, tangent=-t)
-        branch = Branch(len(self.result.branches), period, par.name,
-                        origin={"branch": parent.id, "bifurcation": index, "kind": kind,
-                                "step": eps})
-        self.result.branches.append(branch)
-        self.result.bifurcations[index] = replace(bif, child=branch.id)
+        branch = BranchTrace(len(self.branches), period, par.name,
+                             origin=Origin(parent.id, index, kind, eps))
+        self.branches.append(branch)
+        self.bifurcations[index] = replace(bif, child=branch.id)
         return self.trace(branch, first)
 
 
 
 
-def _classified(kind: str, branch: Branch, point: OrbitPoint, a: OrbitPoint, mesh, test,
+def _classified(kind: str, branch: BranchTrace, point: OrbitPoint, a: OrbitPoint, mesh, test,
                 bracket):
     """The Bifurcation located at `point`, or False if its critical multiplier says it is
     not one (not at +1, -1 or on the unit circle), None for a neutral saddle."""

@@ -1,4 +1,6 @@
-"""What an orbit computation finds: OrbitPoint, Bifurcation, Branch, OrbitsResult.
+"""What an orbit computation finds: OrbitPoint, Bifurcation, Branch (with its Origin),
+OrbitsResult (with its Derivation when mapped): frozen, built once a computation is done
+(continuation.py traces in BranchTrace).
 
 Part of harness.experiments.orbits; the method is docs/orbits.md ("The method").
 """
@@ -6,11 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Mapping, Optional
+from typing import Any, Mapping, Optional
 
 import numpy as np
 
 from harness.analysis import floquet
+from harness.jsondata import FrozenMap
 from harness.protocol import B_C
 
 from .settings import OrbitSettings, Parameter
@@ -77,30 +80,59 @@ class Bifurcation:
     child: Optional[int] = None        # period doubling: the branch started from here
 
 
-@dataclass
+@dataclass(frozen=True)
+class Origin:
+    """Where a switched branch starts (orbits.json's "origin", these keys in this order)."""
+
+    branch: int                        # the parent branch's id
+    bifurcation: int                   # the index of its bifurcation in OrbitsResult.bifurcations
+    kind: str                          # "period_doubling" or "branch_point" (what it switched at)
+    step: float                        # the eps the branch was started with (x units)
+
+
+@dataclass(frozen=True)
 class Branch:
     id: int
     period: int
     parameter: str
-    points: list = field(default_factory=list)
-    origin: Optional[dict] = None      # {"branch", "bifurcation", "kind", "step"} if switched
+    points: tuple[OrbitPoint, ...] = ()
+    origin: Optional[Origin] = None    # None on a branch not switched to
     end: str = ""                      # why the branch ends
     joined: Optional[int] = None       # the parent's bifurcation (index) it ended on
 
+    def __post_init__(self):
+        object.__setattr__(self, "points", tuple(self.points))   # a list given is copied
 
-@dataclass
+
+@dataclass(frozen=True)
+class Derivation:
+    """How a result was mapped from the baseline's (experiments/homogeneity.py): b' = b +
+    shift_m on every mesh, the torques times load_factor (orbits.json's "derived")."""
+
+    shift_m: float
+    load_factor: float
+
+
+@dataclass(frozen=True)
 class OrbitsResult:
     parameter: Parameter
     settings: OrbitSettings
-    branches: list = field(default_factory=list)
-    bifurcations: list = field(default_factory=list)
+    branches: tuple[Branch, ...] = ()
+    bifurcations: tuple[Bifurcation, ...] = ()
     seconds: float = 0.0
     evaluations: int = 0
-    counts: dict = field(default_factory=dict)       # evaluations by purpose
-    values: dict = field(default_factory=dict)       # the FMU values the map runs with
+    counts: Mapping[str, int] = field(default_factory=FrozenMap)   # evaluations by purpose
+    values: Mapping[str, Any] = field(default_factory=FrozenMap)   # the map's FMU values
     scale: Optional[np.ndarray] = None               # (10,) x = state / scale
-    derived: Optional[dict] = None                   # mapped from another case's branches
-                                                     # (experiments/homogeneity.py), not traced
+    derived: Optional[Derivation] = None             # mapped from another case's branches,
+                                                     # not traced
+
+    def __post_init__(self):
+        # lists and dicts given (a hand-made result) are held as tuples and read-only maps
+        object.__setattr__(self, "branches", tuple(self.branches))
+        object.__setattr__(self, "bifurcations", tuple(self.bifurcations))
+        object.__setattr__(self, "counts", FrozenMap(self.counts))
+        object.__setattr__(self, "values", FrozenMap(self.values))
 
     def branch_periods(self) -> dict[int, int]:
         return {b.id: b.period for b in self.branches}

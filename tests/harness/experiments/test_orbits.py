@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import replace
+import pickle
+from dataclasses import FrozenInstanceError, replace
 
 import numpy as np
 import pytest
@@ -415,6 +416,33 @@ def test_a_derivation_that_reaches_a_back_flank_is_refused(coarse):
     derived = hg.derive(result, hg.Scaling(0.0, 3 * 2 * 5e-5 / -deepest, 5e-5), PROTOCOL)
     ok, why = hg.holds(result, derived)
     assert not ok and "back flank" in why and "derived" in why
+
+
+def test_the_traced_and_the_derived_results_are_frozen(coarse):
+    """An OrbitsResult is made once its branches are traced (or mapped): its branches,
+    points and bifurcations are tuples, its maps read-only, and it pickles (it crosses the
+    process pool in reproduce) to an equal result."""
+    result, _ = coarse
+    derived = hg.derive(result, hg.Scaling(0.0, 2.0, 5e-5), PROTOCOL)
+    for r in (result, derived):
+        branch = r.branches[0]
+        assert isinstance(r.branches, tuple) and isinstance(branch.points, tuple)
+        assert isinstance(r.bifurcations, tuple)
+        with pytest.raises(FrozenInstanceError):
+            branch.end = "changed"
+        with pytest.raises(FrozenInstanceError):
+            r.seconds = 0.0
+        with pytest.raises(TypeError):
+            r.values["f_mesh"] = 1.0
+        with pytest.raises(TypeError):
+            r.counts["newton"] = 0
+        back = pickle.loads(pickle.dumps(r))
+        assert back.values == r.values and back.counts == r.counts
+        assert [b.end for b in back.branches] == [b.end for b in r.branches]
+    assert derived.derived == ob.Derivation(0.0, 2.0)
+    with pytest.raises(FrozenInstanceError):
+        derived.derived.load_factor = 1.0
+    assert orbits_document(derived)["derived"] == {"shift_m": 0.0, "load_factor": 2.0}
 
 
 # ---- against the orbits of a800ec2 (differences and a sampled run) --------------------------
