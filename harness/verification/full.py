@@ -248,8 +248,9 @@ CHAOTIC_QUANTITIES = (
 
 def _chaotic_checks(pb: Problem, case: str, fmu_runs: Sequence[Mapping], want: Mapping,
                     where: str):
-    """Issue 4's statistics of a chaotic window (RMS, mode shares, Kd): the reference's value
-    outside the FMU runs' range [lo, hi], in the tolerance's unit (0 inside)."""
+    """The statistics of a chaotic window (CHAOTIC_QUANTITIES: RMS, mode shares, Kd): the
+    reference's value outside the FMU runs' range [lo, hi], in the tolerance's unit (0
+    inside)."""
     checks = []
     for name, key in CHAOTIC_QUANTITIES:
         values = [r[name] for r in fmu_runs]
