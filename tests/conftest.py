@@ -45,16 +45,15 @@ def quick_reproduction(native_fmu_path, tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def quick_verification(native_fmu_path, tmp_path_factory):
-    """(exit code, DIR) of `crossgear verify --quick --fmu FMU -o DIR` on the native FMU."""
-    import argparse
-
-    from harness.cli import verify as verify_cli
-    out = tmp_path_factory.mktemp("verify")
-    parser = argparse.ArgumentParser()
-    verify_cli.configure(parser)
-    return verify_cli.run(parser.parse_args(["--quick", "--fmu", str(native_fmu_path),
-                                             "-o", str(out)])), out
+def quick_verification(quick_reproduction):
+    """(exit code, DIR) of the native FMU's quick verification: DIR/verify of the session's
+    `reproduce --quick` (its verify stage is `crossgear verify --quick` case by case on the
+    same FMU with the same protocol; the two write the same verify.json bit for bit, both
+    equal to the reference's in tests/data/outputs_before_engine.json), with reproduce's exit
+    code. The `verify` command itself runs whole through the pythonfmu FMU in
+    test_outputs_unchanged and with --only in tests/harness/verification/test_verify.py."""
+    code, out = quick_reproduction
+    return code, out / "verify"
 
 
 def short_full_sweep():

@@ -153,9 +153,10 @@ def reference_fingerprints(tmp: Path) -> dict[str, str]:
 def test_outputs_equal_the_reference_through_both_backends(tmp_path, fmu_path, native_fmu_path,
                                                            quick_verification,
                                                            quick_reproduction):
-    """This tree's outputs: `verify --quick` and `reproduce --quick` the session's runs on the
-    native FMU (conftest: every test that reads them shares them), the default sweep and
-    `verify --quick` run here on each backend, all exports of models/baseline.toml."""
+    """This tree's outputs: on the native FMU the session's `reproduce --quick` (conftest:
+    every test that reads it shares it) and, as verify/, its quick verification; on the
+    pythonfmu FMU `verify --quick` run here; the default sweep run here on each backend; all
+    exports of models/baseline.toml."""
     want = reference_fingerprints(tmp_path)
     got = {}
     for backend, fmu in (("native", native_fmu_path), ("pythonfmu", fmu_path)):
