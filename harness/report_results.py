@@ -7,33 +7,17 @@ results.md copied to docs/results.md (`cp out/results.md docs/results.md`) is wh
 and tests/test_documents.py fails when the sources that decide the numbers (harness/sources.py)
 have changed since the run it was written from. Sections: the run, the claims (one line each
 with the numbers that decide them), the studies' onsets and bands, the baseline's periodic
-orbits and sweep jumps, the orbits across the studies, the verification.
+orbits and sweep jumps, the orbits across the studies, the verification. The frame (the digest
+line, the tables) is the one `atlas`, `cosim` and `crosscheck` write theirs on
+(harness/results_docs/markdown.py).
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Iterable, Mapping, Optional, Sequence
+from typing import Mapping, Optional, Sequence
 
 from harness import claims as cl
-
-RESULTS_NAME = "results.md"
-DIGEST_LINE = "Sources digest: "        # the line tests/test_documents.py reads
-
-
-def _cell(x) -> str:
-    if x is None:
-        return "–"
-    if isinstance(x, float):
-        return f"{x:.6g}"
-    if isinstance(x, (list, tuple)):
-        return "–".join(_cell(v) for v in x) if x else "–"
-    return str(x).replace("|", "\\|").replace("\n", " ")
-
-
-def _table(header: Sequence[str], rows: Iterable[Sequence]) -> str:
-    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
-    lines += ["| " + " | ".join(_cell(c) for c in row) + " |" for row in rows]
-    return "\n".join(lines)
+from harness.results_docs.markdown import DIGEST_LINE, RESULTS_NAME, table as _table
 
 
 def _short(text: str, most: int = 160) -> str:

@@ -1,21 +1,26 @@
-"""The digest of the sources that decide reproduce's numbers: the model files, the FMU's
-sources and the harness code that runs, analyses and judges them.
+"""The digests of the sources that decide the numbers of each generated document: the model
+files, the FMU's sources and the harness code that runs, analyses and judges them.
 
-    source_digest()        # 'sha256:…' of this tree's number-deciding sources
+    source_digest()                 # 'sha256:…' of what decides reproduce's numbers
+    source_digest(kind="atlas")     # ... of `crossgear atlas`'s (DOCUMENTS: one set per kind)
 
-`reproduce` records it (reproduce.json, versions.sources), docs/results.md carries the one of
-the run it was written from, and a test compares that with this tree's: a change of the model,
-its core or a rule makes results.md stale until a full `reproduce` writes it again.
+`reproduce` records its digest (reproduce.json, versions.sources) and `atlas`, `cosim` and
+`crosscheck` theirs (harness/results_docs); docs/results.md and docs/results-*.md carry the one
+of the run they were written from, and tests/test_documents.py compares each with this tree's:
+a change of the model, its core or a rule makes a document stale until its command writes it
+again (docs/regenerate.sh).
 
 Code is digested without what cannot move a number: a Python module as its syntax tree with
 the docstrings taken out (comments are not in the tree), a C file with its comments and
-whitespace taken out. So documenting the code leaves results.md current; changing it does not.
+whitespace taken out. So documenting the code leaves the documents current; changing it does
+not.
 """
 from __future__ import annotations
 
 import ast
 import hashlib
 import re
+import subprocess
 from pathlib import Path
 from typing import Iterable
 
@@ -33,20 +38,49 @@ NOT_NUMBERS = ("models/drivetrain", "models/crosscheck.toml",       # cosim, cro
                "harness/output/plots.py", "harness/output/regimes.py",
                "harness/output/nonlinear_plots.py", "harness/output/orbits_plots.py",
                "harness/report.py", "harness/report_claims.py", "harness/report_html.py",
-               "harness/report_results.py", "harness/progress.py", "harness/sources.py")
+               "harness/report_results.py", "harness/results_docs", "harness/progress.py",
+               "harness/sources.py")
+# What decides each generated document's numbers beyond reproduce's (taken back from
+# NOT_NUMBERS): every command here builds the native FMU on the components' C glue
+# (fmu_src/components), reads its own command line's defaults (harness/cli/<command>.py,
+# common.py) and computes its document's numbers in harness/results_docs/<kind>.py.
+_COMMAND = ("fmu_src/components", "harness/cli/common.py")
+DOCUMENTS = {
+    "reproduce": (),
+    "atlas": _COMMAND + ("harness/cli/atlas.py", "harness/cluster.py",
+                         "harness/experiments/atlas.py", "harness/output/atlas_store.py",
+                         "harness/output/atlas_plots.py",      # safe_region_array
+                         "harness/results_docs/atlas.py"),
+    # the drivetrain's run-up and coast-down, set against a `crossgear sweep` CSV
+    "cosim": _COMMAND + ("models/drivetrain", "harness/cosim", "harness/cli/cosim.py",
+                         "harness/cli/sweep.py", "harness/experiments/cosim.py",
+                         "harness/output/cosim_files.py", "harness/results_docs/cosim.py"),
+    # the kit's FMUs and references (the reference solver is in reproduce's set already)
+    "crosscheck": _COMMAND + ("models/crosscheck.toml", "harness/crosscheck",
+                              "harness/cosim/master_threads.py", "harness/cli/crosscheck.py",
+                              "harness/results_docs/crosscheck.py"),
+}
 SUFFIXES = (".py", ".c", ".h", ".toml", ".csv")
 
 _C_COMMENT = re.compile(r"/\*.*?\*/|//[^\n]*", re.S)
 
 
-def source_files(root: Path = ROOT) -> list[Path]:
-    """The number-deciding files under `root`, in a fixed order."""
+def _under(rel: str, paths: Iterable[str]) -> bool:
+    return any(rel == x or rel.startswith(x + "/") for x in paths)
+
+
+def source_files(root: Path = ROOT, kind: str = "reproduce") -> list[Path]:
+    """The files under `root` that decide the numbers of `kind` (a key of DOCUMENTS), in a
+    fixed order."""
+    if kind not in DOCUMENTS:
+        raise ValueError(f"kind {kind!r}: choose one of {', '.join(DOCUMENTS)}")
+    extra = DOCUMENTS[kind]
     out = []
     for top in NUMBER_SOURCES:
         for path in sorted((root / top).rglob("*")):
             rel = path.relative_to(root).as_posix()
             if (path.suffix in SUFFIXES and path.is_file() and "__pycache__" not in rel
-                    and not any(rel == x or rel.startswith(x + "/") for x in NOT_NUMBERS)):
+                    and (not _under(rel, NOT_NUMBERS) or _under(rel, extra))):
                 out.append(path)
     return out
 
@@ -69,9 +103,25 @@ def _canonical(path: Path) -> bytes:
     return text.encode()
 
 
-def source_digest(root: Path = ROOT, files: Iterable[Path] | None = None) -> str:
+def source_digest(root: Path = ROOT, files: Iterable[Path] | None = None,
+                  kind: str = "reproduce") -> str:
     h = hashlib.sha256()
-    for path in (source_files(root) if files is None else files):
+    for path in (source_files(root, kind) if files is None else files):
         h.update(path.relative_to(root).as_posix().encode() + b"\0")
         h.update(_canonical(path) + b"\0")
     return "sha256:" + h.hexdigest()
+
+
+def revision(root: Path = ROOT) -> str:
+    """The tree's commit, short, with " (modified)" when its working tree differs; "?"
+    without git."""
+    try:
+        rev = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
+                             capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain"],
+                               capture_output=True, text=True, timeout=10)
+    except (OSError, subprocess.SubprocessError):
+        return "?"
+    if rev.returncode != 0:
+        return "?"
+    return rev.stdout.strip() + (" (modified)" if dirty.stdout.strip() else "")

@@ -86,6 +86,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser(_chosen(argv) or "")
     args = parser.parse_args(argv)
+    args.argv = argv                  # the command line as given: the results documents' record
     try:
         return int(args._run(args) or 0)
     except KeyboardInterrupt:

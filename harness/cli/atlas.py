@@ -1,5 +1,6 @@
 """`crossgear atlas`: the sweep both ways at every combination of varied design parameters,
-into DIR/atlas.zarr, with maps and DIR/safe_region.json. Resumable: the same command again
+into DIR/atlas.zarr, with maps, DIR/safe_region.json and DIR/results.md (the numbers
+docs/atlas.md cites, harness/results_docs/atlas.py). Resumable: the same command again
 runs only what is missing."""
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ from harness.cli.common import (Command, UsageError, add_fmu_source, add_protoco
 from harness.experiments.atlas import COMBINATIONS, AtlasError, plan_atlas
 from harness.output import atlas_plots, atlas_store
 from harness.progress import counter_bar
+from harness.results_docs.atlas import write_atlas_results
 from harness.protocol import (DEFAULT_MODEL, DIRECTIONS, Grid, ProtocolError, load_protocol,
                               model_values)
 
@@ -33,7 +35,8 @@ def configure(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-figures", action="store_true", help="the store and JSON only")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("-o", "--out", metavar="DIR", required=True,
-                   help="output directory: DIR/atlas.zarr, DIR/atlas.png, DIR/safe_region.json")
+                   help="output directory: DIR/atlas.zarr, DIR/atlas.png, DIR/safe_region.json, "
+                        "DIR/results.md")
 
 
 def _grid(args: argparse.Namespace) -> Grid:
@@ -65,12 +68,13 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(str(exc)) from None
     ds = atlas_store.load(args.out)
     target = atlas_plots.write_safe_region(ds, args.out)
+    results = write_atlas_results(ds, args.out, getattr(args, "argv", ["atlas"]))
     if not args.no_figures:
         atlas_plots.atlas_figures(ds, args.out)
     busy = sum(outcome["seconds"])
     print(f"{outcome['store']}: {outcome['tasks']} tasks ({outcome['skipped']} already done), "
           f"{len(outcome['failed'])} failed; wall {time.perf_counter() - started:.1f} s, "
-          f"{busy:.1f} s in sweeps; {target}")
+          f"{busy:.1f} s in sweeps; {target}, {results}")
     for text in outcome["failed"]:
         print(f"crossgear atlas: task failed: {' '.join(text.split())}", file=sys.stderr)
     return 1 if outcome["failed"] else 0

@@ -4,7 +4,8 @@ One system file (default models/drivetrain/system.toml) is written as an SSP 1.0
 OSP system structure into DIR/system/; the chosen master reads its file and runs each scenario.
 DIR/cosim.csv has one row per scenario and statistics window; DIR/cosim.json the runs' wall
 time per simulated second and separation bands; DIR/cosim_time.png and
-DIR/cosim_envelope.png the figures.
+DIR/cosim_envelope.png the figures; DIR/results.md the numbers docs/cosim.md cites
+(harness/results_docs/cosim.py).
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ from harness.fmi import FMUError
 from harness.output import cosim_files, cosim_plots
 from harness.output.sweep_csv import read_csv as read_sweep_csv
 from harness.progress import counter_bar
+from harness.results_docs.cosim import write_cosim_results
 
 DEFAULT_SCENARIOS = ("runup", "coastdown")
 
@@ -90,6 +92,7 @@ def run(args: argparse.Namespace) -> int:
     problem = master_problem(args.master)
     if problem:
         raise UsageError(f"--master {args.master}: {problem}")
+    sweep_rows = _sweep_rows(args.sweep) if args.sweep else None     # before the runs
     out = Path(args.out)
     results, failed = [], None
     for scenario in args.scenario or DEFAULT_SCENARIOS:
@@ -123,18 +126,19 @@ def run(args: argparse.Namespace) -> int:
         print(f"crossgear cosim: {failed}", file=sys.stderr)
         return 1
     csv_path = cosim_files.write_csv(results, out / "cosim.csv")
-    cosim_files.write_json(results, out / "cosim.json",
-                           {"system_file": args.system, "master": args.master,
-                            "components": args.components,
-                            "gear": gear_build(prepared.fmus),
-                            "master_threads": args.master_threads, "ssp": str(prepared.ssp),
-                            "osp": str(prepared.osp)})
+    run_info = {"system_file": args.system, "master": args.master,
+                "components": args.components, "gear": gear_build(prepared.fmus),
+                "master_threads": args.master_threads, "ssp": str(prepared.ssp),
+                "osp": str(prepared.osp)}
+    cosim_files.write_json(results, out / "cosim.json", run_info)
     if not args.no_figures:
         cosim_plots.time_figure(results, out / "cosim_time.png")
         cosim_plots.envelope_figure(results, out / "cosim_envelope.png",
-                                    _sweep_points(args.sweep) if args.sweep else None)
+                                    _sweep_points(sweep_rows) if sweep_rows else None)
+    doc = write_cosim_results(results, out, getattr(args, "argv", ["cosim"]), run_info,
+                              sweep_rows, args.sweep)
     print(f"{csv_path}: {sum(r.rows.shape[0] for r in results)} windows; "
-          f"{out / 'cosim.json'}")
+          f"{out / 'cosim.json'}, {doc}")
     if failed:
         print(f"crossgear cosim: {failed} (the scenarios before it are written)",
               file=sys.stderr)
@@ -142,11 +146,14 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _sweep_points(path: str) -> dict:
+def _sweep_rows(path: str) -> list:
     try:
-        rows = read_sweep_csv(path)
+        return read_sweep_csv(path)
     except (OSError, KeyError, ValueError) as exc:
         raise UsageError(f"--sweep {path}: not a readable sweep CSV ({exc})") from None
+
+
+def _sweep_points(rows: list) -> dict:
     out = {}
     for direction in ("forward", "backward"):
         chosen = [r for r in rows if r["direction"] == direction]

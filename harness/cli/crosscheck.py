@@ -5,8 +5,9 @@ file (default models/crosscheck.toml: the FMU with its start values, the referen
 <Model>_ref.csv, <Model>_in.csv where inputs drive it, <Model>_ref.opt, README.md), runs each
 model under fmpy, libcosim and ecos and files each result under DIR/results/... (passed or
 failed by fmpy.cross_check's validate_result), then checks the whole folder with
-fmpy.cross_check's validate_vendor_repo. Exit 0 only if every result passed and the folder has
-no problem.
+fmpy.cross_check's validate_vendor_repo, and writes DIR/results.md, the numbers docs/fmi.md
+cites (harness/results_docs/crosscheck.py). Exit 0 only if every result passed and the folder
+has no problem.
 """
 from __future__ import annotations
 
@@ -24,6 +25,7 @@ from harness.cli.common import Command, UsageError, add_backend
 from harness.cosim.availability import missing
 from harness.crosscheck import masters
 from harness.crosscheck.kit import DEFAULT_KIT, KitError, load_kit, write_kit
+from harness.results_docs.crosscheck import write_crosscheck_results
 
 
 def configure(p: argparse.ArgumentParser) -> None:
@@ -55,34 +57,43 @@ def run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     say = lambda text: print(f"[{time.perf_counter() - started:5.1f} s] {text}", flush=True)
     folders = write_kit(kit, out, backend=args.backend, say=say)
-    failures = 0
+    runs, references = [], {}
     for folder in folders:
         files = masters.model_files(folder)
+        references[folder.name] = files.reference
         for master in chosen:
-            failures += not _run_one(out, master, folder, files, say)
-    fmu_count, result_count, problems = validate_repo(str(out))
+            runs.append(_run_one(out, master, folder, files, say))
+    checked = validate_repo(str(out))
+    fmu_count, result_count, problems = checked
     print(f"fmpy.cross_check.validate_vendor_repo {out}: {fmu_count} FMUs, {result_count} "
           f"results, {len(problems)} problems")
     for problem in problems:
         print(f"  {problem}")
+    doc = write_crosscheck_results(out, getattr(args, "argv", ["crosscheck"]), runs,
+                                   references, checked, time.perf_counter() - started,
+                                   {m: masters.master_version(m) for m in chosen})
+    print(doc)
+    failures = sum(r["problem"] is not None for r in runs)
     return 0 if not problems and not failures else 1
 
 
-def _run_one(out: Path, master: str, folder: Path, files: masters.ModelFiles, say) -> bool:
-    """Run and file one result; True if it passed. A master that fails is a failed result,
-    said in one line; the other results go on."""
+def _run_one(out: Path, master: str, folder: Path, files: masters.ModelFiles, say) -> dict:
+    """Run and file one result: {model, master, problem (None if it passed), deviation}. A
+    master that fails is a failed result, said in one line; the other results go on."""
+    record = {"model": folder.name, "master": master, "deviation": None}
     try:
         with _quiet_fmpy_input():
             result = masters.run_model(master, folder, files)
     except Exception as exc:            # the master's own errors: any type
-        say(f"{folder.name} under {master}: FAILED: {' '.join(str(exc).split())}")
-        return False
+        problem = " ".join(str(exc).split())
+        say(f"{folder.name} under {master}: FAILED: {problem}")
+        return {**record, "problem": problem}
     problem = masters.write_result(out, master, folder, files, result)
     deviation = _deviation(files.reference, result)
     verdict = "passed" if problem is None else f"FAILED: {problem}"
     say(f"{folder.name} under {master}: {verdict} (largest |result - reference| "
         f"{deviation:.1e} of the signal's range)")
-    return problem is None
+    return {**record, "problem": problem, "deviation": deviation}
 
 
 def _deviation(reference: np.ndarray, result: np.ndarray) -> float:
