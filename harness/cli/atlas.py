@@ -68,12 +68,14 @@ def run(args: argparse.Namespace) -> int:
             raise UsageError(str(exc)) from None
     ds = atlas_store.load(args.out)
     target = atlas_plots.write_safe_region(ds, args.out)
-    results = write_atlas_results(ds, args.out, getattr(args, "argv", ["atlas"]))
+    wall = time.perf_counter() - started
+    results = write_atlas_results(ds, args.out, getattr(args, "argv", ["atlas"]),
+                                  {**outcome, "wall": wall})
     if not args.no_figures:
         atlas_plots.atlas_figures(ds, args.out)
     busy = sum(outcome["seconds"])
     print(f"{outcome['store']}: {outcome['tasks']} tasks ({outcome['skipped']} already done), "
-          f"{len(outcome['failed'])} failed; wall {time.perf_counter() - started:.1f} s, "
+          f"{len(outcome['failed'])} failed; wall {wall:.1f} s, "
           f"{busy:.1f} s in sweeps; {target}, {results}")
     for text in outcome["failed"]:
         print(f"crossgear atlas: task failed: {' '.join(text.split())}", file=sys.stderr)

@@ -30,7 +30,8 @@ RPM = 60.0 / (2.0 * math.pi)
 def reference_summary(reference: np.ndarray) -> dict:
     """The input speed at the start and the end [rpm]; the first time a mesh force is not
     positive (a mesh off its drive flank), the last time a mesh force changes sign (from then
-    on every mesh stays on one flank, or off both), and the flanks at the end."""
+    on every mesh stays where it is: on its drive flank, its back flank or off both), the
+    flanks at the end and the range of the mesh forces [N]. None where nothing happens."""
     t, w = reference["time"], reference["w_in"]
     names = [n for n in reference.dtype.names if n.startswith("F_mesh")]
     forces = np.array([reference[n] for n in names])
@@ -49,9 +50,22 @@ def _ms(x) -> str:
     return "–" if x is None else f"{x * 1e3:.1f}"
 
 
+def _results(runs: Sequence[Mapping]) -> list[str]:
+    if not runs:
+        return ["No master ran (`--no-masters`)."]
+    return [table(("model", "master", "verdict", "largest deviation / range"),
+                  [[r["model"], r["master"], "passed" if r["problem"] is None
+                    else f"failed: {r['problem']}",
+                    "–" if r["deviation"] is None else f"{r['deviation']:.1e}"]
+                   for r in runs])]
+
+
 def crosscheck_lines(argv: Sequence[str], runs: Sequence[Mapping],
                      references: Mapping[str, np.ndarray], checked: tuple,
                      seconds: float, versions: Mapping[str, str]) -> list[str]:
+    """The document's lines: `runs` as cli/crosscheck.py's _run_one returns them, the
+    references by model, `checked` validate_vendor_repo's (FMUs, results, problems), the
+    command's wall time and the masters' versions."""
     fmus, results, problems = checked
     passed = sum(r["problem"] is None for r in runs)
     worst = max((r["deviation"] for r in runs if r["deviation"] is not None), default=None)
@@ -59,18 +73,15 @@ def crosscheck_lines(argv: Sequence[str], runs: Sequence[Mapping],
     return [*head("Cross-Check results", "crosscheck", argv, NOTE), "## The run", "",
             f"`validate_vendor_repo`: {fmus} FMUs, {results} results, {len(problems)} "
             f"problems; {passed} of {len(runs)} results passed; {seconds:.1f} s wall for the "
-            "whole command. Largest deviation from the reference: "
+            "whole command (building the FMUs, the references and the runs). Largest "
+            "deviation from the reference: "
             + ("–" if worst is None else f"{worst:.1e} of a signal's range") + ".", "",
-            "Masters: " + ", ".join(f"{m} {v}" for m, v in versions.items()) + ".", "",
-            *(f"- problem: {p}" for p in problems), "", "## Each result", "",
-            table(("model", "master", "verdict", "largest deviation / range"),
-                  [[r["model"], r["master"], "passed" if r["problem"] is None
-                    else f"failed: {r['problem']}",
-                    "–" if r["deviation"] is None else f"{r['deviation']:.1e}"]
-                   for r in runs]), "",
+            "Masters: " + (", ".join(f"{m} {v}" for m, v in versions.items()) or "none")
+            + ".", "", *([f"- problem: {p}" for p in problems] + [""] if problems else []),
+            "## Each result", "", *_results(runs), "",
             "## What each reference does", "",
-            table(("model", "w_in start → end (rpm)", "a mesh off its drive flank from (ms)",
-                   "every mesh on one flank from (ms)", "flanks at the end", "F_mesh range (N)"),
+            table(("model", "w_in start → end (rpm)", "a mesh first leaves its drive flank (ms)",
+                   "the last change of flank (ms)", "flanks at the end", "F_mesh range (N)"),
                   [[m, f"{s['w_in_rpm'][0]:.0f} → {s['w_in_rpm'][1]:.0f}",
                     _ms(s["off_drive_s"]), _ms(s["settled_s"]), ", ".join(s["flanks_at_end"]),
                     f"{s['F_range_N'][0]:.4g} to {s['F_range_N'][1]:.4g}"]
