@@ -67,10 +67,10 @@ def start(result: CosimResult) -> Optional[dict]:
     last = (held[0] if held.size else f.size) - 1
     if last + 1 < MIN_HOLD:
         return None
-    first_f = np.array([result.column(f"F_max{i}")[0] for i in MESHES])
+    first = np.array([result.column(f"F_max{i}")[0] for i in MESHES])
     settled = np.array([result.column(f"F_max{i}")[last] for i in MESHES])
     return {"f": float(f[0]), "held_s": float(result.column("time")[last]),
-            "difference": float(np.max(np.abs(first_f / settled - 1.0)))}
+            "difference": float(np.max(np.abs(first - settled) / np.abs(settled)))}
 
 
 def _scenario(result: CosimResult) -> list[str]:
