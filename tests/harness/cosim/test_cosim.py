@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import math
+import shlex
 import subprocess
 import sys
 from pathlib import Path
@@ -17,6 +18,7 @@ import numpy as np
 import pytest
 
 from harness.output.cosim_files import read_csv
+from harness.sources import source_digest
 from tests.paths import ROOT
 
 SYSTEM = ROOT / "models" / "drivetrain" / "system.toml"
@@ -51,12 +53,21 @@ def runs(tmp_path_factory):
 
 
 def test_every_master_exits_with_0_and_writes_its_files(runs):
+    digest = source_digest(kind="cosim")
     for master, run in runs.items():
         assert (run["folder"] / "cosim_time.png").stat().st_size > 10_000
         assert (run["folder"] / "cosim_envelope.png").stat().st_size > 10_000
         assert run["summary"]["runs"][0]["master"] == master
         # connected inputs start at their sources' values: no impact at the start
         assert "changed between exitInitializationMode" not in run["stderr"], master
+        # DIR/results.md (harness/results_docs/cosim.py): the command line, the cosim set's
+        # digest, the scenario and its start
+        results = (run["folder"] / "results.md").read_text(encoding="utf-8")
+        command = shlex.join(["cosim", "--master", master, "--scenario", "quick",
+                              "--no-progress", "-o", str(run["folder"])])
+        assert f"Command: `crossgear {command}`" in results, master
+        assert f"Sources digest: `{digest}`" in results, master
+        assert "### quick" in results and "The start: " in results, master
 
 
 def test_the_three_masters_agree_below_the_separation_band(runs):

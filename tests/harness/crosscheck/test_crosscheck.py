@@ -24,6 +24,7 @@ from fmu_src import model_file
 from harness import fmi
 from harness.crosscheck import masters
 from harness.crosscheck.kit import KitError, load_kit, model_folder, version
+from harness.sources import source_digest
 from tests.paths import ROOT
 
 KIT = load_kit()
@@ -58,6 +59,15 @@ def test_the_command_writes_a_layout_validate_vendor_repo_finds_clean(kit_run):
     assert rc == 0, output
     assert validate_repo(str(out)) == (len(MODELS), len(MODELS) * len(masters.MASTERS), [])
     assert f"{len(MODELS)} FMUs, {len(MODELS) * 3} results, 0 problems" in output
+    # DIR/results.md (harness/results_docs/crosscheck.py): the command line, the crosscheck
+    # set's digest, every result and what each reference does
+    results = (out / "results.md").read_text(encoding="utf-8")
+    assert f"Command: `crossgear crosscheck -o {out}`" in results
+    assert f"Sources digest: `{source_digest(kind='crosscheck')}`" in results
+    assert f"{len(MODELS) * 3} of {len(MODELS) * 3} results passed" in results
+    for model in MODELS:
+        assert all(f"| {model} | {m} | passed |" in results for m in masters.MASTERS), model
+        assert f"\n| {model} | 600 → " in results, model            # w_in starts at 600 rpm
     for model in KIT.models:
         folder = model_folder(out, model.name)
         assert folder == out.joinpath("fmus", "2.0", "cs", "linux64", "CrossGearTrain",

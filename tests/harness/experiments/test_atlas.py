@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shlex
 import signal
 import subprocess
 import sys
@@ -19,6 +20,7 @@ from harness.experiments import atlas as at
 from harness.experiments.sweep import sweep_direction
 from harness.output import atlas_store
 from harness.protocol import Grid, model_values, protocol_set
+from harness.sources import source_digest
 from tests.paths import ROOT
 
 GRID = Grid(f_min=1600.0, f_max=1700.0, df=50.0, settle=20, record=10)
@@ -208,6 +210,16 @@ def test_command_writes_store_maps_and_safe_region(fmu_path, tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 10_000, name
     safe = json.loads((tmp_path / "safe_region.json").read_text())
     assert safe["varied"] == ["load", "b_mm"] and len(safe["combinations"]) == 4
+    # DIR/results.md (harness/results_docs/atlas.py): the command line, the atlas set's digest
+    # and a row per combination, its safe frequency the JSON's
+    results = (tmp_path / "results.md").read_text(encoding="utf-8")
+    command = shlex.join(["atlas", "--fmu", str(fmu_path), *ARGS, "-o", str(tmp_path)])
+    assert f"Command: `crossgear {command}`" in results
+    assert f"Sources digest: `{source_digest(kind='atlas')}`" in results
+    first = safe["combinations"][0]
+    cell = "–" if first["f_safe_hz"] is None else f"{first['f_safe_hz']:g}"
+    assert f"| {first['load']:g} | {first['b_mm']:g} | " in results and f"| {cell} |" in results
+    assert "8 tasks (0 already done), 0 failed" in results
     assert cli.main(["atlas", "--fmu", str(fmu_path), *ARGS, "-o", str(tmp_path)]) == 0
     assert "8 tasks (8 already done)" in capsys.readouterr().out
 
