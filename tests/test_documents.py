@@ -49,8 +49,80 @@ def test_docs_results_is_a_full_run_of_these_sources():
                      if line.startswith(DIGEST_LINE)), None)
     assert recorded == source_digest(), (
         "docs/results.md is stale: the model, its core or a rule changed since the run it was "
-        "written from; run `bash .ci/reproduce` and `cp out/results.md docs/results.md`")
+        "written from; run `bash docs/regenerate.sh` (or `bash .ci/reproduce` and "
+        "`cp out/results.md docs/results.md`)")
     assert "mode full" in text, "docs/results.md must come from a full run, not --quick"
+
+
+# The other generated documents: docs/<copy> is DIR/results.md of the run its topic document
+# names (harness/results_docs), made by docs/regenerate.sh: the kind of its digest
+# (harness/sources.py DOCUMENTS), the topic document and the command line it names.
+GENERATED = {
+    "results-atlas-load.md": ("atlas", "atlas.md",
+                              "crossgear atlas --vary load=50:400:8 --workers 2 -o out/atlas_load"),
+    "results-atlas-kappa.md": ("atlas", "atlas.md", 'crossgear atlas --vary "kappa[1]=0.05:0.35:7" '
+                                                    "--workers 2 -o out/atlas_kappa"),
+    "results-cosim.md": ("cosim", "cosim.md", "crossgear cosim --sweep out/sweep.csv -o out/cosim"),
+    "results-crosscheck.md": ("crosscheck", "fmi.md", "crossgear crosscheck -o out/crosscheck"),
+}
+# what a command above reads that another command makes (regenerate.sh runs it first)
+INPUTS = {"results-cosim.md": "crossgear sweep --workers 2 -o out/sweep.csv"}
+REGENERATE = ROOT / "docs" / "regenerate.sh"
+RUN_IT = "run `bash docs/regenerate.sh` (`--skip-reproduce` leaves out the 6-minute reproduce)"
+
+
+def _line(text: str, start: str):
+    return next((line[len(start):].strip("` ") for line in text.splitlines()
+                 if line.startswith(start)), None)
+
+
+@pytest.mark.parametrize("copy", GENERATED)
+def test_a_generated_document_is_a_run_of_these_sources(copy):
+    from harness.results_docs.markdown import DIGEST_LINE
+    from harness.sources import source_digest
+    kind = GENERATED[copy][0]
+    path = ROOT / "docs" / copy
+    assert path.is_file(), f"docs/{copy} is missing: {RUN_IT}"
+    recorded = _line(path.read_text(encoding="utf-8"), DIGEST_LINE)
+    recorded = recorded.split("`")[0] if recorded else None
+    assert recorded == source_digest(kind=kind), (
+        f"docs/{copy} is stale: the sources that decide `{kind}`'s numbers (harness/sources.py "
+        f"DOCUMENTS) changed since the run it was written from; {RUN_IT}")
+
+
+@pytest.mark.parametrize("copy", GENERATED)
+def test_a_generated_document_is_the_run_its_topic_names(copy):
+    import shlex
+
+    from harness.results_docs.markdown import COMMAND_LINE
+    _, topic, command = GENERATED[copy]
+    path = ROOT / "docs" / copy
+    assert path.is_file(), f"docs/{copy} is missing: {RUN_IT}"
+    recorded = _line(path.read_text(encoding="utf-8"), COMMAND_LINE)
+    assert recorded is not None and shlex.split(recorded) == shlex.split(command), (
+        f"docs/{copy} was made by `{recorded}`, not by docs/{topic}'s `{command}`: {RUN_IT}")
+    text = (ROOT / "docs" / topic).read_text(encoding="utf-8")
+    assert f"`{command}`" in text, f"docs/{topic} does not name `{command}`"
+    assert f"]({copy})" in text, f"docs/{topic} does not link {copy}"
+    if copy in INPUTS:
+        assert f"`{INPUTS[copy]}`" in text, f"docs/{topic} does not name `{INPUTS[copy]}`"
+
+
+def test_regenerate_runs_the_documented_commands_and_copies_each_document():
+    import shlex
+    script = REGENERATE.read_text(encoding="utf-8")
+    lines = [shlex.split(line) for line in script.splitlines()
+             if line.startswith(("crossgear ", "    crossgear ", "copy ", "    copy "))]
+    commands = [words for words in lines if words[0] == "crossgear"]
+    for copy, (_, _, command) in GENERATED.items():
+        assert shlex.split(command) in commands, f"docs/regenerate.sh does not run `{command}`"
+        out = shlex.split(command)[-1]
+        assert ["copy", f"{out}/results.md", f"docs/{copy}"] in lines, copy
+    for command in INPUTS.values():
+        assert shlex.split(command) in commands, f"docs/regenerate.sh does not run `{command}`"
+    assert ["crossgear", "reproduce", "--workers", "2", "-o", "out/reproduce"] in commands
+    assert ["copy", "out/reproduce/results.md", "docs/results.md"] in lines
+    assert "set -euo pipefail" in script and "--skip-reproduce" in script
 
 
 def test_the_documents_cite_results_md():
