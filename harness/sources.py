@@ -113,13 +113,15 @@ def source_digest(root: Path = ROOT, files: Iterable[Path] | None = None,
 
 
 def revision(root: Path = ROOT) -> str:
-    """The tree's commit, short, with " (modified)" when its working tree differs; "?"
-    without git."""
+    """The tree's commit, short, with " (modified)" when its sources (NUMBER_SOURCES: the
+    models, the FMU's sources, the harness) differ from it; "?" without git. Outputs and
+    documents do not count: a script that copies a run's figures into docs/ before its next
+    run leaves the next run's commit as it is."""
     try:
         rev = subprocess.run(["git", "-C", str(root), "rev-parse", "--short", "HEAD"],
                              capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain"],
-                               capture_output=True, text=True, timeout=10)
+        dirty = subprocess.run(["git", "-C", str(root), "status", "--porcelain", "--",
+                                *NUMBER_SOURCES], capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return "?"
     if rev.returncode != 0:

@@ -151,3 +151,26 @@ def test_the_digest_ignores_documentation_and_sees_code(tmp_path):
     assert source_digest(tree) == before
     module.write_text('"""The mesh."""\nK = 2.0\n')
     assert source_digest(tree) != before
+
+
+def test_the_revision_counts_the_sources_only(tmp_path):
+    # a generated document's "source <commit>" is marked modified by a changed source, not by
+    # the figures and documents a regeneration copies into docs/
+    import subprocess
+
+    from harness.sources import revision
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    (tmp_path / "harness").mkdir()
+    (tmp_path / "docs").mkdir()
+    (tmp_path / "harness" / "a.py").write_text("K = 1\n")
+    (tmp_path / "docs" / "a.md").write_text("# a\n")
+    subprocess.run([*git, "add", "-A"], check=True)
+    subprocess.run([*git, "commit", "-qm", "a"], check=True)
+    clean = revision(tmp_path)
+    assert clean and "modified" not in clean and clean != "?"
+    (tmp_path / "docs" / "a.md").write_text("# b\n")
+    assert revision(tmp_path) == clean
+    (tmp_path / "harness" / "a.py").write_text("K = 2\n")
+    assert revision(tmp_path) == clean + " (modified)"
+    assert revision(tmp_path / "nothing") == "?"
