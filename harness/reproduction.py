@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import json
 import platform
-import subprocess
 import sys
 import time
 from contextlib import ExitStack, contextmanager
@@ -44,10 +43,10 @@ from pathlib import Path
 from typing import Callable, Iterator, Optional
 
 from harness import fmi, report, report_results
-from harness.sources import source_digest
+from harness.sources import revision, source_digest
 from harness import reproduction_stages as jobs
 from harness.experiments import orbit_studies
-from harness.experiments import study as st
+from harness.experiments import study
 from harness.jsondata import jsonable
 from harness.output import orbit_studies_files
 from harness.parallel import check_workers
@@ -156,15 +155,9 @@ def versions() -> dict:
         except metadata.PackageNotFoundError:
             out[dist] = None
     out["sources"] = source_digest()       # what decides the numbers (harness/sources.py)
-    try:
-        rev = subprocess.run(["git", "-C", str(ROOT), "rev-parse", "--short", "HEAD"],
-                             capture_output=True, text=True, timeout=10)
-        dirty = subprocess.run(["git", "-C", str(ROOT), "status", "--porcelain"],
-                               capture_output=True, text=True, timeout=10)
-        if rev.returncode == 0:
-            out["source"] = rev.stdout.strip() + (" (modified)" if dirty.stdout.strip() else "")
-    except (OSError, subprocess.SubprocessError):
-        pass
+    source = revision()                    # the commit, "(modified)" if a source differs
+    if source != "?":
+        out["source"] = source
     return out
 
 
@@ -407,9 +400,9 @@ class _Run:
     def write_studies(self) -> str:
         results = []
         for plan in self.plans:
-            cases = tuple(st.case_result(i, plan.value(i), c, self.case_outcomes(plan.name, i))
+            cases = tuple(study.case_result(i, plan.value(i), c, self.case_outcomes(plan.name, i))
                           for i, c in enumerate(plan.cases))
-            results.append(st.StudyResult(plan, self.grid, cases, 0.0, self.workers))
+            results.append(study.StudyResult(plan, self.grid, cases, 0.0, self.workers))
         self.study_results = {r.plan.name: r for r in results}
         try:
             return jobs.write_studies(results, self.out, self.grid)

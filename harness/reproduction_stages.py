@@ -21,7 +21,7 @@ from harness.experiments import bifurcation as bf
 from harness.experiments import orbit_studies
 from harness.experiments import powerflow as pf
 from harness.experiments import state_point
-from harness.experiments import study as st
+from harness.experiments import study
 from harness.experiments.sweep import sweep_direction
 from harness.output import bifurcation_files, nonlinear_files, orbit_studies_files
 from harness.output import orbits_plots, plots, powerflow_files
@@ -58,10 +58,10 @@ def sweep(folder: str, direction: str, freqs: Sequence[float], settle: int, reco
           start_values: Mapping) -> tuple:
     """One (case, direction) sweep of a study: (rows, seconds, error or None); the rows
     before a failure are kept (experiments/study.py)."""
-    return st.sweep_job(folder, direction, freqs, settle, record, start_values)
+    return study.sweep_job(folder, direction, freqs, settle, record, start_values)
 
 
-def write_studies(results: Sequence[st.StudyResult], out: Path, grid) -> str:
+def write_studies(results: Sequence[study.StudyResult], out: Path, grid) -> str:
     """DIR/studies/<study>/: the CSVs and summary.json of every study (the figures are jobs
     of their own)."""
     errors = []
