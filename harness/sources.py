@@ -85,9 +85,21 @@ def source_files(root: Path = ROOT, kind: str = "reproduce") -> list[Path]:
     return out
 
 
+_CANONICAL: dict[tuple[str, bytes], bytes] = {}   # (suffix, sha256 of the text) -> form
+
+
 def _canonical(path: Path) -> bytes:
+    """The file's number-deciding form, once per content in a process: every kind's digest
+    and every document's head reads the same files, and parsing them is most of the time."""
     text = path.read_text(encoding="utf-8")
-    if path.suffix == ".py":
+    key = (path.suffix, hashlib.sha256(text.encode()).digest())
+    if key not in _CANONICAL:
+        _CANONICAL[key] = _canonical_form(text, path.suffix)
+    return _CANONICAL[key]
+
+
+def _canonical_form(text: str, suffix: str) -> bytes:
+    if suffix == ".py":
         tree = ast.parse(text)
         for node in ast.walk(tree):
             body = getattr(node, "body", None)
@@ -98,7 +110,7 @@ def _canonical(path: Path) -> bytes:
                     and isinstance(body[0].value.value, str)):
                 node.body = body[1:] or [ast.Pass()]
         return ast.dump(tree).encode()
-    if path.suffix in (".c", ".h"):
+    if suffix in (".c", ".h"):
         return " ".join(_C_COMMENT.sub(" ", text).split()).encode()
     return text.encode()
 
