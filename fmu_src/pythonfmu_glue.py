@@ -58,13 +58,7 @@ def load_fixes(resources: Path) -> None:
     failure."""
     global _keep_thread_state
     try:
-        module = sys.modules.get(FIXES_MODULE)
-        if module is None:
-            spec = importlib.util.spec_from_file_location(FIXES_MODULE,
-                                                          Path(resources) / FIXES_FILE)
-            module = importlib.util.module_from_spec(spec)
-            spec.loader.exec_module(module)
-            sys.modules[FIXES_MODULE] = module
+        module = load_by_path(FIXES_MODULE, Path(resources) / FIXES_FILE)
         module.install()
         _keep_thread_state = module.keep_thread_state
     except Exception:
