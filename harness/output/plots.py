@@ -86,7 +86,7 @@ def curve_figure(curves: Sequence[tuple[Optional[float], Sequence[Mapping]]],
                    title_fontsize=8)
         fig.suptitle(title)
         path = Path(path)
-        fig.savefig(path, dpi=110, bbox_inches="tight")
+        fig.savefig(path, dpi=110)
     finally:
         plt.close(fig)
     return path

@@ -51,7 +51,7 @@ def regime_figure(values: Sequence[float], freqs: Sequence[float], regimes: np.n
                    fontsize=8)
         fig.suptitle(f"{title}: impact regimes")
         path = Path(path)
-        fig.savefig(path, dpi=DPI, bbox_inches="tight")
+        fig.savefig(path, dpi=DPI)
     finally:
         plt.close(fig)
     return path
