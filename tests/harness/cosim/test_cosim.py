@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from harness import cli
 from harness.output.cosim_files import read_csv
 from harness.sources import source_digest
 from tests.paths import ROOT
@@ -168,15 +169,24 @@ def test_the_pythonfmu_gear_gives_the_native_gears_numbers_bit_for_bit(runs, mas
         assert np.array_equal(python[column], native[column]), column
 
 
-def test_a_bad_system_value_is_refused_with_its_name(tmp_path):
-    proc = cosim(tmp_path, "fmpy", "quick", "--set", "governor.Kp=-3")
-    assert proc.returncode == 2
-    assert "Kp" in proc.stderr and "range" in proc.stderr
-    proc = cosim(tmp_path, "fmpy", "nonsense")
-    assert proc.returncode == 2 and "scenario 'nonsense'" in proc.stderr
-    proc = cosim(tmp_path, "fmpy", "quick", "--step", "3e-4")
-    assert proc.returncode == 2 and "whole number" in proc.stderr
-    proc = cosim(tmp_path, "fmpy", "quick", "--master-threads", "pool")
-    assert proc.returncode == 2 and "fmpy loop has no worker threads" in proc.stderr
-    proc = cosim(tmp_path, "libcosim", "quick", "--master-threads", "2")
-    assert proc.returncode == 2 and "--master-threads" in proc.stderr
+def test_a_bad_system_value_is_refused_with_its_name(tmp_path, capsys):
+    # refused before any master runs, so in this process: cli.main's exit status (argparse's
+    # own refusals exit with 2) and stderr
+    def refused(master, scenario, *extra):
+        try:
+            code = cli.main(["cosim", "--master", master, "--scenario", scenario,
+                             "--no-progress", *extra, "-o", str(tmp_path)])
+        except SystemExit as exc:
+            code = exc.code
+        return code, capsys.readouterr().err
+    code, err = refused("fmpy", "quick", "--set", "governor.Kp=-3")
+    assert code == 2
+    assert "Kp" in err and "range" in err
+    code, err = refused("fmpy", "nonsense")
+    assert code == 2 and "scenario 'nonsense'" in err
+    code, err = refused("fmpy", "quick", "--step", "3e-4")
+    assert code == 2 and "whole number" in err
+    code, err = refused("fmpy", "quick", "--master-threads", "pool")
+    assert code == 2 and "fmpy loop has no worker threads" in err
+    code, err = refused("libcosim", "quick", "--master-threads", "2")
+    assert code == 2 and "--master-threads" in err
