@@ -120,16 +120,18 @@ def test_set_applies_and_model_builds(tmp_path):
     assert row["Omega"] == pytest.approx(600.0 / 1678.0 / 2.0, rel=2e-3)
 
 
-def test_defaults_to_the_baseline_and_set_takes_unit_suffixes(tmp_path):
-    # neither --fmu nor --model: the baseline is built; --set beta_deg=20 is 20 degrees in rad
-    # and w_in_start_rpm is rev/min, as in a model file
+def test_defaults_to_the_baseline_and_set_takes_unit_suffixes(tmp_path, native_fmu_path):
+    # neither --fmu nor --model: the baseline is built (the session's export of it gives the
+    # same bits); --set beta_deg=20 is 20 degrees in rad and w_in_start_rpm is rev/min, as in
+    # a model file
     out = tmp_path / "helix.csv"
     common = ["--fmin", "600", "--fmax", "600", "--settle", "20", "--record", "10",
               "--direction", "forward", "--no-progress"]
     assert cli.main(["sweep", *common, "--set", "beta_deg=20", "--set", "w_in_start_rpm=600",
                      "-o", str(out)]) == 0
     in_rad = tmp_path / "helix_rad.csv"
-    assert cli.main(["sweep", *common, "--set", f"beta={math.radians(20.0)!r}",
+    assert cli.main(["sweep", "--fmu", str(native_fmu_path), *common,
+                     "--set", f"beta={math.radians(20.0)!r}",
                      "--set", f"w_in_start={600 * 2 * math.pi / 60!r}", "-o", str(in_rad)]) == 0
     assert out.read_bytes() == in_rad.read_bytes()
 
