@@ -38,7 +38,8 @@ DEFAULT_BACKEND = "native"
 
 
 def build_fmu(model: str | Path = DEFAULT_MODEL, out_dir: str | Path = "out",
-              extra_requirements: Iterable[str] = (), backend: Optional[str] = None) -> Path:
+              extra_requirements: Iterable[str] = (), backend: Optional[str] = None,
+              this_machine: bool = False) -> Path:
     """DIR/CrossGearTrain.fmu built from a model file (default models/baseline.toml).
 
     `backend`: "native" (the C core and FMI glue compiled with gcc: no Python inside) or
@@ -46,7 +47,8 @@ def build_fmu(model: str | Path = DEFAULT_MODEL, out_dir: str | Path = "out",
     target); None is native, or pythonfmu with one line on stderr saying why when gcc is
     missing. The two give the same modelDescription and the same numbers bit for bit
     (tests/fmu_src/native/test_native_fmu.py). `extra_requirements` go into the pythonfmu
-    FMU's requirements.txt; the native FMU has none."""
+    FMU's requirements.txt; the native FMU has none. `this_machine`: an FMU a run here
+    builds for itself, so the native one without the Windows DLL."""
     extra = list(extra_requirements)
     if backend is None:
         backend = DEFAULT_BACKEND
@@ -60,7 +62,7 @@ def build_fmu(model: str | Path = DEFAULT_MODEL, out_dir: str | Path = "out",
             raise ValueError(f"extra requirements {extra}: only the pythonfmu FMU has a "
                              "requirements.txt (backend 'pythonfmu'); the native FMU needs "
                              "nothing")
-        return Path(export_native(model, out_dir))
+        return Path(export_native(model, out_dir, win64=not this_machine))
     if backend == "pythonfmu":
         return Path(export(model, out_dir, extra_requirements=extra))
     raise ValueError(f"backend {backend!r}: choose one of {', '.join(BACKENDS)}")

@@ -79,10 +79,12 @@ def stage_sources(folder: Path, values: dict, guid: str, uid: str) -> list[str]:
     return sorted(p.name for p in folder.glob("*.c"))
 
 
-def export_native(model_toml: str | Path, out_dir: str | Path) -> Path:
+def export_native(model_toml: str | Path, out_dir: str | Path, win64: bool = True) -> Path:
     """Build out_dir/CrossGearTrain.fmu, native, with the start values of `model_toml`; return
-    its path. Raises ModelFileError for a bad model file and ExportError for a failed build
-    (the compiler's message included)."""
+    its path. `win64`: also the Windows DLL where mingw-w64 is installed; False for an FMU
+    that only runs on this machine (a command's own build: the DLL would double the build's
+    compiler time for nothing). Raises ModelFileError for a bad model file and ExportError
+    for a failed build (the compiler's message included)."""
     values = load_model(Path(model_toml))
     compiled.check_platform()
     out_dir = Path(out_dir)
@@ -92,19 +94,21 @@ def export_native(model_toml: str | Path, out_dir: str | Path) -> Path:
         sources = Path(tmp) / "sources"
         sources.mkdir()
         c_files = stage_sources(sources, values, guid, uid)
-        binaries = compile_binaries(sources, Path(tmp), c_files)
+        binaries = compile_binaries(sources, Path(tmp), c_files, win64)
         xml = model_description(values, guid, c_files)
         target = out_dir / FMU_NAME
         compiled.write_fmu(target, MODEL_NAME, xml, binaries, sources)
     return target
 
 
-def compile_binaries(sources: Path, folder: Path, c_files) -> list[tuple[str, Path]]:
-    """(platform, binary) in `folder` for linux64 and, where mingw-w64 is installed, win64:
+def compile_binaries(sources: Path, folder: Path, c_files, win64: bool = True
+                     ) -> list[tuple[str, Path]]:
+    """(platform, binary) in `folder` for linux64 and, if `win64` and mingw-w64 is installed,
+    win64:
     the two compilers run side by side (one after the other, the DLL would double the
     export's time). ExportError with the compiler's message, linux64's first, if one fails."""
     builds = [(compiled.PLATFORM, folder / f"{MODEL_NAME}.so", {})]
-    if shutil.which(MINGW):
+    if win64 and shutil.which(MINGW):
         builds.append((WIN64, folder / f"{MODEL_NAME}.dll",
                        {"compiler": MINGW, "flags": WIN64_FLAGS, "ldflags": WIN64_LDFLAGS}))
     with ThreadPoolExecutor(len(builds)) as pool:

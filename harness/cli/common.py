@@ -140,7 +140,7 @@ def at_least(option: str, value, low) -> None:
 
 def fmu_from_args(args: argparse.Namespace, folder) -> Path:
     """The FMU a command works on: --fmu as given, else built from --model (default the
-    baseline) into folder with --backend."""
+    baseline) into folder with --backend, for this machine (build_fmu's this_machine)."""
     backend = getattr(args, "backend", None)
     if getattr(args, "fmu", None) is not None:
         path = Path(args.fmu)
@@ -149,7 +149,8 @@ def fmu_from_args(args: argparse.Namespace, folder) -> Path:
         if not path.is_file():
             raise UsageError(f"{path}: no such FMU file")
         return path
-    return build_fmu(getattr(args, "model", None) or DEFAULT_MODEL, folder, backend=backend)
+    return build_fmu(getattr(args, "model", None) or DEFAULT_MODEL, folder, backend=backend,
+                     this_machine=True)
 
 
 def settings_from_args(args: argparse.Namespace, fmu_path: Path,

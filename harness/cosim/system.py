@@ -464,7 +464,8 @@ def build_system(system: System, out_dir: str | Path,
         key = _build_key(c)
         if key not in built:
             target = out_dir / c.name
-            built[key] = (build.build_fmu(c.fmu_spec, target, backend=backend)
+            built[key] = (build.build_fmu(c.fmu_spec, target, backend=backend,
+                                          this_machine=True)
                           if c.kind == CROSSGEARTRAIN
                           else build.build_component(c.kind, target,
                                                      implementation=implementation))
