@@ -12,6 +12,7 @@ import math
 import shlex
 import subprocess
 import sys
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -69,6 +70,10 @@ def test_every_master_exits_with_0_and_writes_its_files(runs):
         assert f"Command: `crossgear {command}`" in results, master
         assert f"Sources digest: `{digest}`" in results, master
         assert "### quick" in results and "The start: " in results, master
+        # the gear is built for this machine only (build_fmu's this_machine): no Windows DLL
+        with zipfile.ZipFile(run["folder"] / "system" / "fmus" / "gear" / "CrossGearTrain.fmu") as z:
+            binaries = {n for n in z.namelist() if n.startswith("binaries/")}
+        assert binaries == {"binaries/linux64/CrossGearTrain.so"}, binaries
 
 
 def test_the_three_masters_agree_below_the_separation_band(runs):
